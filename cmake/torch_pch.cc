@@ -1,0 +1,1 @@
+// Translation unit that owns the shared torch precompiled header (see atlasgs_helpers.cmake).

@@ -1,0 +1,31 @@
+// atlasgs: surface reconstruction with Atlanta-world structured 2D Gaussian surfels.
+#include <iostream>
+
+#include "atlasgs/cli/command.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/log.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"atlasgs: Atlanta-world structured 2D Gaussian surfels for indoor and urban surfaces"};
+  app.require_subcommand(1);
+  bool verbose = false;
+  app.add_flag("-v,--verbose", verbose, "Debug logging");
+  auto commands = atlasgs::SetupCommands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  if (verbose) atlasgs::SetLogLevel(atlasgs::LogLevel::kDebug);
+  try {
+    for (auto& [sub, run] : commands)
+      if (sub && sub->parsed()) return run();
+  } catch (const atlasgs::Error& e) {
+    std::cerr << "error: " << e.what() << std::endl;
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << std::endl;
+    return 1;
+  }
+  return 0;
+}
