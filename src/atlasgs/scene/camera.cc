@@ -1,5 +1,6 @@
 #include "atlasgs/scene/camera.h"
 
+#include <Eigen/Dense>
 #include <cmath>
 
 namespace atlasgs {
@@ -51,6 +52,31 @@ Eigen::Vector3d Camera::RayDirectionInWorld(double x, double y) const {
   const auto& k = intrinsics;
   const Eigen::Vector3d d_cam((x - k.cx) / k.fx, (y - k.cy) / k.fy, 1.0);
   return cam_from_world.rotation.transpose() * d_cam;
+}
+
+void DecomposeProjectionMatrix(const Eigen::Matrix<double, 3, 4>& projection, Eigen::Matrix3d* K, Rigid3* cam_from_world) {
+  Eigen::Matrix<double, 3, 4> P = projection;
+  if (P.leftCols<3>().determinant() < 0) P = -P;  // projective scale: make det(KR) > 0
+  // RQ decomposition of A = P[:, :3] via QR of the row-reversed transpose.
+  const Eigen::Matrix3d A = P.leftCols<3>();
+  Eigen::Matrix3d J = Eigen::Matrix3d::Zero();
+  J(0, 2) = J(1, 1) = J(2, 0) = 1;
+  Eigen::HouseholderQR<Eigen::Matrix3d> qr((J * A).transpose());
+  const Eigen::Matrix3d Qp = qr.householderQ();
+  const Eigen::Matrix3d Rp = qr.matrixQR().triangularView<Eigen::Upper>();
+  Eigen::Matrix3d k = J * Rp.transpose() * J;
+  Eigen::Matrix3d r = J * Qp.transpose();
+  const Eigen::Matrix3d D = k.diagonal().cwiseSign().asDiagonal();
+  k = k * D;
+  r = D * r;  // D*D = I keeps k*r = A
+  if (r.determinant() < 0) {  // cannot happen with det(A) > 0 and positive diag(k); guard anyway
+    r = -r;
+    k = -k;
+  }
+  const Eigen::Vector3d t = k.inverse() * P.col(3);
+  *K = k / k(2, 2);
+  cam_from_world->rotation = r;
+  cam_from_world->translation = t;
 }
 
 int DownscaledSize(int size, double factor) {

@@ -52,6 +52,11 @@ struct Camera {
   Eigen::Vector3d RayDirectionInWorld(double x, double y) const;
 };
 
+// Splits a projection matrix P = K [R | t] (any non-zero scale) into intrinsics K (upper triangular,
+// positive diagonal, K(2,2) = 1) and cam_from_world = (R, t), as OpenCV's decomposeProjectionMatrix.
+void DecomposeProjectionMatrix(const Eigen::Matrix<double, 3, 4>& projection, Eigen::Matrix3d* K,
+                               Rigid3* cam_from_world);
+
 // Integer dimensions after downscaling by `factor` (>= 1), as atlasgs does on load: round(W / f).
 int DownscaledSize(int size, double factor);
 

@@ -29,3 +29,22 @@ TEST(Camera, ResizeKeepsTheImagePlaneGeometry) {
 
 }  // namespace
 }  // namespace atlasgs
+
+namespace atlasgs {
+namespace {
+TEST(Camera, DecomposeProjectionRecoversKAndPose) {
+  Eigen::Matrix3d K;
+  K << 420.5, 0, 190.25, 0, 415.0, 201.0, 0, 0, 1;
+  Rigid3 pose = Rigid3::FromQuaternionWxyz(Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized(),
+                                           Eigen::Vector3d(1.5, -0.25, 3.0));
+  for (double scale : {1.0, -2.5, 1e-3}) {
+    Eigen::Matrix<double, 3, 4> P = scale * K * pose.Matrix().topRows<3>();
+    Eigen::Matrix3d K2;
+    Rigid3 pose2;
+    DecomposeProjectionMatrix(P, &K2, &pose2);
+    EXPECT_LT((K2 - K).norm() / K.norm(), 1e-12);
+    EXPECT_LT((pose2.Matrix() - pose.Matrix()).norm(), 1e-10);
+  }
+}
+}  // namespace
+}  // namespace atlasgs

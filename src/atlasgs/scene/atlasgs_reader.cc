@@ -1,0 +1,161 @@
+// AtlasGS and plain-COLMAP layouts (atlasgs-reference.md §1.1).
+#include <omp.h>
+
+#include <algorithm>
+#include <exception>
+#include <mutex>
+
+#include "atlasgs/scene/colmap_io.h"
+#include "atlasgs/scene/dataset_readers.h"
+#include "atlasgs/scene/frame_priors.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/image_io.h"
+#include "atlasgs/util/log.h"
+
+namespace atlasgs {
+namespace fs = std::filesystem;
+
+namespace {
+
+bool HasModel(const fs::path& dir) {
+  return (fs::exists(dir / "cameras.bin") && fs::exists(dir / "images.bin")) ||
+         (fs::exists(dir / "cameras.txt") && fs::exists(dir / "images.txt"));
+}
+
+std::string CameraSource(const fs::path& sparse) {
+  return (sparse / (fs::exists(sparse / "cameras.bin") ? "cameras.bin" : "cameras.txt")).string();
+}
+
+// First existing file among `dir`/stem + each extension, or empty.
+fs::path FindPrior(const fs::path& dir, const std::string& stem, std::initializer_list<const char*> exts) {
+  for (const char* e : exts) {
+    fs::path p = dir / (stem + e);
+    if (fs::exists(p)) return p;
+  }
+  return {};
+}
+
+struct PriorFiles {
+  fs::path depth, normal, semantics, mask;
+};
+
+}  // namespace
+
+fs::path FindSparseModelDir(const fs::path& root) {
+  if (HasModel(root / "sparse" / "0")) return root / "sparse" / "0";
+  if (HasModel(root / "sparse")) return root / "sparse";
+  throw Error(StrCat((root / "sparse").string(),
+                     ": no COLMAP model (expected cameras, images and points3D as .bin or .txt in sparse/ or "
+                     "sparse/0/)"));
+}
+
+Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) {
+  options.Validate();
+  Dataset ds;
+  ds.root = root;
+  const fs::path sparse = FindSparseModelDir(root);
+  const ColmapModel model = ReadColmapModel(sparse);
+  const fs::path image_dir = root / "images";
+  ATLASGS_CHECK(fs::is_directory(image_dir), image_dir.string(), ": image folder not found");
+
+  std::vector<const ColmapImage*> images;
+  for (const auto& [id, img] : model.images) images.push_back(&img);
+  std::sort(images.begin(), images.end(), [](auto* a, auto* b) { return a->name < b->name; });
+  ATLASGS_CHECK(!images.empty(), sparse.string(), ": the COLMAP model has no images");
+
+  const bool any_prior_dir = fs::is_directory(root / "depths") || fs::is_directory(root / "normals") ||
+                             fs::is_directory(root / "semantics");
+  ds.layout = any_prior_dir ? DatasetLayout::kAtlasGS : DatasetLayout::kColmap;
+
+  const size_t n = images.size();
+  ds.frames.resize(n);
+  std::vector<PriorFiles> priors(n);
+  std::map<uint32_t, uint32_t> frame_of_image;
+  const std::string cam_source = CameraSource(sparse);
+  for (size_t i = 0; i < n; ++i) {
+    const ColmapImage& img = *images[i];
+    Frame& f = ds.frames[i];
+    f.name = img.name;
+    f.stem = fs::path(img.name).stem().string();
+    f.camera.intrinsics = ColmapCameraToIntrinsics(model.cameras.at(img.camera_id), cam_source);
+    f.camera.cam_from_world = img.CamFromWorld();
+    frame_of_image[img.image_id] = static_cast<uint32_t>(i);
+    const fs::path image_path = image_dir / img.name;
+    ATLASGS_CHECK(fs::exists(image_path), image_path.string(), ": image listed in ", sparse.string(),
+                  " (image id ", img.image_id, ") not found");
+    if (options.load_priors) {
+      priors[i].depth = FindPrior(root / "depths", f.stem, {".npy"});
+      priors[i].normal = FindPrior(root / "normals", f.stem, {".png", ".npy"});
+      priors[i].semantics = FindPrior(root / "semantics", f.stem, {".npz", ".png"});
+      priors[i].mask = FindPrior(root / "masks", f.stem, {".png", ".npy"});
+    }
+  }
+
+  // Frames load in parallel; the first error (by frame order) is rethrown.
+  std::vector<std::exception_ptr> errors(n);
+#pragma omp parallel for schedule(dynamic)
+  for (size_t i = 0; i < n; ++i) {
+    try {
+      Frame& f = ds.frames[i];
+      Intrinsics& k = f.camera.intrinsics;
+      const fs::path image_path = image_dir / f.name;
+      int w = 0, h = 0;
+      ReadImageSize(image_path, &w, &h);
+      if (w != k.width || h != k.height) {
+        // Images stored at another resolution than the COLMAP camera: fine if only scaled.
+        ATLASGS_CHECK(std::abs(static_cast<double>(w) / h - static_cast<double>(k.width) / k.height) < 0.01,
+                      image_path.string(), ": image is ", w, "x", h, " but its COLMAP camera is ", k.width, "x",
+                      k.height, " (different aspect ratio; crop or re-export the model)");
+        k = k.Resized(w, h);
+      }
+      if (!options.load_images) continue;
+      f.image = LoadRgb(image_path);
+      const PriorFiles& p = priors[i];
+      if (!p.depth.empty()) f.depth = LoadDepthNpy(p.depth, w, h, options.max_depth);
+      if (!p.normal.empty()) f.normal = LoadNormals(p.normal, w, h, NormalEncoding::kNegatedUnit);
+      if (!p.semantics.empty()) LoadSemantics(p.semantics, w, h, &f.semantic_prob, &f.semantic_conf);
+      if (!p.mask.empty()) f.mask = LoadMask(p.mask, w, h);
+    } catch (...) {
+      errors[i] = std::current_exception();
+    }
+  }
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+
+  // Point cloud straight from points3D (the reference requires a points3D.ply; we do not).
+  ds.points.xyz.reserve(model.points3D.size());
+  for (const auto& [id, pt] : model.points3D) {
+    ds.points.xyz.push_back(pt.xyz);
+    ds.points.rgb.push_back(pt.rgb.cast<float>() / 255.0f);
+    std::vector<uint32_t> track;
+    for (const auto& t : pt.track) track.push_back(frame_of_image.at(t.image_id));
+    std::sort(track.begin(), track.end());
+    track.erase(std::unique(track.begin(), track.end()), track.end());
+    ds.points.tracks.push_back(std::move(track));
+  }
+  bool any_track = false;
+  for (const auto& t : ds.points.tracks) any_track |= !t.empty();
+  if (!any_track) ds.points.tracks.clear();
+
+  for (const fs::path& s : {sparse / "structure_normal.txt", root / "sparse" / "structure_normal.txt"}) {
+    if (fs::exists(s)) {
+      ds.structure = ReadStructureFile(s);
+      ds.metadata["structure_file"] = s.string();
+      break;
+    }
+  }
+  int n_depth = 0, n_normal = 0, n_sem = 0, n_mask = 0;
+  for (const auto& p : priors) {
+    n_depth += !p.depth.empty();
+    n_normal += !p.normal.empty();
+    n_sem += !p.semantics.empty();
+    n_mask += !p.mask.empty();
+  }
+  ds.metadata["sparse_dir"] = sparse.string();
+  ds.metadata["prior_files"] = {{"depth", n_depth}, {"normal", n_normal}, {"semantics", n_sem}, {"mask", n_mask}};
+  ds.metadata["depth_prior"] = "metric";  // the AtlasGS layout stores metric depth (Depth-Anything-V2 metric)
+  ds.metadata["point_cloud"] = StrCat("COLMAP points3D (", ds.points.size(), " points)");
+  return ds;
+}
+
+}  // namespace atlasgs

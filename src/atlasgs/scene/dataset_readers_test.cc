@@ -1,0 +1,220 @@
+#include "atlasgs/scene/dataset_readers.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "atlasgs/scene/colmap_io.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/image_io.h"
+#include "atlasgs/util/npy.h"
+#include "atlasgs/util/testing.h"
+
+namespace atlasgs {
+namespace {
+namespace fs = std::filesystem;
+
+constexpr int kW = 16, kH = 12;
+
+Rigid3 PoseOf(int i) {
+  const double a = 0.3 * i;
+  Eigen::Matrix3d r = Eigen::AngleAxisd(a, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+  return {r, Eigen::Vector3d(0.1 * i, -0.2, 2.0)};
+}
+
+std::string ExpectErrorContaining(const std::function<void()>& fn, std::initializer_list<const char*> parts) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    for (const char* p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
+    return msg;
+  }
+  ADD_FAILURE() << "no atlasgs::Error thrown";
+  return "";
+}
+
+// A 3-frame AtlasGS-layout dataset with every prior kind. The normal prior of every pixel is
+// `normal_cam`, encoded the reference's way (n = -(2 rgb - 1)).
+void WriteTinyAtlasGS(const fs::path& root, const Eigen::Vector3d& normal_cam, bool binary = true) {
+  ColmapModel m;
+  m.cameras[1] = {1, "PINHOLE", kW, kH, {20.0, 21.0, 7.25, 6.5}};
+  for (const char* d : {"images", "depths", "normals", "semantics"}) fs::create_directories(root / d);
+  for (int i = 0; i < 3; ++i) {
+    ColmapImage img;
+    img.image_id = 10 + i;
+    const Rigid3 pose = PoseOf(i);
+    img.qvec = pose.QuaternionWxyz();
+    img.tvec = pose.translation;
+    img.camera_id = 1;
+    char stem[16];
+    snprintf(stem, sizeof(stem), "%06d", i);
+    img.name = std::string(stem) + ".png";
+    img.xys = {{3.5, 4.5}};
+    img.point3D_ids = {1};
+    m.images[img.image_id] = img;
+    ImageU8 rgb{kW, kH, 3, std::vector<uint8_t>(kW * kH * 3)};
+    for (size_t p = 0; p < rgb.pixels.size(); ++p) rgb.pixels[p] = static_cast<uint8_t>((p * 7 + i) % 256);
+    WritePng(root / "images" / img.name, rgb);
+    std::vector<float> depth(kW * kH, 2.5f + i);
+    depth[0] = 25.f;  // beyond the 20 m validity cap
+    WriteNpy(root / "depths" / (std::string(stem) + ".npy"), NpyArray::FromFloat({kH, kW}, depth.data()));
+    ImageU8 nrm{kW, kH, 3, std::vector<uint8_t>(kW * kH * 3)};
+    for (int p = 0; p < kW * kH; ++p)
+      for (int c = 0; c < 3; ++c) nrm.pixels[p * 3 + c] = static_cast<uint8_t>(std::lround(255 * (1 - normal_cam[c]) / 2));
+    WritePng(root / "normals" / (std::string(stem) + ".png"), nrm);
+    std::vector<float> prob(kW * kH * 4, 0.f), conf(kW * kH, 0.8f);
+    for (int p = 0; p < kW * kH; ++p) prob[p * 4 + (p % 4)] = 1.f;
+    WriteNpz(root / "semantics" / (std::string(stem) + ".npz"),
+             {{"probabilities", NpyArray::FromFloat({kH, kW, 4}, prob.data())},
+              {"confidence", NpyArray::FromFloat({kH, kW}, conf.data())}});
+  }
+  ColmapPoint3D pt;
+  pt.point3D_id = 1;
+  pt.xyz = Eigen::Vector3d(0.1, 0.2, 0.3);
+  pt.rgb = Eigen::Matrix<uint8_t, 3, 1>(10, 20, 30);
+  pt.track = {{10, 0}, {12, 0}};
+  m.points3D[1] = pt;
+  if (binary) WriteColmapModelBinary(root / "sparse" / "0", m);
+  else WriteColmapModelText(root / "sparse", m);
+}
+
+const Eigen::Vector3d kFacingNormal = Eigen::Vector3d(0.3, -0.2, -0.93).normalized();
+
+TEST(AtlasGSReader, LoadsCamerasPriorsAndCloud) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  EXPECT_EQ(DetectLayout(root), DatasetLayout::kAtlasGS);
+  Dataset ds = LoadDataset(root);
+  ASSERT_EQ(ds.frames.size(), 3u);
+  EXPECT_EQ(ds.frames[1].stem, "000001");
+  const Frame& f = ds.frames[2];
+  EXPECT_DOUBLE_EQ(f.camera.intrinsics.cx, 7.25);
+  EXPECT_LT((f.camera.cam_from_world.Matrix() - PoseOf(2).Matrix()).norm(), 1e-12);
+  EXPECT_EQ(f.image.sizes(), (std::vector<int64_t>{kH, kW, 3}));
+  EXPECT_NEAR(f.image[0][1][0].item<float>(), 23.f / 255.f, 1e-6);  // byte 3 of frame 2: (3*7+2)%256
+  EXPECT_FLOAT_EQ(f.depth[0][0].item<float>(), 0.f);  // 25 m is outside (0, 20)
+  EXPECT_FLOAT_EQ(f.depth[5][5].item<float>(), 4.5f);
+  // Decoded normals agree with the encoded ones up to 8-bit quantisation (~0.5/255 per channel).
+  const auto n = f.normal[3][4];
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(n[c].item<float>(), kFacingNormal[c], 0.01);
+  EXPECT_EQ(f.semantic_prob.sizes(), (std::vector<int64_t>{kH, kW, 4}));
+  EXPECT_FLOAT_EQ(f.semantic_prob[0][2][2].item<float>(), 1.f);
+  EXPECT_FLOAT_EQ(f.semantic_conf[1][1].item<float>(), 0.8f);
+  ASSERT_EQ(ds.points.size(), 1u);
+  EXPECT_EQ(ds.points.tracks[0], (std::vector<uint32_t>{0, 2}));
+  EXPECT_NEAR(ds.points.rgb[0].y(), 20.f / 255.f, 1e-6);
+}
+
+TEST(AtlasGSReader, TextModelInSparseRootIsRead) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal, /*binary=*/false);
+  Dataset ds = LoadDataset(root);
+  EXPECT_EQ(ds.frames.size(), 3u);
+  EXPECT_LT((ds.frames[1].camera.cam_from_world.Matrix() - PoseOf(1).Matrix()).norm(), 1e-12);
+}
+
+TEST(AtlasGSReader, NormalsFacingAwayAreFlipped) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, -kFacingNormal);
+  Dataset ds = LoadDataset(root);
+  const auto n = ds.frames[0].normal[6][8];
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(n[c].item<float>(), kFacingNormal[c], 0.01);
+}
+
+TEST(AtlasGSReader, DownscaleRescalesIntrinsicsAndPriorsConsistently) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  DatasetOptions opt;
+  opt.resolution = 2;
+  Dataset full = LoadDataset(root);
+  Dataset half = LoadDataset(root, opt);
+  const Frame& f = half.frames[0];
+  EXPECT_EQ(f.camera.intrinsics.width, kW / 2);
+  EXPECT_DOUBLE_EQ(f.camera.intrinsics.fx, 10.0);
+  EXPECT_DOUBLE_EQ(f.camera.intrinsics.cx, 7.25 / 2);
+  EXPECT_EQ(f.image.sizes(), (std::vector<int64_t>{kH / 2, kW / 2, 3}));
+  EXPECT_NEAR(f.image.mean().item<float>(), full.frames[0].image.mean().item<float>(), 1e-5);
+  EXPECT_EQ(f.depth.sizes(), (std::vector<int64_t>{kH / 2, kW / 2}));
+  EXPECT_FLOAT_EQ(f.depth[0][0].item<float>(), 2.5f);  // averages valid pixels only
+  EXPECT_NEAR(f.normal[2][2].norm().item<float>(), 1.f, 1e-5);
+  EXPECT_NEAR(f.semantic_prob[1][1].sum().item<float>(), 1.f, 1e-5);
+}
+
+TEST(AtlasGSReader, MissingImageNamesTheFile) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  fs::remove(root / "images" / "000001.png");
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"000001.png", "not found"});
+}
+
+TEST(AtlasGSReader, WrongPriorShapeNamesTheFile) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  std::vector<float> depth(kW * kH * 2, 1.f);
+  WriteNpy(root / "depths" / "000002.npy", NpyArray::FromFloat({kH, kW, 2}, depth.data()));
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"depths/000002.npy", "shape (H, W)", "(12, 16, 2)"});
+  WriteNpy(root / "depths" / "000002.npy", NpyArray::FromFloat({kW, kH}, depth.data()));
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"000002.npy", "12x16", "16x12"});
+  std::vector<float> prob(kW * kH * 3, 0.3f);
+  WriteNpy(root / "depths" / "000002.npy", NpyArray::FromFloat({kH, kW}, depth.data()));
+  WriteNpz(root / "semantics" / "000000.npz", {{"probabilities", NpyArray::FromFloat({kH, kW, 3}, prob.data())}});
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"semantics/000000.npz", "(H, W, 4)"});
+}
+
+TEST(AtlasGSReader, DistortedCameraModelAsksForUndistortion) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  ColmapModel m = ReadColmapModel(root / "sparse" / "0");
+  m.cameras[1].model = "OPENCV";
+  m.cameras[1].params = {20, 21, 7.25, 6.5, 0.01, 0, 0, 0};
+  WriteColmapModelBinary(root / "sparse" / "0", m);
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"cameras.bin", "OPENCV", "image_undistorter"});
+}
+
+TEST(AtlasGSReader, TruncatedBinaryModelNamesTheFile) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  auto bytes = ReadFileBytes(root / "sparse" / "0" / "points3D.bin");
+  bytes.resize(bytes.size() / 2);
+  WriteFileBytesAtomic(root / "sparse" / "0" / "points3D.bin", bytes);
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"points3D.bin", "truncated"});
+}
+
+TEST(AtlasGSReader, LabelPngSemanticsAndStructureFile) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  fs::remove(root / "semantics" / "000000.npz");
+  ImageU8 labels{kW, kH, 1, std::vector<uint8_t>(kW * kH, 1)};
+  labels.pixels[0] = 255;
+  WritePng(root / "semantics" / "000000.png", labels);
+  std::ofstream(root / "sparse" / "0" / "structure_normal.txt") << "0 0 2 -1.5 1.2\n";
+  Dataset ds = LoadDataset(root);
+  const Frame& f = ds.frames[0];
+  EXPECT_FLOAT_EQ(f.semantic_prob[0][1][kFloor].item<float>(), 1.f);
+  EXPECT_FLOAT_EQ(f.semantic_prob[0][0][kOther].item<float>(), 1.f);  // void -> other
+  EXPECT_FLOAT_EQ(f.semantic_conf[0][0].item<float>(), 0.1f);
+  ASSERT_TRUE(ds.structure.has_value());
+  EXPECT_DOUBLE_EQ(ds.structure->gravity_normal.z(), 1.0);
+  EXPECT_DOUBLE_EQ(ds.structure->ceiling_offset, 1.2);
+}
+
+TEST(AtlasGSReader, MissingPriorsAreOptional) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  fs::remove_all(root / "normals");
+  fs::remove(root / "depths" / "000001.npy");
+  Dataset ds = LoadDataset(root);
+  EXPECT_EQ(ds.NumWithNormal(), 0);
+  EXPECT_EQ(ds.NumWithDepth(), 2);
+  EXPECT_FALSE(ds.frames[1].HasDepth());
+}
+
+TEST(DatasetLayout, UnknownFolderIsAClearError) {
+  const auto root = MakeTestDir();
+  ExpectErrorContaining([&] { DetectLayout(root); }, {"unrecognised dataset layout"});
+  ExpectErrorContaining([&] { DetectLayout(root / "nope"); }, {"not found"});
+}
+
+}  // namespace
+}  // namespace atlasgs
