@@ -218,3 +218,84 @@ TEST(DatasetLayout, UnknownFolderIsAClearError) {
 
 }  // namespace
 }  // namespace atlasgs
+
+namespace atlasgs {
+namespace {
+
+// Writes a MonoSDF-layout scene: world_mat_i = K4 * cam_from_world (K with MonoSDF's integer pixel
+// centres), scale_mat_i a normalisation, *_rgb.png, *_depth.npy, *_normal.npy (n = 2x - 1).
+void WriteTinyMonoSDF(const fs::path& root, const Intrinsics& k_file, int w, int h, int n) {
+  fs::create_directories(root);
+  std::map<std::string, NpyArray> cams;
+  Eigen::Matrix4d scale = Eigen::Matrix4d::Identity();
+  scale.topLeftCorner<3, 3>() *= 3.0;
+  scale.topRightCorner<3, 1>() = Eigen::Vector3d(0.5, -1, 2);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Matrix4d K4 = Eigen::Matrix4d::Identity();
+    K4.topLeftCorner<3, 3>() = k_file.K();
+    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> world = K4 * PoseOf(i).Matrix();
+    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> s = scale;
+    cams["world_mat_" + std::to_string(i)] = NpyArray::FromDouble({4, 4}, world.data());
+    cams["scale_mat_" + std::to_string(i)] = NpyArray::FromDouble({4, 4}, s.data());
+    char stem[16];
+    snprintf(stem, sizeof(stem), "%06d", i);
+    WritePng(root / (std::string(stem) + "_rgb.png"), ImageU8{w, h, 3, std::vector<uint8_t>(w * h * 3, 128)});
+    std::vector<float> depth(w * h, 0.5f);
+    WriteNpy(root / (std::string(stem) + "_depth.npy"), NpyArray::FromFloat({h, w}, depth.data()));
+    std::vector<float> normal(3 * w * h);
+    for (int p = 0; p < w * h; ++p) {  // (3,H,W): camera-facing (0, 0, -1) -> x = (0.5, 0.5, 0)
+      normal[p] = 0.5f;
+      normal[w * h + p] = 0.5f;
+      normal[2 * w * h + p] = 0.f;
+    }
+    WriteNpy(root / (std::string(stem) + "_normal.npy"), NpyArray::FromFloat({3, h, w}, normal.data()));
+  }
+  WriteNpz(root / "cameras.npz", cams);
+}
+
+TEST(MonoSDFReader, RecoversIntrinsicsAndPoses) {
+  const auto root = MakeTestDir();
+  const Intrinsics k_file{24, 20, 30.0, 31.0, 11.5, 9.25};
+  WriteTinyMonoSDF(root, k_file, 24, 20, 4);
+  EXPECT_EQ(DetectLayout(root), DatasetLayout::kMonoSDF);
+  Dataset ds = LoadDataset(root);
+  ASSERT_EQ(ds.frames.size(), 4u);
+  for (int i = 0; i < 4; ++i) {
+    const Camera& c = ds.frames[i].camera;
+    EXPECT_NEAR(c.intrinsics.fx, 30.0, 30.0 * 1e-9);
+    EXPECT_NEAR(c.intrinsics.fy, 31.0, 31.0 * 1e-9);
+    EXPECT_NEAR(c.intrinsics.cx, 12.0, 1e-9);  // +0.5: integer pixel centres -> atlasgs convention
+    EXPECT_NEAR(c.intrinsics.cy, 9.75, 1e-9);
+    EXPECT_LT((c.cam_from_world.Matrix() - PoseOf(i).Matrix()).norm(), 1e-9);
+  }
+  EXPECT_EQ(ds.metadata["depth_prior"], "relative");
+  const auto n = ds.frames[0].normal[4][4];
+  EXPECT_NEAR(n[2].item<float>(), -1.f, 1e-6);
+  EXPECT_GT(ds.points.size(), 1000u);  // random cloud inside the scale_mat bound, seen by a camera
+  for (const auto& p : ds.points.xyz) {
+    const Eigen::Vector3d u = (p - Eigen::Vector3d(0.5, -1, 2)) / 3.0;
+    EXPECT_LE(u.cwiseAbs().maxCoeff(), 1.0 + 1e-9);
+  }
+}
+
+TEST(MonoSDFReader, ReplicaStyleUncroppedIntrinsicsAreCropped) {
+  const auto root = MakeTestDir();
+  // MonoSDF Replica: 1200x680 intrinsics (cx = 599.5, cy = 339.5 with integer centres), 384x384 images.
+  const Intrinsics k_file{1200, 680, 600.0, 600.0, 599.5, 339.5};
+  WriteTinyMonoSDF(root, k_file, 384, 384, 2);
+  Dataset ds = LoadDataset(root);
+  const Intrinsics& k = ds.frames[1].camera.intrinsics;
+  EXPECT_NEAR(k.cx, 192.0, 1e-9);
+  EXPECT_NEAR(k.cy, 192.0, 1e-9);
+  EXPECT_NEAR(k.fx, 600.0 * 384 / 680, 1e-9);
+}
+
+TEST(MonoSDFReader, CountMismatchIsAClearError) {
+  const auto root = MakeTestDir();
+  WriteTinyMonoSDF(root, Intrinsics{24, 20, 30.0, 31.0, 11.5, 9.25}, 24, 20, 2);
+  WritePng(root / "000002_rgb.png", ImageU8{24, 20, 3, std::vector<uint8_t>(24 * 20 * 3, 1)});
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"cameras.npz", "2 world_mat_i", "3 *_rgb.png"});
+}
+
+}  // namespace
+}  // namespace atlasgs

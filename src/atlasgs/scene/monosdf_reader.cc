@@ -137,6 +137,14 @@ Dataset LoadMonoSDFDataset(const fs::path& root, const DatasetOptions& options) 
   if (replica_crop)
     LogInfo(cam_path.string(), ": intrinsics describe the uncropped images; applied MonoSDF's centre crop");
 
+  int n_depth = 0, n_normal = 0, n_mask = 0;
+  for (const auto& stem : stems) {
+    n_depth += fs::exists(root / (stem + "_depth.npy"));
+    n_normal += fs::exists(root / (stem + "_normal.npy"));
+    n_mask += fs::exists(root / (stem + "_mask.npy"));
+  }
+  ds.metadata["prior_files"] = {{"depth", n_depth}, {"normal", n_normal}, {"semantics", 0}, {"mask", n_mask}};
+
   std::vector<std::exception_ptr> errors(stems.size());
 #pragma omp parallel for schedule(dynamic)
   for (size_t i = 0; i < stems.size(); ++i) {
