@@ -1,0 +1,4 @@
+atlasgs_add_library(NAME model TORCH
+  SRCS adam.cc anchor_model.cc anchor_growth.cc
+  DEPS atlasgs_scene)
+atlasgs_add_test(NAME model SRCS adam_test.cc anchor_model_test.cc anchor_growth_test.cc)

@@ -1,0 +1,70 @@
+#include "atlasgs/model/adam.h"
+
+#include <gtest/gtest.h>
+
+namespace atlasgs {
+namespace {
+
+TEST(Adam, MatchesTorchAdamStepForStep) {
+  torch::manual_seed(3);
+  const torch::Tensor init = torch::randn({5, 3}, torch::kFloat64);
+  const torch::Tensor target = torch::randn({5, 3}, torch::kFloat64);
+  Adam ours;
+  ours.Add("x", init.clone(), 0.05);
+  torch::Tensor theirs = init.clone().requires_grad_(true);
+  torch::optim::Adam ref({theirs}, torch::optim::AdamOptions(0.05).eps(1e-15));
+  for (int it = 0; it < 20; ++it) {
+    auto loss_fn = [&](const torch::Tensor& x) { return ((x - target).pow(2) * (1 + x.abs())).sum(); };
+    ours.ZeroGrad();
+    loss_fn(ours.Param("x")).backward();
+    ours.Step();
+    ref.zero_grad();
+    loss_fn(theirs).backward();
+    ref.step();
+  }
+  EXPECT_LT((ours.Param("x") - theirs).abs().max().item<double>(), 1e-12);
+}
+
+TEST(Adam, RowSurgeryKeepsMomentsAligned) {
+  Adam a;
+  a.Add("p", torch::arange(8, torch::kFloat64).reshape({4, 2}), 0.1);
+  (a.Param("p") * torch::arange(8, torch::kFloat64).reshape({4, 2})).sum().backward();
+  a.Step();
+  const torch::Tensor before = a.Param("p").detach().clone();
+  a.KeepRows("p", torch::tensor({true, false, true, true}));
+  a.AppendRows("p", torch::full({1, 2}, 7.0, torch::kFloat64));
+  ASSERT_EQ(a.Param("p").size(0), 4);
+  EXPECT_TRUE(a.Param("p")[1].equal(before[2]));
+  EXPECT_TRUE(a.Param("p").requires_grad());
+  // A second identical gradient moves kept rows by their own moments and the new row by a fresh Adam step.
+  a.ZeroGrad();
+  a.Param("p").sum().backward();
+  a.Step();
+  // The new row has zero moments but shares the tensor's step count (2), as in PyTorch when
+  // Scaffold-GS appends anchors: step = lr * (0.1 g / (1 - 0.9^2)) / sqrt(0.001 g^2 / (1 - 0.999^2)).
+  const double fresh_step = a.Param("p")[3][0].item<double>() - 7.0;
+  const double expected = -0.1 * (0.1 / (1 - 0.81)) / std::sqrt(0.001 / (1 - 0.999 * 0.999));
+  EXPECT_NEAR(fresh_step, expected, 1e-9);
+}
+
+TEST(Adam, SaveLoadRoundTrip) {
+  Adam a;
+  a.Add("p", torch::randn({3, 2}), 0.01);
+  a.Param("p").sum().backward();
+  a.Step();
+  torch::serialize::OutputArchive out;
+  a.Save(out);
+  std::ostringstream buf;
+  out.save_to(buf);
+  Adam b;
+  b.Add("p", torch::zeros({3, 2}), 0);
+  torch::serialize::InputArchive in;
+  std::istringstream ibuf(buf.str());
+  in.load_from(ibuf);
+  b.Load(in);
+  EXPECT_TRUE(b.Param("p").equal(a.Param("p")));
+  EXPECT_DOUBLE_EQ(b.Lr("p"), 0.01);
+}
+
+}  // namespace
+}  // namespace atlasgs

@@ -1,0 +1,142 @@
+#include "atlasgs/model/anchor_growth.h"
+
+#include <cmath>
+
+#include "atlasgs/util/error.h"
+
+namespace atlasgs {
+
+void AnchorGrowthOptions::Validate() const {
+  ATLASGS_CHECK(grad_threshold > 0, "growth.grad_threshold must be > 0");
+  ATLASGS_CHECK(update_depth >= 1 && update_depth <= 8, "growth.update_depth must be in [1, 8]");
+  ATLASGS_CHECK(hierarchy_factor >= 2 && init_factor >= 1, "growth factors must be >= 2 / >= 1");
+  ATLASGS_CHECK(interval > 0, "growth.interval must be > 0");
+}
+
+void AnchorGrowthStats::Reset(int64_t n, int k) {
+  num_offsets = k;
+  offset_grad_accum = torch::zeros({n * k}, torch::kFloat64);
+  offset_visits = torch::zeros({n * k}, torch::kFloat64);
+  anchor_visits = torch::zeros({n}, torch::kFloat64);
+}
+
+void AnchorGrowthStats::Accumulate(const DecodedSurfels& s, const torch::Tensor& radii, const torch::Tensor& g2d) {
+  torch::NoGradGuard no_grad;
+  anchor_visits += 1;
+  if (s.size() == 0 || !g2d.defined()) return;
+  const torch::Tensor vis = (radii > 0).nonzero().squeeze(1);
+  const torch::Tensor slots = s.slot_ids.index_select(0, vis);
+  const torch::Tensor norms = g2d.index_select(0, vis).slice(1, 0, 2).norm(2, 1).to(torch::kFloat64);
+  offset_grad_accum.index_add_(0, slots, norms);
+  offset_visits.index_add_(0, slots, torch::ones_like(norms));
+}
+
+namespace {
+
+// Integer grid coordinates of points for a cell size.
+torch::Tensor GridOf(const torch::Tensor& points, double cell) { return torch::round(points / cell).to(torch::kInt64); }
+
+// Rows of `cells` ([M,3] int64) that do not occur in `occupied` ([P,3] int64).
+torch::Tensor NotOccupied(const torch::Tensor& cells, const torch::Tensor& occupied) {
+  if (occupied.size(0) == 0 || cells.size(0) == 0) return torch::ones({cells.size(0)}, torch::kBool);
+  // Encode to one int64 key per cell (21 bits per axis, offset to positive).
+  auto key = [](const torch::Tensor& c) {
+    const torch::Tensor o = c + (int64_t{1} << 20);
+    return o.select(1, 0) * (int64_t{1} << 42) + o.select(1, 1) * (int64_t{1} << 21) + o.select(1, 2);
+  };
+  const torch::Tensor occ = std::get<0>(torch::sort(key(occupied)));
+  const torch::Tensor k = key(cells);
+  const torch::Tensor pos = torch::searchsorted(occ, k).clamp_max(occ.size(0) - 1);
+  return occ.index_select(0, pos) != k;
+}
+
+}  // namespace
+
+GrowthReport GrowAndPruneAnchors(AnchorModel& model, AnchorGrowthStats& stats, const AnchorGrowthOptions& opt,
+                                 std::mt19937_64& rng) {
+  opt.Validate();
+  torch::NoGradGuard no_grad;
+  GrowthReport report;
+  const int k = model.options().num_offsets;
+  const int64_t n0 = model.NumAnchors();
+  ATLASGS_CHECK(stats.anchor_visits.size(0) == n0, "growth statistics do not match the anchor count");
+
+  torch::Tensor grads = stats.offset_grad_accum / stats.offset_visits;
+  grads = torch::where(torch::isnan(grads), torch::zeros_like(grads), grads);
+  const torch::Tensor eligible = stats.offset_visits > opt.interval * opt.success_threshold * 0.5;
+
+  // Positions of every (anchor, offset) and the parent features, for the original anchors.
+  auto& p = model.params();
+  const torch::Tensor scaling = p.Param("scaling").detach();
+  const torch::Tensor positions =
+      (model.anchors().unsqueeze(1) + p.Param("offset").detach() * torch::exp(scaling.slice(1, 0, 3)).unsqueeze(1))
+          .reshape({n0 * k, 3});
+  const torch::Tensor feat = p.Param("anchor_feat").detach().unsqueeze(1).expand({n0, k, -1}).reshape({n0 * k, -1});
+  const torch::Tensor sem_feat =
+      p.Param("anchor_sem_feat").detach().unsqueeze(1).expand({n0, k, -1}).reshape({n0 * k, -1});
+
+  // Seeded uniform draws, reproducible for checkpoint/resume (torch's global RNG is not used here).
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  for (int m = 0; m < opt.update_depth; ++m) {
+    const double threshold = opt.grad_threshold * std::pow(opt.hierarchy_factor / 2, m);
+    const double cell = model.options().voxel_size * (opt.init_factor / static_cast<int>(std::pow(opt.hierarchy_factor, m)));
+    std::vector<uint8_t> draw(n0 * k);
+    const double keep_below = std::pow(0.5, m + 1);  // candidate if rand > 0.5^(m+1)
+    for (auto& d : draw) d = uniform(rng) > keep_below;
+    const torch::Tensor lucky = torch::from_blob(draw.data(), {n0 * k}, torch::kUInt8).to(torch::kBool);
+    const torch::Tensor cand = ((grads >= threshold) & eligible & lucky).nonzero().squeeze(1);
+    int64_t added = 0;
+    if (cand.size(0) > 0 && cell > 0) {
+      const torch::Tensor cells = GridOf(positions.index_select(0, cand), cell);
+      auto [unique_cells, inverse, counts] = torch::unique_dim(cells, 0, /*sorted=*/true, /*return_inverse=*/true);
+      const torch::Tensor free = NotOccupied(unique_cells, GridOf(model.anchors(), cell));
+      const torch::Tensor keep = free.nonzero().squeeze(1);
+      added = keep.size(0);
+      if (added > 0) {
+        // Features of a new anchor: element-wise max over the candidates in its cell (scatter_max).
+        const int64_t u = unique_cells.size(0);
+        auto scatter_max = [&](const torch::Tensor& f) {
+          torch::Tensor out = torch::full({u, f.size(1)}, -std::numeric_limits<float>::infinity());
+          const torch::Tensor idx = inverse.unsqueeze(1).expand({-1, f.size(1)});
+          return out.scatter_reduce(0, idx, f.index_select(0, cand), "amax", /*include_self=*/true)
+              .index_select(0, keep);
+        };
+        const torch::Tensor new_pos = unique_cells.index_select(0, keep).to(torch::kFloat32) * cell;
+        const torch::Tensor new_scale = torch::full({added, 5}, static_cast<float>(std::log(cell)));
+        model.AddAnchors(new_pos, new_scale, scatter_max(feat), scatter_max(sem_feat));
+      }
+    }
+    report.added_per_level[m] = added;
+    report.added += added;
+    if (m == 0 && added == 0 && opt.skip_finer_levels_if_coarse_empty) break;
+  }
+
+  // Statistics: reset the eligible offsets, zero rows for the new anchors.
+  stats.offset_grad_accum.masked_fill_(eligible, 0);
+  stats.offset_visits.masked_fill_(eligible, 0);
+  const int64_t n1 = model.NumAnchors();
+  stats.offset_grad_accum = torch::cat({stats.offset_grad_accum, torch::zeros({(n1 - n0) * k}, torch::kFloat64)});
+  stats.offset_visits = torch::cat({stats.offset_visits, torch::zeros({(n1 - n0) * k}, torch::kFloat64)});
+  stats.anchor_visits = torch::cat({stats.anchor_visits, torch::zeros({n1 - n0}, torch::kFloat64)});
+
+  // Prune on current opacities (AtlasGS; Scaffold used accumulated opacity).
+  const double visit_limit = opt.interval * opt.success_threshold;
+  const torch::Tensor weak = (model.RawOpacities() < opt.min_opacity).all(1);
+  const torch::Tensor prune = weak & (stats.anchor_visits > visit_limit);
+  stats.anchor_visits.masked_fill_(stats.anchor_visits > visit_limit, 0);
+  report.pruned = prune.sum().item<int64_t>();
+  if (report.pruned > 0) {
+    const torch::Tensor keep = ~prune;
+    model.KeepAnchors(keep);
+    const torch::Tensor keep_slots = keep.unsqueeze(1).expand({n1, k}).reshape({n1 * k});
+    stats.offset_grad_accum = stats.offset_grad_accum.index_select(0, keep_slots.nonzero().squeeze(1));
+    stats.offset_visits = stats.offset_visits.index_select(0, keep_slots.nonzero().squeeze(1));
+    stats.anchor_visits = stats.anchor_visits.index_select(0, keep.nonzero().squeeze(1));
+  }
+  // Side effect of the reference's prune step: base log-scale clamped to <= 0.05.
+  p.Param("scaling").slice(1, 3, 5).clamp_max_(opt.max_base_log_scale);
+  report.anchors_after = model.NumAnchors();
+  return report;
+}
+
+}  // namespace atlasgs

@@ -1,0 +1,127 @@
+#include "atlasgs/model/anchor_growth.h"
+
+#include <gtest/gtest.h>
+
+namespace atlasgs {
+namespace {
+
+// Two anchors 1 m apart; offsets placed by hand.
+AnchorModel TwoAnchors() {
+  AnchorModel model;
+  model.InitFromPoints({{0, 0, 0}, {1, 0, 0}});
+  torch::NoGradGuard g;
+  model.params().Param("scaling").fill_(0.0);  // offsets scale 1, base scale exp(0) = 1
+  return model;
+}
+
+TEST(AnchorGrowth, GrowsAtLevelZeroInFreeCellsOnly) {
+  AnchorModel model = TwoAnchors();
+  {
+    torch::NoGradGuard g;
+    auto off = model.params().Param("offset");
+    off[0][0] = torch::tensor({0.5, 0.0, 0.0});   // -> cell round(0.5/0.16)=3 -> 0.48: free
+    off[0][1] = torch::tensor({1.0, 0.02, 0.0});  // -> cell of anchor 1 (6.25 -> 6): occupied at 0.16
+    off[0][2] = torch::tensor({0.0, 0.5, 0.0});   // high grad but too few visits
+    model.params().Param("anchor_feat")[0].fill_(2.0);
+  }
+  AnchorGrowthStats stats;
+  stats.Reset(2, 10);
+  stats.offset_grad_accum.index_put_({0}, 30 * 1e-3);
+  stats.offset_visits.index_put_({0}, 30);
+  stats.offset_grad_accum.index_put_({1}, 30 * 1e-3);
+  stats.offset_visits.index_put_({1}, 30);
+  stats.offset_grad_accum.index_put_({2}, 10 * 1e-3);
+  stats.offset_visits.index_put_({2}, 10);
+  AnchorGrowthOptions opt;
+  opt.update_depth = 1;
+  // Find a seed whose first draw keeps candidate 0 (P = 0.5), replicating the documented draw rule.
+  uint64_t seed = 0;
+  for (;; ++seed) {
+    std::mt19937_64 probe(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    if (u(probe) > 0.5 && u(probe) > 0.5) break;
+  }
+  std::mt19937_64 rng(seed);
+  GrowthReport r = GrowAndPruneAnchors(model, stats, opt, rng);
+  ASSERT_EQ(r.added, 1);
+  EXPECT_EQ(model.NumAnchors(), 3);
+  const torch::Tensor a = model.anchors()[2];
+  EXPECT_NEAR(a[0].item<float>(), 0.48f, 1e-6);
+  EXPECT_NEAR(a[1].item<float>(), 0.f, 1e-6);
+  EXPECT_NEAR(model.params().Param("scaling")[2][0].item<float>(), std::log(0.16f), 1e-6);
+  EXPECT_FLOAT_EQ(model.params().Param("anchor_feat")[2][5].item<float>(), 2.f);  // inherited (max)
+  EXPECT_EQ(model.params().Param("offset")[2].abs().sum().item<float>(), 0.f);
+  // Statistics: eligible slots reset, the ineligible one kept, rows added for the new anchor.
+  EXPECT_EQ(stats.offset_visits.size(0), 30);
+  EXPECT_EQ(stats.offset_visits[0].item<double>(), 0.0);
+  EXPECT_EQ(stats.offset_visits[2].item<double>(), 10.0);
+}
+
+TEST(AnchorGrowth, CoarseLevelEmptySkipsFinerLevels) {
+  AnchorModel model = TwoAnchors();
+  {
+    torch::NoGradGuard g;
+    model.params().Param("offset")[0][0] = torch::tensor({0.02, 0.0, 0.0});  // same 0.16 cell as anchor 0
+  }
+  AnchorGrowthStats stats;
+  stats.Reset(2, 10);
+  stats.offset_grad_accum.index_put_({0}, 1.0);  // way above every level's threshold
+  stats.offset_visits.index_put_({0}, 100);
+  AnchorGrowthOptions opt;
+  for (bool skip : {true, false}) {
+    AnchorModel m = TwoAnchors();
+    {
+      torch::NoGradGuard g;
+      m.params().Param("offset")[0][0] = torch::tensor({0.02, 0.0, 0.0});
+    }
+    AnchorGrowthStats s = stats;
+    s.offset_grad_accum = stats.offset_grad_accum.clone();
+    s.offset_visits = stats.offset_visits.clone();
+    s.anchor_visits = stats.anchor_visits.clone();
+    opt.skip_finer_levels_if_coarse_empty = skip;
+    // Accept every draw: search a seed with three draws above 0.5/0.25/0.125.
+    uint64_t seed = 0;
+    for (;; ++seed) {
+      std::mt19937_64 probe(seed);
+      std::uniform_real_distribution<double> u(0.0, 1.0);
+      if (u(probe) > 0.5) {
+        for (int i = 1; i < 20; ++i) u(probe);
+        if (u(probe) > 0.25) {
+          for (int i = 1; i < 20; ++i) u(probe);
+          if (u(probe) > 0.125) break;
+        }
+      }
+    }
+    std::mt19937_64 rng(seed);
+    GrowthReport r = GrowAndPruneAnchors(m, s, opt, rng);
+    EXPECT_EQ(r.added_per_level[0], 0);
+    // At 0.04 the candidate (0.02 -> cell 0.5 rounds to 0 or 1) may be free; at 0.01 cell 2 is free.
+    if (skip) EXPECT_EQ(r.added, 0);
+    else EXPECT_GT(r.added, 0);
+  }
+}
+
+TEST(AnchorGrowth, PrunesWeakAnchorsSeenOftenEnough) {
+  AnchorModel model = TwoAnchors();
+  {
+    torch::NoGradGuard g;
+    model.params().Param("mlp_opacity.w2").zero_();
+    model.params().Param("mlp_opacity.b2").zero_();  // every raw opacity tanh(0) = 0 < 0.005
+    model.params().Param("scaling").fill_(1.0);      // base log-scale above the 0.05 clamp
+  }
+  AnchorGrowthStats stats;
+  stats.Reset(2, 10);
+  stats.anchor_visits = torch::tensor({100.0, 10.0}, torch::kFloat64);
+  std::mt19937_64 rng(0);
+  GrowthReport r = GrowAndPruneAnchors(model, stats, AnchorGrowthOptions{}, rng);
+  EXPECT_EQ(r.pruned, 1);
+  ASSERT_EQ(model.NumAnchors(), 1);
+  EXPECT_FLOAT_EQ(model.anchors()[0][0].item<float>(), 1.f);  // anchor 0 (seen 100 times) went
+  EXPECT_EQ(stats.anchor_visits.size(0), 1);
+  EXPECT_EQ(stats.anchor_visits[0].item<double>(), 10.0);  // not reset: was <= 50
+  EXPECT_FLOAT_EQ(model.params().Param("scaling")[0][3].item<float>(), 0.05f);
+  EXPECT_FLOAT_EQ(model.params().Param("scaling")[0][0].item<float>(), 1.f);  // offset scales untouched
+}
+
+}  // namespace
+}  // namespace atlasgs
