@@ -1,0 +1,176 @@
+#include "atlasgs/train/train_options.h"
+
+#include <cmath>
+#include <map>
+
+#include "atlasgs/util/error.h"
+
+namespace atlasgs {
+namespace {
+
+// Every configurable field, by its dotted key. One list drives JSON output, overrides and --set.
+template <typename Visitor>
+void VisitFields(TrainOptions& o, Visitor&& v) {
+  v("preset", o.preset);
+  v("model", o.model);
+  v("iterations", o.iterations);
+  v("resolution", o.resolution);
+  v("seed", o.seed);
+  v("eval", o.eval);
+  v("llffhold", o.llffhold);
+  v("checkpoints", o.checkpoints);
+  v("log_every", o.log_every);
+  v("num_threads", o.num_threads);
+  v("detach_semantics", o.detach_semantics);
+  v("anchor.voxel_size", o.anchor.voxel_size);
+  v("anchor.num_offsets", o.anchor.num_offsets);
+  v("anchor.feature_dim", o.anchor.feature_dim);
+  v("anchor.semantic_dim", o.anchor.semantic_dim);
+  v("anchor.hidden_dim", o.anchor.hidden_dim);
+  v("anchor.min_scale", o.anchor.min_scale);
+  v("growth.grad_threshold", o.growth.grad_threshold);
+  v("growth.update_depth", o.growth.update_depth);
+  v("growth.hierarchy_factor", o.growth.hierarchy_factor);
+  v("growth.init_factor", o.growth.init_factor);
+  v("growth.success_threshold", o.growth.success_threshold);
+  v("growth.min_opacity", o.growth.min_opacity);
+  v("growth.max_base_log_scale", o.growth.max_base_log_scale);
+  v("growth.skip_finer_levels_if_coarse_empty", o.growth.skip_finer_levels_if_coarse_empty);
+  v("growth.stats_from", o.growth_schedule.stats_from);
+  v("growth.densify_from", o.growth_schedule.densify_from);
+  v("growth.densify_until", o.growth_schedule.densify_until);
+  v("growth.interval", o.growth_schedule.interval);
+  auto lr = [&](const std::string& name, LrSchedule& s) {
+    v("lr." + name + ".init", s.init);
+    v("lr." + name + ".final", s.final);
+    v("lr." + name + ".start", s.start);
+  };
+  lr("offset", o.lr.offset);
+  lr("anchor_feat", o.lr.anchor_feat);
+  lr("anchor_sem_feat", o.lr.anchor_sem_feat);
+  lr("scaling", o.lr.scaling);
+  lr("mlp_opacity", o.lr.mlp_opacity);
+  lr("mlp_cov", o.lr.mlp_cov);
+  lr("mlp_color", o.lr.mlp_color);
+  lr("mlp_sem", o.lr.mlp_sem);
+  lr("surfel_position", o.lr.surfel_position);
+  lr("surfel_color", o.lr.surfel_color);
+  lr("surfel_opacity", o.lr.surfel_opacity);
+  lr("surfel_scaling", o.lr.surfel_scaling);
+  lr("surfel_rotation", o.lr.surfel_rotation);
+  lr("surfel_semantic", o.lr.surfel_semantic);
+  LossOptions& l = o.loss;
+  v("loss.lambda_dssim", l.lambda_dssim);
+  v("loss.rgb", l.rgb);
+  v("loss.depth", l.depth);
+  v("loss.lambda_depth", l.lambda_depth);
+  v("loss.depth_from", l.depth_from);
+  v("loss.depth_grad_alpha", l.depth_grad_alpha);
+  v("loss.depth_scales", l.depth_scales);
+  v("loss.normal_prior", l.normal_prior);
+  v("loss.lambda_normal_prior", l.lambda_normal_prior);
+  v("loss.normal_prior_ramp_until", l.normal_prior_ramp_until);
+  v("loss.normal_consistency", l.normal_consistency);
+  v("loss.lambda_normal_consistency", l.lambda_normal_consistency);
+  v("loss.normal_consistency_from", l.normal_consistency_from);
+  v("loss.distortion", l.distortion);
+  v("loss.lambda_distortion", l.lambda_distortion);
+  v("loss.distortion_from", l.distortion_from);
+  v("loss.semantic", l.semantic);
+  v("loss.lambda_semantic", l.lambda_semantic);
+  v("loss.semantic_from", l.semantic_from);
+}
+
+void SetPath(nlohmann::json& j, const std::string& dotted, const nlohmann::json& value) {
+  nlohmann::json* node = &j;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = dotted.find('.', start);
+    const std::string part = dotted.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (dot == std::string::npos) {
+      (*node)[part] = value;
+      return;
+    }
+    node = &(*node)[part];
+    start = dot + 1;
+  }
+}
+
+// Flattens nested objects to dotted keys; arrays and scalars are leaves.
+void Flatten(const nlohmann::json& j, const std::string& prefix, std::map<std::string, nlohmann::json>& out) {
+  if (j.is_object()) {
+    for (const auto& [k, v] : j.items()) Flatten(v, prefix.empty() ? k : prefix + "." + k, out);
+  } else {
+    out[prefix] = j;
+  }
+}
+
+}  // namespace
+
+double LrSchedule::At(double progress) const {
+  if (progress < start || (init == 0 && final == 0)) return 0.0;
+  const double t = start >= 1 ? 1.0 : std::clamp((progress - start) / (1 - start), 0.0, 1.0);
+  return std::exp(std::log(init) * (1 - t) + std::log(final) * t);
+}
+
+double LossOptions::NormalPriorWeight(double progress) const {
+  if (progress < normal_prior_ramp_until)
+    return lambda_normal_prior * (normal_prior_ramp_until - progress) / normal_prior_ramp_until;
+  return lambda_normal_prior;
+}
+
+int TrainOptions::At(double fraction) const {
+  return std::max(0, static_cast<int>(std::lround(fraction * iterations)));
+}
+
+void TrainOptions::Validate() const {
+  ATLASGS_CHECK(model == "atlasgs" || model == "2dgs", "model must be 'atlasgs' or '2dgs', got '", model, "'");
+  ATLASGS_CHECK(iterations > 0, "iterations must be > 0, got ", iterations);
+  ATLASGS_CHECK(resolution >= 1, "resolution must be >= 1, got ", resolution);
+  ATLASGS_CHECK(llffhold >= 2, "llffhold must be >= 2");
+  ATLASGS_CHECK(log_every > 0, "log_every must be > 0");
+  ATLASGS_CHECK(At(growth_schedule.interval) >= 1, "growth.interval x iterations must be >= 1 iteration");
+  for (double c : checkpoints) ATLASGS_CHECK(c > 0 && c <= 1, "checkpoints are fractions in (0, 1], got ", c);
+  anchor.Validate();
+  growth.Validate();
+}
+
+nlohmann::json ToJson(const TrainOptions& options) {
+  nlohmann::json j = nlohmann::json::object();
+  TrainOptions copy = options;
+  VisitFields(copy, [&](const std::string& key, auto& field) { SetPath(j, key, field); });
+  return j;
+}
+
+void ApplyJson(TrainOptions& options, const nlohmann::json& overrides, const std::string& source) {
+  ATLASGS_CHECK(overrides.is_object(), source, ": configuration must be a JSON object");
+  std::map<std::string, nlohmann::json> flat;
+  Flatten(overrides, "", flat);
+  for (const auto& [key, value] : flat) {
+    bool found = false;
+    VisitFields(options, [&](const std::string& k, auto& field) {
+      if (k != key) return;
+      found = true;
+      using T = std::decay_t<decltype(field)>;
+      try {
+        field = value.get<T>();
+      } catch (const nlohmann::json::exception&) {
+        throw Error(StrCat(source, ": '", key, "' has the wrong type (got ", value.dump(), ")"));
+      }
+    });
+    ATLASGS_CHECK(found, source, ": unknown option '", key, "'");
+  }
+}
+
+void ApplySetting(TrainOptions& options, const std::string& assignment) {
+  const size_t eq = assignment.find('=');
+  ATLASGS_CHECK(eq != std::string::npos && eq > 0, "--set expects key=value, got '", assignment, "'");
+  const std::string key = assignment.substr(0, eq), text = assignment.substr(eq + 1);
+  nlohmann::json value = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (value.is_discarded()) value = text;
+  nlohmann::json j = nlohmann::json::object();
+  SetPath(j, key, value);
+  ApplyJson(options, j, "--set " + assignment);
+}
+
+}  // namespace atlasgs

@@ -1,0 +1,106 @@
+// Everything a training run is configured by. Defaults are the reference's values
+// (atlasgs-reference.md §2, §4, §6) for its 40k-iteration schedule; every schedule point is stored
+// as a fraction of `iterations`, so shorter presets scale all of them together. Presets (paper,
+// fast, test) are JSON overrides of these defaults (train_presets.cc); a config file and
+// `--set key=value` apply further overrides with the same keys.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "atlasgs/model/anchor_growth.h"
+#include "atlasgs/model/anchor_model.h"
+
+namespace atlasgs {
+
+// Log-linear decay from `init` to `final` over [start, 1] of the run (get_expon_lr_func).
+struct LrSchedule {
+  double init = 0, final = 0;
+  double start = 0;  // fraction of iterations where the decay starts; lr is 0 before it
+
+  double At(double progress) const;  // progress = iteration / iterations
+};
+
+struct LearningRates {
+  LrSchedule offset{0.01, 0.0001};  // x camera extent (spatial_lr_scale)
+  LrSchedule anchor_feat{0.0075, 0.0075};
+  LrSchedule anchor_sem_feat{0.0075, 0.0075};
+  LrSchedule scaling{0.007, 0.007};
+  LrSchedule mlp_opacity{0.002, 0.00002};
+  LrSchedule mlp_cov{0.004, 0.004};
+  LrSchedule mlp_color{0.008, 0.00005};
+  LrSchedule mlp_sem{0.008, 0.00005};
+  // Explicit 2DGS baseline (building-blocks A): position x extent, others constant.
+  LrSchedule surfel_position{0.00016, 0.0000016};
+  LrSchedule surfel_color{0.0025, 0.0025};
+  LrSchedule surfel_opacity{0.05, 0.05};
+  LrSchedule surfel_scaling{0.005, 0.005};
+  LrSchedule surfel_rotation{0.001, 0.001};
+  LrSchedule surfel_semantic{0.0025, 0.0025};
+};
+
+struct LossOptions {
+  double lambda_dssim = 0.2;
+  bool rgb = true;
+  bool depth = true;
+  double lambda_depth = 0.25, depth_from = 500.0 / 40000, depth_grad_alpha = 0.5;
+  int depth_scales = 4;
+  bool normal_prior = true;
+  double lambda_normal_prior = 0.1;
+  // Reference quirk (§9.7): lambda ramps down linearly from 0.1 to 0 until this point, then jumps
+  // back to 0.1. Set normal_prior_ramp_until = 0 for a constant weight.
+  double normal_prior_ramp_until = 7000.0 / 40000;
+  bool normal_consistency = true;
+  double lambda_normal_consistency = 0.05, normal_consistency_from = 7000.0 / 40000;
+  bool distortion = true;
+  double lambda_distortion = 100, distortion_from = 3000.0 / 40000;
+  bool semantic = true;
+  double lambda_semantic = 1.0, semantic_from = 0;
+
+  double NormalPriorWeight(double progress) const;
+};
+
+struct GrowthSchedule {
+  double stats_from = 500.0 / 40000;      // statistics for stats_from < it < until
+  double densify_from = 1500.0 / 40000;   // densify when it > densify_from ...
+  double densify_until = 20000.0 / 40000; // ... and it < densify_until, every `interval` iterations
+  double interval = 100.0 / 40000;
+};
+
+struct TrainOptions {
+  std::string preset = "paper";
+  std::string model = "atlasgs";  // "atlasgs" (anchors) or "2dgs" (explicit surfels, ablation row 1)
+  int iterations = 40000;
+  double resolution = 1.0;        // downscale factor applied on load
+  uint64_t seed = 0;
+  bool eval = false;              // hold out every 8th view (sorted by name), as --eval
+  int llffhold = 8;
+  std::vector<double> checkpoints = {1500.0 / 40000, 7000.0 / 40000, 20000.0 / 40000, 30000.0 / 40000, 1.0};
+  int log_every = 10;             // iterations between progress lines
+  int num_threads = 0;            // 0 = all cores
+
+  AnchorModelOptions anchor;
+  AnchorGrowthOptions growth;
+  GrowthSchedule growth_schedule;
+  LearningRates lr;
+  LossOptions loss;
+  bool detach_semantics = true;
+
+  // Absolute iteration of a fraction of the run (rounded, >= 0).
+  int At(double fraction) const;
+  void Validate() const;
+};
+
+nlohmann::json ToJson(const TrainOptions& options);
+// Applies the keys of `overrides` (nested objects or dotted keys); unknown keys are errors that
+// name the key and `source`.
+void ApplyJson(TrainOptions& options, const nlohmann::json& overrides, const std::string& source);
+// "a.b=value": value parsed as JSON if it parses, else as a string.
+void ApplySetting(TrainOptions& options, const std::string& assignment);
+
+std::vector<std::string> PresetNames();
+// Defaults with the named preset applied.
+TrainOptions PresetOptions(const std::string& name);
+
+}  // namespace atlasgs

@@ -1,0 +1,64 @@
+#include "atlasgs/train/train_options.h"
+
+#include <gtest/gtest.h>
+
+#include "atlasgs/util/error.h"
+
+namespace atlasgs {
+namespace {
+
+TEST(TrainOptions, ExponentialScheduleMatchesReference) {
+  LrSchedule s{0.01, 0.0001};
+  EXPECT_DOUBLE_EQ(s.At(0.0), 0.01);
+  EXPECT_NEAR(s.At(0.5), 0.001, 1e-15);  // geometric midpoint
+  EXPECT_NEAR(s.At(1.0), 0.0001, 1e-15);
+  LrSchedule structure{0.005, 0.001, 7000.0 / 40000};
+  EXPECT_EQ(structure.At(6999.0 / 40000), 0.0);
+  EXPECT_DOUBLE_EQ(structure.At(7000.0 / 40000), 0.005);
+  EXPECT_NEAR(structure.At(1.0), 0.001, 1e-15);
+}
+
+TEST(TrainOptions, NormalPriorRampQuirk) {
+  LossOptions l;
+  EXPECT_DOUBLE_EQ(l.NormalPriorWeight(0.0), 0.1);
+  EXPECT_NEAR(l.NormalPriorWeight(3500.0 / 40000), 0.05, 1e-12);
+  EXPECT_NEAR(l.NormalPriorWeight(6999.0 / 40000), 0.1 / 7000, 1e-12);
+  EXPECT_DOUBLE_EQ(l.NormalPriorWeight(7000.0 / 40000), 0.1);  // jump back up
+}
+
+TEST(TrainOptions, PresetsScaleSchedulesTogether) {
+  const TrainOptions paper = PresetOptions("paper");
+  EXPECT_EQ(paper.iterations, 40000);
+  EXPECT_EQ(paper.At(paper.loss.depth_from), 500);
+  EXPECT_EQ(paper.At(paper.growth_schedule.densify_until), 20000);
+  const TrainOptions fast = PresetOptions("fast");
+  EXPECT_EQ(fast.At(fast.loss.normal_consistency_from), std::lround(7000.0 / 40000 * fast.iterations));
+  for (const auto& name : PresetNames()) EXPECT_NO_THROW(PresetOptions(name).Validate()) << name;
+  EXPECT_THROW(PresetOptions("slow"), Error);
+}
+
+TEST(TrainOptions, OverridesJsonAndSetRoundTrip) {
+  TrainOptions o = PresetOptions("test");
+  ApplySetting(o, "loss.lambda_depth=0.5");
+  ApplySetting(o, "model=2dgs");
+  ApplySetting(o, "loss.semantic=false");
+  ApplyJson(o, nlohmann::json::parse(R"({"anchor": {"voxel_size": 0.03}, "lr.offset.init": 0.02})"), "cfg.json");
+  EXPECT_DOUBLE_EQ(o.loss.lambda_depth, 0.5);
+  EXPECT_EQ(o.model, "2dgs");
+  EXPECT_FALSE(o.loss.semantic);
+  EXPECT_DOUBLE_EQ(o.anchor.voxel_size, 0.03);
+  EXPECT_DOUBLE_EQ(o.lr.offset.init, 0.02);
+  TrainOptions back;
+  ApplyJson(back, ToJson(o), "roundtrip");
+  EXPECT_EQ(ToJson(back), ToJson(o));
+  try {
+    ApplySetting(o, "loss.lamda_depth=1");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown option 'loss.lamda_depth'"), std::string::npos);
+  }
+  EXPECT_THROW(ApplySetting(o, "loss.semantic=3x"), Error);  // a string for a bool
+}
+
+}  // namespace
+}  // namespace atlasgs
