@@ -1,0 +1,37 @@
+// `atlasgs synth <out> --scene room|street ...`: synthetic Atlanta-world dataset with exact GT.
+#include <iostream>
+
+#include "atlasgs/cli/command.h"
+#include "atlasgs/synth/dataset.h"
+
+namespace atlasgs {
+namespace {
+CommandRunner Setup(CLI::App& app) {
+  auto* sub = app.add_subcommand("synth", "Generate a synthetic Atlanta-world dataset with exact ground truth");
+  struct Args {
+    std::string out, scene = "room", prior_noise = "default";
+    SynthOptions options;
+  };
+  auto args = std::make_shared<Args>();
+  sub->add_option("out", args->out, "Output dataset folder")->required();
+  sub->add_option("--scene", args->scene, "room | street")->capture_default_str();
+  sub->add_option("--views", args->options.num_views, "Number of views")->capture_default_str();
+  sub->add_option("--width", args->options.width, "Image width")->capture_default_str();
+  sub->add_option("--height", args->options.height, "Image height")->capture_default_str();
+  sub->add_option("--seed", args->options.seed, "Random seed (output is deterministic for a seed)")
+      ->capture_default_str();
+  sub->add_option("--prior-noise", args->prior_noise, "none | default | strong")->capture_default_str();
+  sub->add_option("--aa", args->options.aa_grid, "Anti-aliasing: aa x aa rays per pixel")->capture_default_str();
+  return [args] {
+    SynthOptions options = args->options;
+    options.scene = ParseSynthSceneType(args->scene);
+    options.prior_noise = ParsePriorNoiseLevel(args->prior_noise);
+    const SynthSummary s = GenerateDataset(options, args->out);
+    std::cout << "synth: " << s.num_views << " views, " << s.num_faces << " triangles, " << s.sfm.points
+              << " SfM points; render " << s.render_seconds << " s, total " << s.total_seconds << " s\n";
+    return 0;
+  };
+}
+const CommandRegistration kRegistration{"synth", &Setup};
+}  // namespace
+}  // namespace atlasgs

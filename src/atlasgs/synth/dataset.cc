@@ -1,0 +1,161 @@
+#include "atlasgs/synth/dataset.h"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+
+#include "atlasgs/synth/geometry.h"
+#include "atlasgs/synth/mesh_io.h"
+#include "atlasgs/synth/noise.h"
+#include "atlasgs/synth/priors.h"
+#include "atlasgs/synth/raycaster.h"
+#include "atlasgs/synth/render.h"
+#include "atlasgs/synth/trajectory.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/log.h"
+#include "atlasgs/util/npy.h"
+
+namespace atlasgs {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+void WriteText(const fs::path& path, const std::string& text) {
+  WriteFileBytesAtomic(path, std::vector<uint8_t>(text.begin(), text.end()));
+}
+
+nlohmann::json NoiseJson(const PriorNoiseModel& m) {
+  return {{"depth_scale_range", m.depth_scale_range},   {"depth_shift_range_m", m.depth_shift_range},
+          {"depth_distortion", m.depth_distortion},     {"depth_noise", m.depth_noise},
+          {"normal_blur_sigma_px", m.normal_blur_sigma_px}, {"normal_noise_deg", m.normal_noise_deg},
+          {"semantic_boundary_px", m.semantic_boundary_px}, {"semantic_blob_fraction", m.semantic_blob_fraction}};
+}
+
+}  // namespace
+
+std::string SynthStem(int index) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%06d", index);
+  return buf;
+}
+
+SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_dir) {
+  options.Validate();
+  const auto t0 = Clock::now();
+  for (const char* sub : {"images", "sparse", "depths", "normals", "semantics", "gt/depth", "gt/normal", "gt/semantic"})
+    fs::create_directories(out_dir / sub);
+
+  const SynthScene scene = BuildScene(options.scene, options.seed, options.tilt_gravity);
+  const RayCaster caster(scene.vertices, scene.triangles);
+  const std::vector<Camera> cameras = SynthTrajectory(scene, options);
+  const PriorNoiseModel noise = PriorNoiseModel::ForLevel(options.prior_noise);
+  const int w = options.width, h = options.height, n = options.num_views;
+  LogInfo("synth: ", ToString(options.scene), " scene, ", scene.NumFaces(), " triangles, ", n, " views at ", w, "x", h,
+          ", seed ", options.seed, ", prior noise ", ToString(options.prior_noise));
+
+  SynthSummary summary;
+  summary.num_views = n;
+  summary.num_faces = scene.NumFaces();
+  std::vector<ImageU8> images(n);
+  std::vector<std::vector<float>> responses(n);
+  std::vector<std::string> names(n);
+  std::array<int64_t, 5> label_counts{};
+  for (int v = 0; v < n; ++v) {
+    const std::string stem = SynthStem(v);
+    names[v] = stem + ".png";
+    const auto r0 = Clock::now();
+    ViewRender gt = RenderView(scene, caster, cameras[v], options.aa_grid, synth_noise::Hash(options.seed, 100, v));
+    summary.render_seconds += Seconds(r0, Clock::now());
+    const PriorMaps prior = SimulatePriors(gt, cameras[v].intrinsics, noise, synth_noise::Hash(options.seed, 200, v));
+    for (uint8_t l : gt.label) ++label_counts[l == kLabelNone ? 4 : l];
+
+    WritePng(out_dir / "images" / names[v], gt.rgb);
+    WriteNpy(out_dir / "depths" / (stem + ".npy"), NpyArray::FromFloat({h, w}, prior.depth.data()));
+    WritePng(out_dir / "normals" / (stem + ".png"), EncodeNormalPng(prior.normal, w, h));
+    WriteNpz(out_dir / "semantics" / (stem + ".npz"),
+             {{"probabilities", NpyArray::FromFloat({h, w, 4}, prior.probabilities.data())},
+              {"confidence", NpyArray::FromFloat({h, w}, prior.confidence.data())}});
+    WriteNpy(out_dir / "gt" / "depth" / (stem + ".npy"), NpyArray::FromFloat({h, w}, gt.depth.data()));
+    WriteNpy(out_dir / "gt" / "normal" / (stem + ".npy"), NpyArray::FromFloat({h, w, 3}, gt.normal.data()));
+    ImageU8 sem{w, h, 1, gt.label};
+    WritePng(out_dir / "gt" / "semantic" / names[v], sem);
+
+    responses[v] = CornerResponse(gt.rgb);
+    images[v] = std::move(gt.rgb);
+  }
+  int64_t total = 0;
+  for (int64_t c : label_counts) total += c;
+  for (int i = 0; i < 5; ++i) summary.label_fractions[i] = static_cast<double>(label_counts[i]) / total;
+
+  // Simulated SfM.
+  const ColmapModel model = SimulateSfm(scene, caster, cameras, images, responses, names, options, &summary.sfm);
+  WriteColmapModelBinary(out_dir / "sparse", model);
+  WriteColmapModelText(out_dir / "sparse", model);
+  WritePointsPly(out_dir / "sparse" / "points3D.ply", model);
+
+  // Ground truth.
+  WriteSynthMeshPly(out_dir / "gt" / "mesh.ply", scene);
+  WriteNpy(out_dir / "gt" / "mesh_labels.npy",
+           NpyArray::FromUint8({static_cast<int64_t>(scene.face_labels.size())}, scene.face_labels.data()));
+  {
+    std::ostringstream s;
+    s << std::setprecision(17) << scene.up_in_world.x() << ' ' << scene.up_in_world.y() << ' '
+      << scene.up_in_world.z() << ' ' << scene.floor_offset << ' ' << scene.ceiling_offset << '\n';
+    WriteText(out_dir / "gt" / "structure.txt", s.str());
+  }
+  nlohmann::json frames = nlohmann::json::array();
+  for (int v = 0; v < n; ++v) {
+    const Intrinsics& k = cameras[v].intrinsics;
+    const Eigen::Matrix4d m = cameras[v].cam_from_world.Matrix();
+    nlohmann::json rows = nlohmann::json::array();
+    for (int r = 0; r < 4; ++r) rows.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+    frames.push_back({{"name", names[v]}, {"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy},
+                      {"cx", k.cx}, {"cy", k.cy}, {"cam_from_world", rows}});
+  }
+  WriteText(out_dir / "gt" / "cameras.json", nlohmann::json({{"frames", frames}}).dump(1) + "\n");
+  summary.total_seconds = Seconds(t0, Clock::now());
+  const auto& st = summary.sfm;
+  nlohmann::json info = {
+      {"scene", ToString(options.scene)},
+      {"seed", options.seed},
+      {"num_views", n},
+      {"width", w},
+      {"height", h},
+      {"horizontal_fov_deg", options.horizontal_fov_deg},
+      {"aa_rays_per_pixel", options.aa_grid * options.aa_grid},
+      {"has_ceiling", scene.has_ceiling},
+      {"up", {scene.up_in_world.x(), scene.up_in_world.y(), scene.up_in_world.z()}},
+      {"floor_offset", scene.floor_offset},
+      {"ceiling_offset", scene.ceiling_offset},
+      {"ceiling_height", scene.ceiling_height},
+      {"prior_noise", ToString(options.prior_noise)},
+      {"prior_noise_amplitudes", NoiseJson(noise)},
+      {"num_triangles", scene.NumFaces()},
+      {"num_walls", scene.num_walls},
+      {"num_pieces", scene.num_pieces},
+      {"label_fractions",
+       {{"wall", summary.label_fractions[0]}, {"floor", summary.label_fractions[1]},
+        {"ceiling", summary.label_fractions[2]}, {"other", summary.label_fractions[3]},
+        {"nothing", summary.label_fractions[4]}}},
+      {"sfm",
+       {{"candidates", st.candidates}, {"points", st.points}, {"outliers", st.outliers},
+        {"mean_track_length", st.mean_track_length}, {"position_noise_m", options.sfm_position_noise_m},
+        {"keypoint_noise_px", options.sfm_keypoint_noise_px}, {"outlier_fraction", options.sfm_outlier_fraction},
+        {"points_per_label",
+         {{"wall", st.points_per_label[0]}, {"floor", st.points_per_label[1]},
+          {"ceiling", st.points_per_label[2]}, {"other", st.points_per_label[3]}}}}},
+      {"render_seconds", summary.render_seconds},
+      {"total_seconds", summary.total_seconds}};
+  WriteText(out_dir / "gt" / "scene.json", info.dump(1) + "\n");
+  LogInfo("synth: wrote ", out_dir.string(), ": ", st.points, " SfM points (", st.outliers, " outliers, mean track ",
+          st.mean_track_length, "), render ", summary.render_seconds, " s, total ", summary.total_seconds, " s");
+  return summary;
+}
+
+}  // namespace atlasgs

@@ -1,0 +1,80 @@
+// Labelled triangle meshes of the synthetic Atlanta-world scenes.
+//
+// A scene is built in a "local" frame (z up, floor at z = 0, metres) and then moved by a seeded random
+// rigid transform `world_from_local` so that gravity is not axis-aligned downstream. `vertices`,
+// `face_normals`, and the cameras are in world coordinates; textures and lights are evaluated in the
+// local frame (materials are parameterised there).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "atlasgs/scene/camera.h"
+#include "atlasgs/synth/options.h"
+
+namespace atlasgs {
+
+// Semantic classes, in the trainer's order.
+enum SemanticLabel : uint8_t { kLabelWall = 0, kLabelFloor = 1, kLabelCeiling = 2, kLabelOther = 3, kLabelNone = 255 };
+
+enum class MaterialKind { kPlain, kPlanks, kTiles, kFabric, kChecker, kFacade, kAsphalt };
+
+struct Material {
+  MaterialKind kind = MaterialKind::kPlain;
+  Eigen::Vector3d color_a{0.8, 0.8, 0.8};  // linear RGB albedo
+  Eigen::Vector3d color_b{0.5, 0.5, 0.5};
+  double scale = 1.0;  // pattern period in metres (planks width, tile size, ...)
+  uint64_t seed = 0;
+};
+
+struct SynthLight {
+  Eigen::Vector3d position_local = Eigen::Vector3d::Zero();  // or the direction towards the light
+  double intensity = 1.0;
+  bool directional = false;
+};
+
+struct SynthScene {
+  SynthSceneType type = SynthSceneType::kRoom;
+  // Mesh (world frame). Planar patches have their own vertices (no sharing across creases).
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3i> triangles;
+  std::vector<Eigen::Vector3d> face_normals;  // unit, world frame, as wound (walls point inwards)
+  std::vector<uint8_t> face_labels;           // SemanticLabel
+  std::vector<int> face_materials;            // index into materials
+  std::vector<int> face_parts;                // 0.. per wall / furniture piece / building (for tests)
+  // Texture axes per face in the local frame: (u, v) = (x_local . face_u, x_local . face_v).
+  std::vector<Eigen::Vector3d> face_u, face_v;
+  std::vector<Material> materials;
+  std::vector<SynthLight> lights;
+  double ambient = 0.3;
+  Eigen::Vector3d sky_color{0.55, 0.7, 0.95};
+
+  Rigid3 world_from_local;
+  // Atlanta structure in world: floor n.x = floor_offset, ceiling n.x = ceiling_offset (0 if none).
+  Eigen::Vector3d up_in_world{0, 0, 1};
+  double floor_offset = 0, ceiling_offset = 0;
+  bool has_ceiling = true;
+  double ceiling_height = 0;  // local z of the ceiling (room)
+
+  // Layout facts the trajectory needs (local frame).
+  std::vector<Eigen::Vector2d> floor_polygon;  // room: CCW, convex; street: plaza outline
+  int num_walls = 0;                           // room: wall i has face_parts == i
+  int num_pieces = 0;                          // furniture pieces / buildings
+
+  int NumFaces() const { return static_cast<int>(triangles.size()); }
+};
+
+// Room: convex irregular polygon (6 walls, at least two corners far from 90 degrees), floor,
+// ceiling at ~2.7 m, 5-8 furniture pieces (textured), 4 ceiling lights. Tilted by the seed.
+SynthScene BuildRoomScene(uint64_t seed, bool tilt_gravity = true);
+// Street: ground plane, 6-10 box buildings around a plaza whose facades face many directions, sun.
+SynthScene BuildStreetScene(uint64_t seed, bool tilt_gravity = true);
+SynthScene BuildScene(SynthSceneType type, uint64_t seed, bool tilt_gravity = true);
+
+// Interior angles (degrees) of a polygon, one per vertex.
+std::vector<double> PolygonInteriorAnglesDeg(const std::vector<Eigen::Vector2d>& polygon);
+
+}  // namespace atlasgs

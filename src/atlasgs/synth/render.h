@@ -1,0 +1,29 @@
+// Rendering one view of a synthetic scene by exact ray casting.
+// GT depth / normal / label / face are those of the pixel-centre ray (pixel (i, j) centre at
+// (i + 0.5, j + 0.5)), so they agree with the mesh to floating-point error; the RGB image is the mean of
+// aa_grid^2 stratified, jittered rays per pixel (anti-aliasing).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "atlasgs/scene/camera.h"
+#include "atlasgs/synth/geometry.h"
+#include "atlasgs/synth/raycaster.h"
+#include "atlasgs/util/image_io.h"
+
+namespace atlasgs {
+
+struct ViewRender {
+  int width = 0, height = 0;
+  ImageU8 rgb;                 // RGB8
+  std::vector<float> depth;    // (H, W) z in the camera frame; 0 where the ray hits nothing
+  std::vector<float> normal;   // (H, W, 3) camera-frame unit normal facing the camera; 0 where nothing
+  std::vector<uint8_t> label;  // (H, W) SemanticLabel; kLabelNone where nothing
+  std::vector<int32_t> face;   // (H, W) face index; -1 where nothing
+};
+
+ViewRender RenderView(const SynthScene& scene, const RayCaster& caster, const Camera& camera, int aa_grid,
+                      uint64_t seed);
+
+}  // namespace atlasgs
