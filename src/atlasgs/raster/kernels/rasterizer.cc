@@ -1,0 +1,186 @@
+#include "atlasgs/raster/kernels/rasterizer.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cstring>
+#include <numeric>
+
+namespace atlasgs::raster_kernels {
+namespace {
+
+// Stable LSD radix sort of `ids` by the float32 key bits (keys are > 0, so the bit pattern is
+// monotone). ~10x faster than std::sort for 1e5 keys.
+void RadixSortByKey(std::vector<uint32_t>& keys, std::vector<int32_t>& ids) {
+  const size_t n = keys.size();
+  std::vector<uint32_t> keys_tmp(n);
+  std::vector<int32_t> ids_tmp(n);
+  for (int shift = 0; shift < 32; shift += 8) {
+    size_t count[257] = {0};
+    for (size_t i = 0; i < n; ++i) ++count[((keys[i] >> shift) & 0xFF) + 1];
+    if (count[1] == n) continue;  // all equal in this byte
+    for (int b = 0; b < 256; ++b) count[b + 1] += count[b];
+    for (size_t i = 0; i < n; ++i) {
+      const size_t dst = count[(keys[i] >> shift) & 0xFF]++;
+      keys_tmp[dst] = keys[i];
+      ids_tmp[dst] = ids[i];
+    }
+    keys.swap(keys_tmp);
+    ids.swap(ids_tmp);
+  }
+}
+
+}  // namespace
+
+template <typename S>
+int TileRasterizer<S>::NumThreads() const {
+  return opt_.num_threads > 0 ? opt_.num_threads : omp_get_max_threads();
+}
+
+template <typename S>
+int64_t TileRasterizer<S>::StateBytes() const {
+  return int64_t(splats_.size()) * (sizeof(Splat<S>) + sizeof(SurfelGeometry)) +
+         int64_t(tile_offsets_.size()) * 8 + int64_t(tile_lists_.size()) * 4 +
+         int64_t(final_t_.size()) * (3 * sizeof(S) + 8);
+}
+
+template <typename S>
+void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>& cam,
+                                const KernelOptions& opt, const ImageOutputs<S>& out,
+                                int32_t* radii) {
+  num_surfels_ = in.count;
+  cam_ = cam;
+  cam_double_ = ToDoubleCamera(cam);
+  opt_ = opt;
+  const int threads = NumThreads();
+  const int64_t n = in.count;
+  const int64_t num_pixels = int64_t(cam.width) * cam.height;
+  tiles_x_ = (cam.width + kTileSize - 1) / kTileSize;
+  tiles_y_ = (cam.height + kTileSize - 1) / kTileSize;
+  const int num_tiles = tiles_x_ * tiles_y_;
+
+  // 1. Project every surfel (parallel), then keep the visible ones in depth order.
+  std::vector<Splat<S>> all(n);
+  std::vector<SurfelGeometry> all_geo(n);
+  std::vector<uint8_t> visible(n);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int64_t i = 0; i < n; ++i) {
+    visible[i] = ProjectSurfel(in, i, cam_double_, opt, &all[i], &all_geo[i]) ? 1 : 0;
+    if (radii) radii[i] = visible[i] ? all[i].radius : 0;
+  }
+  std::vector<uint32_t> keys;
+  std::vector<int32_t> order;
+  keys.reserve(n);
+  order.reserve(n);
+  for (int64_t i = 0; i < n; ++i) {
+    if (!visible[i]) continue;
+    const float key = SortKey(all[i].depth);
+    uint32_t bits;
+    std::memcpy(&bits, &key, 4);
+    keys.push_back(bits);
+    order.push_back(static_cast<int32_t>(i));
+  }
+  RadixSortByKey(keys, order);
+  const int64_t num_visible = int64_t(order.size());
+  splats_.resize(num_visible);
+  geometry_.resize(num_visible);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int64_t k = 0; k < num_visible; ++k) {
+    splats_[k] = all[order[k]];
+    geometry_[k] = all_geo[order[k]];
+  }
+  all.clear();
+  all.shrink_to_fit();
+  all_geo.clear();
+  all_geo.shrink_to_fit();
+
+  // 2. Bin (splat, tile) pairs with a counting sort; lists stay in depth order.
+  tile_offsets_.assign(num_tiles + 1, 0);
+  for (int64_t k = 0; k < num_visible; ++k) {
+    const Splat<S>& s = splats_[k];
+    for (int ty = s.y0 / kTileSize; ty <= s.y1 / kTileSize; ++ty)
+      for (int tx = s.x0 / kTileSize; tx <= s.x1 / kTileSize; ++tx) ++tile_offsets_[ty * tiles_x_ + tx + 1];
+  }
+  for (int t = 0; t < num_tiles; ++t) tile_offsets_[t + 1] += tile_offsets_[t];
+  tile_lists_.resize(tile_offsets_[num_tiles]);
+  {
+    std::vector<int64_t> cursor(tile_offsets_.begin(), tile_offsets_.end() - 1);
+    for (int64_t k = 0; k < num_visible; ++k) {
+      const Splat<S>& s = splats_[k];
+      for (int ty = s.y0 / kTileSize; ty <= s.y1 / kTileSize; ++ty)
+        for (int tx = s.x0 / kTileSize; tx <= s.x1 / kTileSize; ++tx)
+          tile_lists_[cursor[ty * tiles_x_ + tx]++] = static_cast<int32_t>(k);
+    }
+  }
+
+  // 3. Blend every tile.
+  final_t_.resize(num_pixels);
+  m1_.resize(num_pixels);
+  m2_.resize(num_pixels);
+  last_.resize(num_pixels);
+  median_.resize(num_pixels);
+  const PixelState<S> state{final_t_.data(), m1_.data(), m2_.data(), last_.data(), median_.data()};
+  std::vector<ForwardTileScratch<S>> scratch(threads);
+  int64_t evals = 0;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) reduction(+ : evals)
+  for (int t = 0; t < num_tiles; ++t) {
+    const int64_t begin = tile_offsets_[t], end = tile_offsets_[t + 1];
+    evals += ForwardTile(splats_.data(), tile_lists_.data() + begin, int(end - begin), t % tiles_x_,
+                         t / tiles_x_, cam, opt, scratch[omp_get_thread_num()], out, state);
+  }
+  forward_stats_ = {num_visible, int64_t(tile_lists_.size()), evals};
+}
+
+template <typename S>
+void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S>& out) {
+  const int threads = NumThreads();
+  const int64_t n = num_surfels_;
+  const int64_t num_visible = int64_t(splats_.size());
+  const int num_tiles = tiles_x_ * tiles_y_;
+  const PixelState<S> state{final_t_.data(), m1_.data(), m2_.data(), last_.data(), median_.data()};
+  // Per-thread accumulators (zeroed by their owner thread, first-touch).
+  const int64_t stride = num_visible * SplatGrad::kSize;
+  std::vector<S> acc(size_t(threads) * stride);
+  std::vector<BackwardTileScratch<S>> scratch(threads);
+  int64_t evals = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : evals)
+  {
+    const int tid = omp_get_thread_num();
+    S* mine = acc.data() + tid * stride;
+    std::fill(mine, mine + stride, S(0));
+#pragma omp for schedule(dynamic, 1)
+    for (int t = 0; t < num_tiles; ++t) {
+      const int64_t begin = tile_offsets_[t], end = tile_offsets_[t + 1];
+      evals += BackwardTile(splats_.data(), tile_lists_.data() + begin, int(end - begin),
+                            t % tiles_x_, t / tiles_x_, cam_, opt_, state, grads, scratch[tid], mine);
+    }
+  }
+  // Invisible surfels get zero gradients.
+  auto zero = [n](S* p, int channels) {
+    if (p) std::fill(p, p + n * channels, S(0));
+  };
+  zero(out.means, 3);
+  zero(out.scales, 2);
+  zero(out.quats, 4);
+  zero(out.opacities, 1);
+  zero(out.colors, 3);
+  zero(out.semantics, kNumSemantics);
+  zero(out.grad2d, 2);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int64_t k = 0; k < num_visible; ++k) {
+    S g[SplatGrad::kSize];
+    const S* first = acc.data() + k * SplatGrad::kSize;
+    for (int j = 0; j < SplatGrad::kSize; ++j) g[j] = first[j];
+    for (int tid = 1; tid < threads; ++tid) {
+      const S* other = acc.data() + tid * stride + k * SplatGrad::kSize;
+      for (int j = 0; j < SplatGrad::kSize; ++j) g[j] += other[j];
+    }
+    ProjectSurfelBackward(cam_double_, splats_[k], geometry_[k], g, out);
+  }
+  backward_stats_ = {num_visible, int64_t(tile_lists_.size()), evals};
+}
+
+template class TileRasterizer<float>;
+template class TileRasterizer<double>;
+
+}  // namespace atlasgs::raster_kernels

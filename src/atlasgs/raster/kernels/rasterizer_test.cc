@@ -1,0 +1,216 @@
+// Forward of the tile rasterizer against the brute-force reference, and edge cases.
+#include "atlasgs/raster/kernels/rasterizer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "atlasgs/raster/raster_test_util.h"
+#include "atlasgs/raster/reference_rasterizer.h"
+#include "atlasgs/raster/synthetic_surfels.h"
+
+namespace atlasgs {
+namespace {
+
+using raster_kernels::KernelOptions;
+using raster_kernels::TileRasterizer;
+
+// Renders `set` with the tile kernels in S and with the reference in double; every channel must
+// agree within tol * max(1, |reference|).
+template <typename S>
+void ExpectMatchesReference(const SurfelSet& set, const Camera& camera, const KernelOptions& opt,
+                            double tol, const double background[3] = nullptr,
+                            bool check_radii = true) {
+  const int w = camera.intrinsics.width, h = camera.intrinsics.height;
+  const auto typed = set.As<S>();
+  ImageSet<S> tiled(w, h, set.count);
+  TileRasterizer<S> rasterizer;
+  rasterizer.Forward(typed.View(set.count), ToCameraParams<S>(camera, background), opt, tiled.View(),
+                     tiled.radii.data());
+  const auto typed_d = set.As<double>();
+  ImageSet<double> ref(w, h, set.count);
+  ReferenceRasterize<double>(typed_d.View(set.count), ToCameraParams<double>(camera, background), opt,
+                             ref.View(), ref.radii.data(), nullptr);
+  for (int c = 0; c < ImageSet<S>::kNumChannels; ++c) {
+    double max_err = 0;
+    size_t worst = 0;
+    for (size_t k = 0; k < ref.channels[c].size(); ++k) {
+      const double a = tiled.channels[c][k], b = ref.channels[c][k];
+      ASSERT_TRUE(std::isfinite(a)) << ImageSet<S>::kChannelNames[c] << " " << k;
+      const double err = std::abs(a - b) / std::max(1.0, std::abs(b));
+      if (err > max_err) max_err = err, worst = k;
+    }
+    EXPECT_LE(max_err, tol) << ImageSet<S>::kChannelNames[c] << " at " << worst << ": "
+                            << tiled.channels[c][worst] << " vs " << ref.channels[c][worst];
+  }
+  if (!check_radii) return;
+  int mismatched_radii = 0;
+  for (int64_t i = 0; i < set.count; ++i) mismatched_radii += tiled.radii[i] != ref.radii[i];
+  EXPECT_LE(mismatched_radii, sizeof(S) == 4 ? 2 : 0);
+}
+
+TEST(TileRasterizer, MatchesReferenceDouble) {
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    const Camera camera = TestCamera(45, 38, 20.3, 21.1);  // off-centre principal point, partial tiles
+    const SurfelSet set = RandomSurfels(60, camera, seed);
+    const double bg[3] = {0.2, 0.5, 0.9};
+    ExpectMatchesReference<double>(set, camera, KernelOptions{}, 1e-10, bg);
+  }
+}
+
+TEST(TileRasterizer, MatchesReferenceFloat) {
+  for (uint64_t seed = 11; seed <= 13; ++seed) {
+    const Camera camera = TestCamera(64, 48, 30.0, 25.5);
+    const SurfelSet set = RandomSurfels(150, camera, seed);
+    ExpectMatchesReference<float>(set, camera, KernelOptions{}, 1e-5);
+  }
+}
+
+TEST(TileRasterizer, MatchesReferenceWithOtherSwitches) {
+  const Camera camera = TestCamera(40, 33, 17.0, 19.0);
+  const SurfelSet set = RandomSurfels(50, camera, 5);
+  KernelOptions opt;
+  opt.tight_bbox = false;
+  ExpectMatchesReference<double>(set, camera, opt, 1e-10);
+  opt.low_pass_filter = false;
+  ExpectMatchesReference<double>(set, camera, opt, 1e-10);
+  opt = KernelOptions{};
+  opt.num_threads = 1;
+  ExpectMatchesReference<double>(set, camera, opt, 1e-10);
+}
+
+TEST(TileRasterizer, DenseSceneHitsEarlyStopAndMatches) {
+  const Camera camera = TestCamera(48, 40, 24.0, 20.0);
+  RandomSurfelOptions ro;
+  ro.min_opacity = 0.8;
+  ro.max_opacity = 0.99;
+  ro.min_scale = 0.3;
+  ro.max_scale = 0.8;
+  const SurfelSet set = RandomSurfels(300, camera, 21, ro);
+  ImageSet<double> img(48, 40, set.count);
+  TileRasterizer<double> r;
+  const auto typed = set.As<double>();
+  r.Forward(typed.View(set.count), ToCameraParams<double>(camera), KernelOptions{}, img.View(), nullptr);
+  // Most pixels saturate: alpha >= 1 - 1e-4 cannot be reached (stop before), but > 0.99.
+  int saturated = 0;
+  for (double a : img.channels[2]) saturated += a > 0.99;
+  EXPECT_GT(saturated, 48 * 40 / 2);
+  ExpectMatchesReference<double>(set, camera, KernelOptions{}, 1e-10);
+}
+
+TEST(ReferenceRasterizer, SignatureSeesDiscreteChanges) {
+  // The finite-difference tests rely on the signature changing when a decision changes.
+  const Camera camera = TestCamera(32, 32, 16.0, 16.0);
+  SurfelSet set = RandomSurfels(30, camera, 4);
+  auto signature = [&](const SurfelSet& s) {
+    ImageSet<double> img(32, 32, s.count);
+    RasterSignature sig;
+    ReferenceRasterize<double>(s.As<double>().View(s.count), ToCameraParams<double>(camera),
+                               KernelOptions{}, img.View(), nullptr, &sig);
+    return sig;
+  };
+  const RasterSignature base = signature(set);
+  EXPECT_TRUE(signature(set) == base);
+  SurfelSet tiny = set;
+  tiny.means[0] += 1e-9;
+  EXPECT_TRUE(signature(tiny) == base);
+  int changed = 0;
+  for (int i = 0; i < 10; ++i) {
+    SurfelSet moved = set;
+    moved.means[3 * i] += 0.05;
+    changed += !(signature(moved) == base);
+    SurfelSet opaque = set;
+    opaque.opacities[i] = 0.999;  // clamps
+    changed += !(signature(opaque) == base);
+  }
+  EXPECT_GE(changed, 10);  // some surfels are off-screen or too small to clamp
+}
+
+TEST(TileRasterizer, EmptySceneGivesBackground) {
+  const Camera camera = TestCamera(20, 17, 10.0, 8.5);
+  SurfelSet set;
+  set.Resize(0);
+  const double bg[3] = {0.1, 0.2, 0.3};
+  ImageSet<float> img(20, 17, 0);
+  TileRasterizer<float> r;
+  r.Forward(set.As<float>().View(0), ToCameraParams<float>(camera, bg), KernelOptions{}, img.View(),
+            nullptr);
+  for (int p = 0; p < 20 * 17; ++p) {
+    for (int c = 0; c < 3; ++c) EXPECT_FLOAT_EQ(img.channels[0][3 * p + c], bg[c]);
+    EXPECT_EQ(img.channels[2][p], 0.0f);
+    EXPECT_EQ(img.channels[1][p], 0.0f);
+  }
+}
+
+TEST(TileRasterizer, SurfelsBehindCameraAndEdgeOnAreHarmless) {
+  const Camera camera = TestCamera(32, 32, 16.0, 16.0);
+  SurfelSet set = RandomSurfels(40, camera, 3);
+  const Rigid3 world_from_cam = camera.cam_from_world.Inverse();
+  // 0..9: behind the camera or inside the near plane; 10..19: edge-on (normal perpendicular to
+  // the viewing ray of their centre).
+  for (int i = 0; i < 20; ++i) {
+    Eigen::Vector3d p_cam(0.1 * (i % 5) - 0.2, 0.05 * i - 0.5, i < 10 ? -1.0 + 0.13 * i : 2.0);
+    const Eigen::Vector3d p = world_from_cam * p_cam;
+    for (int c = 0; c < 3; ++c) set.means[3 * i + c] = p[c];
+    if (i >= 10) {
+      // Tangent frame containing the ray direction: normal perpendicular to p_cam.
+      const Eigen::Vector3d ray = p_cam.normalized();
+      const Eigen::Vector3d n_cam = ray.unitOrthogonal();
+      const Eigen::Vector3d u_cam = ray, v_cam = n_cam.cross(u_cam);
+      Eigen::Matrix3d rot_cam;
+      rot_cam << u_cam, v_cam, n_cam;
+      const Eigen::Quaterniond q(world_from_cam.rotation * rot_cam);
+      set.quats[4 * i] = q.w(), set.quats[4 * i + 1] = q.x(), set.quats[4 * i + 2] = q.y(),
+                    set.quats[4 * i + 3] = q.z();
+    }
+  }
+  ImageSet<double> img(32, 32, set.count);
+  TileRasterizer<double> r;
+  const auto typed = set.As<double>();
+  r.Forward(typed.View(set.count), ToCameraParams<double>(camera), KernelOptions{}, img.View(),
+            img.radii.data());
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(img.radii[i], 0) << i;
+  for (int c = 0; c < ImageSet<double>::kNumChannels; ++c)
+    for (double v : img.channels[c]) ASSERT_TRUE(std::isfinite(v));
+  // Radii of the (ill-conditioned) edge-on conics may differ by rounding: not compared.
+  ExpectMatchesReference<double>(set, camera, KernelOptions{}, 1e-10, nullptr, false);
+  // Backward stays finite too.
+  std::vector<double> ones(32 * 32 * 4, 1.0);
+  raster_kernels::ImageGrads<double> g{ones.data(), ones.data(), ones.data(), ones.data(),
+                                       ones.data(), ones.data(), ones.data()};
+  SurfelSet grads;
+  grads.Resize(set.count);
+  std::vector<double> g2d(2 * set.count);
+  r.Backward(g, {grads.means.data(), grads.scales.data(), grads.quats.data(), grads.opacities.data(),
+                 grads.colors.data(), grads.semantics.data(), g2d.data()});
+  for (const auto* v : {&grads.means, &grads.scales, &grads.quats, &grads.opacities, &grads.colors,
+                        &grads.semantics, &g2d})
+    for (double x : *v) ASSERT_TRUE(std::isfinite(x));
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(grads.means[3 * i], 0.0);
+}
+
+TEST(TileRasterizer, PrincipalPointShiftsImage) {
+  // Moving cx by exactly 16 px (one tile) shifts the image by 16 columns.
+  Camera a = TestCamera(64, 32, 20.0, 16.0), b = a;
+  b.intrinsics.cx += 16.0;
+  RandomSurfelOptions ro;
+  ro.frustum_margin = 0;
+  const SurfelSet set = RandomSurfels(40, a, 8, ro);
+  ImageSet<double> ia(64, 32, set.count), ib(64, 32, set.count);
+  const auto typed = set.As<double>();
+  TileRasterizer<double> r;
+  r.Forward(typed.View(set.count), ToCameraParams<double>(a), KernelOptions{}, ia.View(), nullptr);
+  r.Forward(typed.View(set.count), ToCameraParams<double>(b), KernelOptions{}, ib.View(), nullptr);
+  double max_err = 0;
+  int nonzero = 0;
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x + 16 < 64; ++x) {
+      max_err = std::max(max_err, std::abs(ia.channels[2][y * 64 + x] - ib.channels[2][y * 64 + x + 16]));
+      nonzero += ia.channels[2][y * 64 + x] > 0;
+    }
+  EXPECT_GT(nonzero, 100);
+  EXPECT_LT(max_err, 1e-9);
+}
+
+}  // namespace
+}  // namespace atlasgs

@@ -1,0 +1,101 @@
+// Public entry point of the surfel rasterizer: RenderSurfels() on autograd-tracked tensors.
+//
+//   SurfelTensors s{means, scales, quats, opacities, colors, semantics};
+//   RenderOutput out = RenderSurfels(s, camera, settings);
+//   loss(out.color, out.depth_sum, ...).backward();
+//   // out.means2d.grad(): the densification statistic (see RenderOutput::means2d).
+//
+// The computation runs in a RasterBackend (CPU today; a CUDA backend can be registered later).
+#pragma once
+
+#include <torch/torch.h>
+
+#include <array>
+#include <memory>
+#include <string>
+
+#include "atlasgs/scene/camera.h"
+
+namespace atlasgs {
+
+// Per-surfel parameters, already activated except the quaternion. float32 or float64, all the
+// same dtype, on the CPU.
+struct SurfelTensors {
+  torch::Tensor means;      // [N, 3] world
+  torch::Tensor scales;     // [N, 2]
+  torch::Tensor quats;      // [N, 4] (w, x, y, z), unnormalised: normalised inside, with gradient
+  torch::Tensor opacities;  // [N] or [N, 1]
+  torch::Tensor colors;     // [N, 3] precomputed
+  torch::Tensor semantics;  // [N, 4] class probabilities; may be undefined (zeros)
+};
+
+struct RasterSettings {
+  std::array<double, 3> background = {0, 0, 0};
+  bool detach_semantics = true;  // semantic losses reach only the semantic inputs
+  bool tight_bbox = true;        // AtlasGS' opacity-aware cutoff
+  bool low_pass_filter = true;
+  double near_plane = 0.2;
+  double far_plane = 100.0;      // distortion depth mapping
+  double alpha_max = 0.99;
+  double alpha_min = 1.0 / 255.0;
+  double min_transmittance = 1e-4;
+  int num_threads = 0;           // 0: OpenMP default
+  std::string backend = "cpu";
+
+  void Validate() const;  // throws atlasgs::Error
+};
+
+struct RenderOutput {
+  torch::Tensor color;         // [H, W, 3]  sum w c + T bg
+  torch::Tensor depth_sum;     // [H, W]     sum w z (expected depth = depth_sum / alpha)
+  torch::Tensor alpha;         // [H, W]
+  torch::Tensor normal;        // [H, W, 3]  sum w n, view space, unnormalised
+  torch::Tensor median_depth;  // [H, W]
+  torch::Tensor distortion;    // [H, W]
+  torch::Tensor semantics;     // [H, W, 4]  sum w p
+  torch::Tensor radii;         // [N] int32, screen radius in px, 0 = not visible
+  // [N, 2] zeros that require grad when any input does: after backward its .grad() holds the
+  // densification statistic of the reference, (dL/dTu.z Tw.z W/2, dL/dTv.z Tw.z H/2), the gradient
+  // of the projected centre in NDC units (pixel gradient x W/2, x H/2) from the pixels where the
+  // 3D Gaussian (not the low-pass filter) was active. AtlasGS accumulates its norm per view and
+  // grows anchors where the mean exceeds 2e-4.
+  torch::Tensor means2d;
+};
+
+// Backend state kept between forward and backward (opaque to the caller).
+struct RasterBackendState : torch::CustomClassHolder {
+  ~RasterBackendState() override = default;
+};
+
+struct RasterForwardResult {
+  torch::Tensor color, depth_sum, alpha, normal, median_depth, distortion, semantics, radii;
+  c10::intrusive_ptr<RasterBackendState> state;
+};
+
+struct RasterGradients {
+  torch::Tensor means, scales, quats, opacities, colors, semantics, means2d;
+};
+
+// A rasterizer implementation on plain (non-autograd) tensors.
+class RasterBackend {
+ public:
+  virtual ~RasterBackend() = default;
+  virtual std::string Name() const = 0;
+  virtual RasterForwardResult Forward(const SurfelTensors& surfels, const Camera& camera,
+                                      const RasterSettings& settings) = 0;
+  // Gradients of the output channels (undefined = zero) -> gradients of the inputs.
+  virtual RasterGradients Backward(const RasterBackendState& state, const torch::Tensor& d_color,
+                                   const torch::Tensor& d_depth_sum, const torch::Tensor& d_alpha,
+                                   const torch::Tensor& d_normal, const torch::Tensor& d_median,
+                                   const torch::Tensor& d_distortion,
+                                   const torch::Tensor& d_semantics) = 0;
+};
+
+// The backend named settings.backend ("cpu"); throws if unknown.
+std::shared_ptr<RasterBackend> GetRasterBackend(const std::string& name);
+std::shared_ptr<RasterBackend> MakeCpuRasterBackend();
+
+RenderOutput RenderSurfels(const SurfelTensors& surfels, const Camera& camera,
+                           const RasterSettings& settings = {});
+
+}  // namespace atlasgs
