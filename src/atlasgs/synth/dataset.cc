@@ -149,9 +149,9 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
         {"keypoint_noise_px", options.sfm_keypoint_noise_px}, {"outlier_fraction", options.sfm_outlier_fraction},
         {"points_per_label",
          {{"wall", st.points_per_label[0]}, {"floor", st.points_per_label[1]},
-          {"ceiling", st.points_per_label[2]}, {"other", st.points_per_label[3]}}}}},
-      {"render_seconds", summary.render_seconds},
-      {"total_seconds", summary.total_seconds}};
+          {"ceiling", st.points_per_label[2]}, {"other", st.points_per_label[3]}}}}}};
+  // (No timings in scene.json: apart from zip timestamps inside the .npz files, the dataset is
+  // byte-for-byte deterministic for a seed.)
   WriteText(out_dir / "gt" / "scene.json", info.dump(1) + "\n");
   LogInfo("synth: wrote ", out_dir.string(), ": ", st.points, " SfM points (", st.outliers, " outliers, mean track ",
           st.mean_track_length, "), render ", summary.render_seconds, " s, total ", summary.total_seconds, " s");
