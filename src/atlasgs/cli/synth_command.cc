@@ -28,7 +28,8 @@ CommandRunner Setup(CLI::App& app) {
     options.prior_noise = ParsePriorNoiseLevel(args->prior_noise);
     const SynthSummary s = GenerateDataset(options, args->out);
     std::cout << "synth: " << s.num_views << " views, " << s.num_faces << " triangles, " << s.sfm.points
-              << " SfM points; render " << s.render_seconds << " s, total " << s.total_seconds << " s\n";
+              << " SfM points; views " << s.views_seconds << " s (ray casting " << s.render_seconds
+              << " s summed over views), SfM " << s.sfm_seconds << " s, total " << s.total_seconds << " s\n";
     return 0;
   };
 }

@@ -65,36 +65,66 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
   std::vector<ImageU8> images(n);
   std::vector<std::vector<float>> responses(n);
   std::vector<std::string> names(n);
+  std::vector<std::array<int64_t, 5>> view_label_counts(n);
+  std::vector<double> render_s(n), prior_s(n), write_s(n);
+  // Views in parallel (each view's inner loops then run on one thread): rendering, priors and the
+  // file encoding all scale. Every random draw is keyed by (seed, view), so the result is the same
+  // for any thread count. Exceptions are carried out of the parallel region.
+  std::string first_error;
+  const auto v0 = Clock::now();
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int v = 0; v < n; ++v) {
+    try {
+      const std::string stem = SynthStem(v);
+      names[v] = stem + ".png";
+      const auto r0 = Clock::now();
+      ViewRender gt = RenderView(scene, caster, cameras[v], options.aa_grid, synth_noise::Hash(options.seed, 100, v));
+      const auto r1 = Clock::now();
+      const PriorMaps prior =
+          SimulatePriors(gt, cameras[v].intrinsics, noise, synth_noise::Hash(options.seed, 200, v));
+      const auto r2 = Clock::now();
+      std::array<int64_t, 5> counts{};
+      for (uint8_t l : gt.label) ++counts[l == kLabelNone ? 4 : l];
+      view_label_counts[v] = counts;
+
+      WritePng(out_dir / "images" / names[v], gt.rgb);
+      WriteNpy(out_dir / "depths" / (stem + ".npy"), NpyArray::FromFloat({h, w}, prior.depth.data()));
+      WritePng(out_dir / "normals" / (stem + ".png"), EncodeNormalPng(prior.normal, w, h));
+      WriteNpz(out_dir / "semantics" / (stem + ".npz"),
+               {{"probabilities", NpyArray::FromFloat({h, w, 4}, prior.probabilities.data())},
+                {"confidence", NpyArray::FromFloat({h, w}, prior.confidence.data())}});
+      WriteNpy(out_dir / "gt" / "depth" / (stem + ".npy"), NpyArray::FromFloat({h, w}, gt.depth.data()));
+      WriteNpy(out_dir / "gt" / "normal" / (stem + ".npy"), NpyArray::FromFloat({h, w, 3}, gt.normal.data()));
+      ImageU8 sem{w, h, 1, gt.label};
+      WritePng(out_dir / "gt" / "semantic" / names[v], sem);
+
+      responses[v] = CornerResponse(gt.rgb);
+      images[v] = std::move(gt.rgb);
+      render_s[v] = Seconds(r0, r1);
+      prior_s[v] = Seconds(r1, r2);
+      write_s[v] = Seconds(r2, Clock::now());
+    } catch (const std::exception& e) {
+#pragma omp critical(synth_error)
+      if (first_error.empty()) first_error = e.what();
+    }
+  }
+  ATLASGS_CHECK(first_error.empty(), first_error);
+  summary.views_seconds = Seconds(v0, Clock::now());
   std::array<int64_t, 5> label_counts{};
   for (int v = 0; v < n; ++v) {
-    const std::string stem = SynthStem(v);
-    names[v] = stem + ".png";
-    const auto r0 = Clock::now();
-    ViewRender gt = RenderView(scene, caster, cameras[v], options.aa_grid, synth_noise::Hash(options.seed, 100, v));
-    summary.render_seconds += Seconds(r0, Clock::now());
-    const PriorMaps prior = SimulatePriors(gt, cameras[v].intrinsics, noise, synth_noise::Hash(options.seed, 200, v));
-    for (uint8_t l : gt.label) ++label_counts[l == kLabelNone ? 4 : l];
-
-    WritePng(out_dir / "images" / names[v], gt.rgb);
-    WriteNpy(out_dir / "depths" / (stem + ".npy"), NpyArray::FromFloat({h, w}, prior.depth.data()));
-    WritePng(out_dir / "normals" / (stem + ".png"), EncodeNormalPng(prior.normal, w, h));
-    WriteNpz(out_dir / "semantics" / (stem + ".npz"),
-             {{"probabilities", NpyArray::FromFloat({h, w, 4}, prior.probabilities.data())},
-              {"confidence", NpyArray::FromFloat({h, w}, prior.confidence.data())}});
-    WriteNpy(out_dir / "gt" / "depth" / (stem + ".npy"), NpyArray::FromFloat({h, w}, gt.depth.data()));
-    WriteNpy(out_dir / "gt" / "normal" / (stem + ".npy"), NpyArray::FromFloat({h, w, 3}, gt.normal.data()));
-    ImageU8 sem{w, h, 1, gt.label};
-    WritePng(out_dir / "gt" / "semantic" / names[v], sem);
-
-    responses[v] = CornerResponse(gt.rgb);
-    images[v] = std::move(gt.rgb);
+    for (int i = 0; i < 5; ++i) label_counts[i] += view_label_counts[v][i];
+    summary.render_seconds += render_s[v];
+    summary.prior_seconds += prior_s[v];
+    summary.write_seconds += write_s[v];
   }
   int64_t total = 0;
   for (int64_t c : label_counts) total += c;
   for (int i = 0; i < 5; ++i) summary.label_fractions[i] = static_cast<double>(label_counts[i]) / total;
 
   // Simulated SfM.
+  const auto s0 = Clock::now();
   const ColmapModel model = SimulateSfm(scene, caster, cameras, images, responses, names, options, &summary.sfm);
+  summary.sfm_seconds = Seconds(s0, Clock::now());
   WriteColmapModelBinary(out_dir / "sparse", model);
   WriteColmapModelText(out_dir / "sparse", model);
   WritePointsPly(out_dir / "sparse" / "points3D.ply", model);
@@ -154,7 +184,9 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
   // byte-for-byte deterministic for a seed.)
   WriteText(out_dir / "gt" / "scene.json", info.dump(1) + "\n");
   LogInfo("synth: wrote ", out_dir.string(), ": ", st.points, " SfM points (", st.outliers, " outliers, mean track ",
-          st.mean_track_length, "), render ", summary.render_seconds, " s, total ", summary.total_seconds, " s");
+          st.mean_track_length, "); views ", summary.views_seconds, " s wall (render ", summary.render_seconds,
+          " s, priors ", summary.prior_seconds, " s, write ", summary.write_seconds, " s summed), SfM ",
+          summary.sfm_seconds, " s, total ", summary.total_seconds, " s");
   return summary;
 }
 

@@ -29,7 +29,13 @@ struct SynthSummary {
   int num_faces = 0;
   SfmStats sfm;
   std::array<double, 5> label_fractions{};  // wall, floor, ceiling, other, nothing (over all GT pixels)
-  double render_seconds = 0;  // ray casting of all views (GT + anti-aliased RGB)
+  // Wall-clock seconds of the phases (views are processed in parallel, so the per-view phases are
+  // summed thread time: render + priors + write can exceed the views' wall time).
+  double render_seconds = 0;  // ray casting of all views (GT + anti-aliased RGB), summed over views
+  double prior_seconds = 0;   // simulated priors, summed over views
+  double write_seconds = 0;   // per-view image/npy/npz encoding and writing, summed over views
+  double views_seconds = 0;   // wall time of the whole per-view phase
+  double sfm_seconds = 0;     // simulated SfM (wall)
   double total_seconds = 0;
 };
 
