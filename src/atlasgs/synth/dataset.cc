@@ -1,6 +1,7 @@
 #include "atlasgs/synth/dataset.h"
 
 #include <nlohmann/json.hpp>
+#include <omp.h>
 
 #include <chrono>
 #include <cstdio>
@@ -69,10 +70,11 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
   std::vector<double> render_s(n), prior_s(n), write_s(n);
   // Views in parallel (each view's inner loops then run on one thread): rendering, priors and the
   // file encoding all scale. Every random draw is keyed by (seed, view), so the result is the same
-  // for any thread count. Exceptions are carried out of the parallel region.
+  // for any thread count. With few views the inner loops are parallel instead. Exceptions are
+  // carried out of the parallel region.
   std::string first_error;
   const auto v0 = Clock::now();
-#pragma omp parallel for schedule(dynamic, 1)
+#pragma omp parallel for schedule(dynamic, 1) if (n >= 2 * omp_get_max_threads())
   for (int v = 0; v < n; ++v) {
     try {
       const std::string stem = SynthStem(v);

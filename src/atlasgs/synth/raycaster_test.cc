@@ -57,3 +57,45 @@ TEST(SynthRender, RoomViewsSeeEveryWallFloorAndCeiling) {
 
 }  // namespace
 }  // namespace atlasgs
+
+namespace atlasgs {
+namespace {
+
+// Over many seeds: every room camera stands in free space under the ceiling, away from walls and
+// furniture, and street cameras stand in the open.
+TEST(SynthTrajectory, CamerasStandInFreeSpaceForManySeeds) {
+  SynthOptions o;
+  o.num_views = 24;
+  for (uint64_t seed = 0; seed < 25; ++seed) {
+    for (SynthSceneType type : {SynthSceneType::kRoom, SynthSceneType::kStreet}) {
+      o.scene = type;
+      const SynthScene scene = BuildScene(type, seed);
+      const RayCaster caster(scene.vertices, scene.triangles);
+      for (const Camera& cam : SynthTrajectory(scene, o)) {
+        const Eigen::Vector3d c = cam.Center();
+        const RayHit up = caster.Intersect(c, scene.up_in_world);
+        if (type == SynthSceneType::kRoom) {
+          ASSERT_TRUE(up.Hit());
+          EXPECT_EQ(scene.face_labels[up.face], kLabelCeiling) << "seed " << seed << ": camera under furniture";
+        } else {
+          EXPECT_FALSE(up.Hit()) << "seed " << seed << ": street camera under a roof";
+        }
+        // Nothing within 0.3 m around the camera, horizontally or below.
+        const Eigen::Vector3d a = scene.face_normals[0].cross(scene.up_in_world).normalized();
+        const Eigen::Vector3d b = scene.up_in_world.cross(a);
+        const std::vector<Eigen::Vector3d> dirs = {a, -a, b, -b, -scene.up_in_world};
+        for (const Eigen::Vector3d& d : dirs) {
+          const RayHit hit = caster.Intersect(c, d);
+          if (hit.Hit()) {
+            EXPECT_GT(hit.t, 0.3) << "seed " << seed;
+          }
+        }
+        const double height = scene.up_in_world.dot(c) - scene.floor_offset;
+        EXPECT_GT(height, 1.0);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace atlasgs
