@@ -97,6 +97,29 @@ TEST(SynthPriors, DefaultNoiseHasTheDocumentedAmplitudes) {
   }
 }
 
+// Mean normal error (deg) and mislabelled fraction of a prior against GT.
+std::pair<double, double> PriorErrors(const ViewRender& gt, const PriorMaps& p) {
+  double angle = 0, wrong = 0;
+  for (size_t i = 0; i < gt.depth.size(); ++i) {
+    const Eigen::Vector3d a(p.normal[3 * i], p.normal[3 * i + 1], p.normal[3 * i + 2]);
+    const Eigen::Vector3d b(gt.normal[3 * i], gt.normal[3 * i + 1], gt.normal[3 * i + 2]);
+    angle += std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * 180 / M_PI;
+    wrong += p.label[i] != gt.label[i];
+  }
+  return {angle / gt.depth.size(), wrong / gt.depth.size()};
+}
+
+TEST(SynthPriors, StrongNoiseIsLargerThanDefault) {
+  const Fixture& f = Views(SynthSceneType::kRoom);
+  for (size_t v = 0; v < f.views.size(); ++v) {
+    const auto& k = f.cameras[v].intrinsics;
+    const auto d = PriorErrors(f.views[v], SimulatePriors(f.views[v], k, PriorNoiseModel::ForLevel(PriorNoiseLevel::kDefault), v));
+    const auto s = PriorErrors(f.views[v], SimulatePriors(f.views[v], k, PriorNoiseModel::ForLevel(PriorNoiseLevel::kStrong), v));
+    EXPECT_GT(s.first, 1.5 * d.first);
+    EXPECT_GT(s.second, 1.3 * d.second);
+  }
+}
+
 TEST(SynthPriors, NormalPngUsesTheReferenceDecoding) {
   std::vector<float> n = {0.f, 0.f, -1.f, 0.6f, -0.8f, 0.f};
   const ImageU8 img = EncodeNormalPng(n, 2, 1);
