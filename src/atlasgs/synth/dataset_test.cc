@@ -329,6 +329,45 @@ TEST_P(SynthDatasetTest, ColmapPointsReprojectIntoTheImagesThatTrackThem) {
   }
 }
 
+TEST_P(SynthDatasetTest, ImagesAreLitAndTextureIsWhereItShouldBe) {
+  const Dataset& d = Generate(GetParam());
+  double grad_sum[4] = {0, 0, 0, 0}, grad_n[4] = {0, 0, 0, 0};
+  int darkest = 255;
+  for (const Frame& f : d.frames) {
+    const ImageU8 img = ReadImage(d.dir / "images" / f.name, 3);
+    const ImageU8 sem = ReadImage(d.dir / "gt/semantic" / f.name, 1);
+    auto lum = [&](int x, int y) {
+      return 0.299 * img.at(x, y, 0) + 0.587 * img.at(x, y, 1) + 0.114 * img.at(x, y, 2);
+    };
+    for (int y = 1; y + 1 < img.height; ++y)
+      for (int x = 1; x + 1 < img.width; ++x) {
+        darkest = std::min(darkest, static_cast<int>(lum(x, y)));
+        const uint8_t l = sem.at(x, y, 0);
+        if (l > 3) continue;
+        bool interior = true;  // away from label boundaries, so only texture counts
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) interior &= sem.at(x + dx, y + dy, 0) == l;
+        if (!interior) continue;
+        grad_sum[l] += std::hypot(lum(x + 1, y) - lum(x - 1, y), lum(x, y + 1) - lum(x, y - 1));
+        grad_n[l] += 1;
+      }
+  }
+  EXPECT_GT(darkest, 10) << "no region is black";
+  ASSERT_GT(grad_n[kLabelWall], 0);
+  ASSERT_GT(grad_n[kLabelFloor], 0);
+  const double wall = grad_sum[kLabelWall] / grad_n[kLabelWall];
+  const double floor = grad_sum[kLabelFloor] / grad_n[kLabelFloor];
+  if (GetParam() == SynthSceneType::kRoom) {
+    // Textured floor, low-texture (faint noise only) walls and ceiling.
+    EXPECT_GT(floor, 4 * wall) << "floor " << floor << ", wall " << wall;
+    EXPECT_LT(wall, 3.0);
+    ASSERT_GT(grad_n[kLabelCeiling], 0);
+    EXPECT_LT(grad_sum[kLabelCeiling] / grad_n[kLabelCeiling], 3.0);
+  } else {
+    EXPECT_GT(wall, 4.0);  // window-like facade texture
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Scenes, SynthDatasetTest, ::testing::Values(SynthSceneType::kRoom, SynthSceneType::kStreet),
                          [](const auto& info) { return ToString(info.param); });
 
