@@ -100,10 +100,13 @@ void Adam::Save(torch::serialize::OutputArchive& archive) const {
 
 void Adam::Load(torch::serialize::InputArchive& archive) {
   for (auto& [name, s] : slots_) {
-    torch::Tensor param, step, lr;
+    // Read into fresh tensors: InputArchive::read re-targets a defined tensor's storage in place.
+    torch::Tensor param, exp_avg, exp_avg_sq, step, lr;
     archive.read("adam/" + name + "/param", param);
-    archive.read("adam/" + name + "/exp_avg", s.exp_avg);
-    archive.read("adam/" + name + "/exp_avg_sq", s.exp_avg_sq);
+    archive.read("adam/" + name + "/exp_avg", exp_avg);
+    archive.read("adam/" + name + "/exp_avg_sq", exp_avg_sq);
+    s.exp_avg = exp_avg;
+    s.exp_avg_sq = exp_avg_sq;
     archive.read("adam/" + name + "/step", step);
     archive.read("adam/" + name + "/lr", lr);
     s.param = param.detach().requires_grad_(true);

@@ -227,7 +227,9 @@ void AnchorModel::Save(torch::serialize::OutputArchive& archive) const {
 }
 
 void AnchorModel::Load(torch::serialize::InputArchive& archive) {
-  archive.read("model/anchors", anchors_);
+  torch::Tensor anchors;
+  archive.read("model/anchors", anchors);
+  anchors_ = anchors;
   // Parameter shapes follow the checkpoint: re-register with the right sizes, then load values.
   const int64_t n = anchors_.size(0);
   const int k = options_.num_offsets;

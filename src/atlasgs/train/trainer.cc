@@ -1,0 +1,244 @@
+#include "atlasgs/train/trainer.h"
+
+#include <chrono>
+#include <sstream>
+
+#include "atlasgs/train/losses.h"
+#include "atlasgs/train/view_render.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/log.h"
+
+namespace atlasgs {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+torch::Tensor StringToTensor(const std::string& s) {
+  return torch::from_blob(const_cast<char*>(s.data()), {static_cast<int64_t>(s.size())}, torch::kUInt8).clone();
+}
+std::string TensorToString(const torch::Tensor& t) {
+  const torch::Tensor c = t.contiguous();
+  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()), c.numel());
+}
+torch::Tensor IntsToTensor(const std::vector<int>& v) {
+  return torch::tensor(std::vector<int64_t>(v.begin(), v.end()), torch::kInt64);
+}
+std::vector<int> TensorToInts(const torch::Tensor& t) {
+  std::vector<int> v;
+  for (int64_t i = 0; i < t.numel(); ++i) v.push_back(static_cast<int>(t[i].item<int64_t>()));
+  return v;
+}
+
+}  // namespace
+
+void SplitViews(int n, bool eval, int llffhold, std::vector<int>* train, std::vector<int>* test) {
+  train->clear();
+  test->clear();
+  for (int i = 0; i < n; ++i) (eval && i % llffhold == 0 ? test : train)->push_back(i);
+}
+
+Trainer::Trainer(TrainOptions options, const Dataset& dataset)
+    : options_(std::move(options)), dataset_(dataset), model_(options_.anchor) {
+  options_.Validate();
+  ATLASGS_CHECK(options_.model == "atlasgs", "model '", options_.model,
+                "' is not implemented yet in this build (only 'atlasgs')");
+  ATLASGS_CHECK(!dataset_.frames.empty(), dataset_.root.string(), ": dataset has no frames");
+  for (const auto& f : dataset_.frames)
+    ATLASGS_CHECK(f.image.defined(), dataset_.root.string(), ": frame ", f.name, " has no image loaded");
+  SplitViews(static_cast<int>(dataset_.frames.size()), options_.eval, options_.llffhold, &train_views_, &test_views_);
+  ATLASGS_CHECK(!train_views_.empty(), dataset_.root.string(), ": no training views");
+  camera_extent_ = std::max(dataset_.CameraExtent(), 1e-6);
+  rng_.seed(options_.seed);
+}
+
+void Trainer::Initialize() {
+  ATLASGS_CHECK(dataset_.points.size() > 0, dataset_.root.string(), ": the initial point cloud is empty");
+  AnchorModelOptions anchor = options_.anchor;
+  anchor.seed = options_.seed;
+  model_ = AnchorModel(anchor);
+  model_.InitFromPoints(dataset_.points.xyz);
+  stats_.Reset(model_.NumAnchors(), anchor.num_offsets);
+  iteration_ = 0;
+  view_stack_.clear();
+  rng_.seed(options_.seed);
+}
+
+RasterSettings Trainer::raster_settings() const {
+  RasterSettings s;
+  s.detach_semantics = options_.detach_semantics;
+  s.num_threads = options_.num_threads;
+  return s;
+}
+
+std::vector<std::string> Trainer::DescribeLossTerms() const {
+  const auto& l = options_.loss;
+  const int n = static_cast<int>(dataset_.frames.size());
+  std::vector<std::string> lines;
+  auto term = [&](const char* name, bool enabled, int have, const std::string& detail) {
+    std::ostringstream s;
+    s << name << ": ";
+    if (!enabled) s << "off (disabled in the configuration)";
+    else if (have == 0) s << "off (no frame has this prior)";
+    else s << "on" << (have < n ? StrCat(" (", have, "/", n, " frames have the prior)") : "") << detail;
+    lines.push_back(s.str());
+  };
+  term("rgb", l.rgb, n, "");
+  term("depth prior", l.depth, dataset_.NumWithDepth(), StrCat(", from it ", options_.At(l.depth_from)));
+  term("normal prior", l.normal_prior, dataset_.NumWithNormal(), "");
+  term("normal consistency", l.normal_consistency, n, StrCat(", from it ", options_.At(l.normal_consistency_from)));
+  term("distortion", l.distortion, n, StrCat(", from it ", options_.At(l.distortion_from)));
+  term("semantics", l.semantic, dataset_.NumWithSemantics(), "");
+  return lines;
+}
+
+int Trainer::NextView() {
+  if (view_stack_.empty()) {
+    view_stack_ = train_views_;
+    std::shuffle(view_stack_.begin(), view_stack_.end(), rng_);
+  }
+  const int v = view_stack_.back();
+  view_stack_.pop_back();
+  return v;
+}
+
+void Trainer::UpdateLearningRates() {
+  const double p = static_cast<double>(iteration_) / options_.iterations;
+  const LearningRates& lr = options_.lr;
+  AnchorLearningRates r;
+  r.offset = lr.offset.At(p) * camera_extent_;
+  r.anchor_feat = lr.anchor_feat.At(p);
+  r.anchor_sem_feat = lr.anchor_sem_feat.At(p);
+  r.scaling = lr.scaling.At(p);
+  r.mlp_opacity = lr.mlp_opacity.At(p);
+  r.mlp_cov = lr.mlp_cov.At(p);
+  r.mlp_color = lr.mlp_color.At(p);
+  r.mlp_sem = lr.mlp_sem.At(p);
+  model_.SetLearningRates(r);
+}
+
+StepReport Trainer::Step() {
+  ATLASGS_CHECK(!Done(), "training already finished (", options_.iterations, " iterations)");
+  ++iteration_;
+  const int it = iteration_;
+  const double progress = static_cast<double>(it) / options_.iterations;
+  StepReport rep;
+  rep.iteration = it;
+  UpdateLearningRates();
+  const int view = NextView();
+  rep.view = view;
+  const Frame& frame = dataset_.frames[view];
+  const auto& l = options_.loss;
+
+  auto t0 = Clock::now();
+  const DecodedSurfels surfels = model_.DecodeForView(frame.camera);
+  auto t1 = Clock::now();
+  rep.timings.decode = Seconds(t0, t1);
+  rep.surfels = surfels.size();
+  rep.anchors = model_.NumAnchors();
+
+  if (surfels.size() > 0) {
+    const ViewMaps maps = RenderView(surfels, frame.camera, raster_settings());
+    auto t2 = Clock::now();
+    rep.timings.render = Seconds(t1, t2);
+
+    torch::Tensor loss = torch::zeros({});
+    auto add = [&](const char* name, double weight, const torch::Tensor& value) {
+      if (weight == 0) return;
+      loss = loss + weight * value;
+      rep.terms[name] = weight * value.item<double>();
+    };
+    if (l.rgb) add("rgb", 1.0, RgbLoss(maps.color, frame.image, l.lambda_dssim));
+    if (l.depth && frame.HasDepth() && it > options_.At(l.depth_from)) {
+      torch::Tensor mask = frame.depth > 0;
+      if (frame.mask.defined()) mask = mask & (frame.mask > 0);
+      add("depth", l.lambda_depth,
+          ScaleShiftInvariantDepthLoss(maps.depth, frame.depth, mask, l.depth_grad_alpha, l.depth_scales));
+    }
+    if (l.normal_prior && frame.HasNormal())
+      add("normal_prior", l.NormalPriorWeight(progress), NormalPriorLoss(frame.normal, maps.normal, maps.surface_normal));
+    if (l.normal_consistency && it > options_.At(l.normal_consistency_from))
+      add("normal_consistency", l.lambda_normal_consistency, NormalConsistencyLoss(maps.normal, maps.surface_normal));
+    if (l.distortion && it > options_.At(l.distortion_from))
+      add("distortion", l.lambda_distortion, maps.distortion.mean());
+    if (l.semantic && frame.HasSemantics() && it > options_.At(l.semantic_from))
+      add("semantic", l.lambda_semantic, SemanticLoss(maps.semantics, frame.semantic_prob, frame.semantic_conf));
+    auto t3 = Clock::now();
+    rep.timings.losses = Seconds(t2, t3);
+    rep.loss = loss.item<double>();
+    rep.psnr = Psnr(maps.color.detach(), frame.image);
+    if (loss.requires_grad()) loss.backward();
+    auto t4 = Clock::now();
+    rep.timings.backward = Seconds(t3, t4);
+
+    const auto& gs = options_.growth_schedule;
+    if (it > options_.At(gs.stats_from) && it < options_.At(gs.densify_until))
+      stats_.Accumulate(surfels, maps.raw.radii, maps.raw.means2d.grad());
+  } else {
+    LogWarning("iteration ", it, ": no surfel is visible from view ", frame.name);
+  }
+
+  auto t5 = Clock::now();
+  const auto& gs = options_.growth_schedule;
+  const int interval = std::max(1, options_.At(gs.interval));
+  if (it > options_.At(gs.densify_from) && it % interval == 0 && it < options_.At(gs.densify_until)) {
+    AnchorGrowthOptions growth = options_.growth;
+    growth.interval = interval;
+    GrowAndPruneAnchors(model_, stats_, growth, rng_);
+    rep.densified = true;
+    rep.anchors = model_.NumAnchors();
+  }
+  auto t6 = Clock::now();
+  rep.timings.densify = Seconds(t5, t6);
+  if (it < options_.iterations) model_.params().Step();  // the reference takes no step at the last iteration
+  model_.params().ZeroGrad();
+  rep.timings.optimizer = Seconds(t6, Clock::now());
+  return rep;
+}
+
+void Trainer::SaveCheckpoint(const std::filesystem::path& path) const {
+  torch::serialize::OutputArchive a;
+  model_.Save(a);
+  a.write("trainer/iteration", torch::tensor(static_cast<int64_t>(iteration_)));
+  std::ostringstream rng_state;
+  rng_state << rng_;
+  a.write("trainer/rng", StringToTensor(rng_state.str()));
+  a.write("trainer/view_stack", IntsToTensor(view_stack_));
+  a.write("trainer/options", StringToTensor(ToJson(options_).dump()));
+  a.write("stats/offset_grad_accum", stats_.offset_grad_accum);
+  a.write("stats/offset_visits", stats_.offset_visits);
+  a.write("stats/anchor_visits", stats_.anchor_visits);
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  a.save_to(tmp.string());
+  std::filesystem::rename(tmp, path);
+}
+
+void Trainer::LoadCheckpoint(const std::filesystem::path& path) {
+  ATLASGS_CHECK(std::filesystem::exists(path), path.string(), ": checkpoint not found");
+  torch::serialize::InputArchive a;
+  try {
+    a.load_from(path.string());
+  } catch (const c10::Error& e) {
+    throw Error(StrCat(path.string(), ": not a readable atlasgs checkpoint"));
+  }
+  AnchorModelOptions anchor = options_.anchor;
+  anchor.seed = options_.seed;
+  model_ = AnchorModel(anchor);
+  model_.Load(a);
+  // Each read needs a fresh tensor: InputArchive::read re-targets a defined one in place.
+  auto read = [&](const char* key) {
+    torch::Tensor t;
+    a.read(key, t);
+    return t;
+  };
+  iteration_ = static_cast<int>(read("trainer/iteration").item<int64_t>());
+  std::istringstream rng_state(TensorToString(read("trainer/rng")));
+  rng_state >> rng_;
+  view_stack_ = TensorToInts(read("trainer/view_stack"));
+  stats_.offset_grad_accum = read("stats/offset_grad_accum");
+  stats_.offset_visits = read("stats/offset_visits");
+  stats_.anchor_visits = read("stats/anchor_visits");
+  stats_.num_offsets = anchor.num_offsets;
+}
+
+}  // namespace atlasgs

@@ -1,0 +1,78 @@
+// The optimisation loop (atlasgs-reference.md §6): one image per step in random order without
+// replacement, losses with their schedules, growth statistics and anchor growing/pruning, Adam,
+// progress, checkpoints that resume bit for bit, and cooperative stopping (Ctrl-C).
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <random>
+#include <string>
+
+#include "atlasgs/model/anchor_growth.h"
+#include "atlasgs/model/anchor_model.h"
+#include "atlasgs/raster/render.h"
+#include "atlasgs/scene/dataset.h"
+#include "atlasgs/train/train_options.h"
+
+namespace atlasgs {
+
+struct StepTimings {
+  double decode = 0, render = 0, losses = 0, backward = 0, optimizer = 0, densify = 0;
+};
+
+struct StepReport {
+  int iteration = 0;  // 1-based, as the reference counts
+  int view = -1;
+  double loss = 0, psnr = 0;
+  std::map<std::string, double> terms;
+  int64_t surfels = 0, anchors = 0;
+  StepTimings timings;
+  bool densified = false;
+};
+
+class Trainer {
+ public:
+  // `dataset` must outlive the trainer.
+  Trainer(TrainOptions options, const Dataset& dataset);
+
+  // Fresh model from the dataset's point cloud.
+  void Initialize();
+  const std::vector<int>& train_views() const { return train_views_; }
+  const std::vector<int>& test_views() const { return test_views_; }
+  int iteration() const { return iteration_; }
+  bool Done() const { return iteration_ >= options_.iterations; }
+  const AnchorModel& model() const { return model_; }
+  AnchorModel& model() { return model_; }
+  const TrainOptions& options() const { return options_; }
+  RasterSettings raster_settings() const;
+
+  // Runs iteration_ + 1.
+  StepReport Step();
+
+  void SaveCheckpoint(const std::filesystem::path& path) const;
+  void LoadCheckpoint(const std::filesystem::path& path);
+
+  // Which loss terms are active for this dataset, and why the others are off.
+  std::vector<std::string> DescribeLossTerms() const;
+
+ private:
+  int NextView();
+  void UpdateLearningRates();
+
+  TrainOptions options_;
+  const Dataset& dataset_;
+  AnchorModel model_;
+  AnchorGrowthStats stats_;
+  std::vector<int> train_views_, test_views_, view_stack_;
+  std::mt19937_64 rng_;
+  int iteration_ = 0;
+  double camera_extent_ = 1;
+};
+
+// Train/test split of the reference: with eval, every llffhold-th frame (by sorted name) is a test view.
+void SplitViews(int num_frames, bool eval, int llffhold, std::vector<int>* train, std::vector<int>* test);
+
+}  // namespace atlasgs
