@@ -1,5 +1,7 @@
 #include "atlasgs/raster/kernels/rasterizer.h"
 
+#include "atlasgs/raster/kernels/tile_kernels.h"
+
 #include <omp.h>
 
 #include <algorithm>
@@ -11,10 +13,11 @@ namespace {
 
 // Stable LSD radix sort of `ids` by the float32 key bits (keys are > 0, so the bit pattern is
 // monotone). ~10x faster than std::sort for 1e5 keys.
-void RadixSortByKey(std::vector<uint32_t>& keys, std::vector<int32_t>& ids) {
+void RadixSortByKey(std::vector<uint32_t>& keys, std::vector<int32_t>& ids,
+                    std::vector<uint32_t>& keys_tmp, std::vector<int32_t>& ids_tmp) {
   const size_t n = keys.size();
-  std::vector<uint32_t> keys_tmp(n);
-  std::vector<int32_t> ids_tmp(n);
+  keys_tmp.resize(n);
+  ids_tmp.resize(n);
   for (int shift = 0; shift < 32; shift += 8) {
     size_t count[257] = {0};
     for (size_t i = 0; i < n; ++i) ++count[((keys[i] >> shift) & 0xFF) + 1];
@@ -60,39 +63,33 @@ void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>
   const int num_tiles = tiles_x_ * tiles_y_;
 
   // 1. Project every surfel (parallel), then keep the visible ones in depth order.
-  std::vector<Splat<S>> all(n);
-  std::vector<SurfelGeometry> all_geo(n);
-  std::vector<uint8_t> visible(n);
+  all_splats_.resize(n);
+  all_geometry_.resize(n);
+  visible_.resize(n);
 #pragma omp parallel for schedule(static) num_threads(threads)
   for (int64_t i = 0; i < n; ++i) {
-    visible[i] = ProjectSurfel(in, i, cam_double_, opt, &all[i], &all_geo[i]) ? 1 : 0;
-    if (radii) radii[i] = visible[i] ? all[i].radius : 0;
+    visible_[i] = ProjectSurfel(in, i, cam_double_, opt, &all_splats_[i], &all_geometry_[i]) ? 1 : 0;
+    if (radii) radii[i] = visible_[i] ? all_splats_[i].radius : 0;
   }
-  std::vector<uint32_t> keys;
-  std::vector<int32_t> order;
-  keys.reserve(n);
-  order.reserve(n);
+  keys_.clear();
+  order_.clear();
   for (int64_t i = 0; i < n; ++i) {
-    if (!visible[i]) continue;
-    const float key = SortKey(all[i].depth);
+    if (!visible_[i]) continue;
+    const float key = SortKey(all_splats_[i].depth);
     uint32_t bits;
     std::memcpy(&bits, &key, 4);
-    keys.push_back(bits);
-    order.push_back(static_cast<int32_t>(i));
+    keys_.push_back(bits);
+    order_.push_back(static_cast<int32_t>(i));
   }
-  RadixSortByKey(keys, order);
-  const int64_t num_visible = int64_t(order.size());
+  RadixSortByKey(keys_, order_, keys_tmp_, order_tmp_);
+  const int64_t num_visible = int64_t(order_.size());
   splats_.resize(num_visible);
   geometry_.resize(num_visible);
 #pragma omp parallel for schedule(static) num_threads(threads)
   for (int64_t k = 0; k < num_visible; ++k) {
-    splats_[k] = all[order[k]];
-    geometry_[k] = all_geo[order[k]];
+    splats_[k] = all_splats_[order_[k]];
+    geometry_[k] = all_geometry_[order_[k]];
   }
-  all.clear();
-  all.shrink_to_fit();
-  all_geo.clear();
-  all_geo.shrink_to_fit();
 
   // 2. Bin (splat, tile) pairs with a counting sort; lists stay in depth order.
   tile_offsets_.assign(num_tiles + 1, 0);
@@ -104,7 +101,8 @@ void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>
   for (int t = 0; t < num_tiles; ++t) tile_offsets_[t + 1] += tile_offsets_[t];
   tile_lists_.resize(tile_offsets_[num_tiles]);
   {
-    std::vector<int64_t> cursor(tile_offsets_.begin(), tile_offsets_.end() - 1);
+    std::vector<int64_t>& cursor = cursor_;
+    cursor.assign(tile_offsets_.begin(), tile_offsets_.end() - 1);
     for (int64_t k = 0; k < num_visible; ++k) {
       const Splat<S>& s = splats_[k];
       for (int ty = s.y0 / kTileSize; ty <= s.y1 / kTileSize; ++ty)
@@ -120,12 +118,14 @@ void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>
   last_.resize(num_pixels);
   median_.resize(num_pixels);
   const PixelState<S> state{final_t_.data(), m1_.data(), m2_.data(), last_.data(), median_.data()};
-  std::vector<ForwardTileScratch<S>> scratch(threads);
+  forward_scratch_.resize(threads);
+  std::vector<ForwardTileScratch<S>>& scratch = forward_scratch_;
+  const TileKernels<S>& kernels = BestTileKernels<S>();
   int64_t evals = 0;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads) reduction(+ : evals)
   for (int t = 0; t < num_tiles; ++t) {
     const int64_t begin = tile_offsets_[t], end = tile_offsets_[t + 1];
-    evals += ForwardTile(splats_.data(), tile_lists_.data() + begin, int(end - begin), t % tiles_x_,
+    evals += kernels.forward(splats_.data(), tile_lists_.data() + begin, int(end - begin), t % tiles_x_,
                          t / tiles_x_, cam, opt, scratch[omp_get_thread_num()], out, state);
   }
   forward_stats_ = {num_visible, int64_t(tile_lists_.size()), evals};
@@ -140,18 +140,23 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
   const PixelState<S> state{final_t_.data(), m1_.data(), m2_.data(), last_.data(), median_.data()};
   // Per-thread accumulators (zeroed by their owner thread, first-touch).
   const int64_t stride = num_visible * SplatGrad::kSize;
-  std::vector<S> acc(size_t(threads) * stride);
-  std::vector<BackwardTileScratch<S>> scratch(threads);
+  acc_.resize(size_t(threads) * stride);
+  std::vector<S>& acc = acc_;
+  backward_scratch_.resize(threads);
+  std::vector<BackwardTileScratch<S>>& scratch = backward_scratch_;
+  const TileKernels<S>& kernels = BestTileKernels<S>();
   int64_t evals = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : evals)
   {
     const int tid = omp_get_thread_num();
     S* mine = acc.data() + tid * stride;
     std::fill(mine, mine + stride, S(0));
-#pragma omp for schedule(dynamic, 1)
+    // Static round-robin: which tiles a thread sums is fixed, so gradients are bit-identical run to
+    // run for a given thread count (checkpoint resume reproduces uninterrupted training exactly).
+#pragma omp for schedule(static, 1)
     for (int t = 0; t < num_tiles; ++t) {
       const int64_t begin = tile_offsets_[t], end = tile_offsets_[t + 1];
-      evals += BackwardTile(splats_.data(), tile_lists_.data() + begin, int(end - begin),
+      evals += kernels.backward(splats_.data(), tile_lists_.data() + begin, int(end - begin),
                             t % tiles_x_, t / tiles_x_, cam_, opt_, state, grads, scratch[tid], mine);
     }
   }
