@@ -7,8 +7,8 @@
 //   normal prior  GT camera-frame normals blurred with a Gaussian of sigma_px (valid pixels only),
 //                 renormalised, then tilted per pixel by a random angle with mean ~angle_deg, and
 //                 flipped to face the camera.
-//   semantics     GT labels warped by a smooth random displacement field of amplitude boundary_px
-//                 (moves class boundaries by ~2-3 px) plus random blobs of wrong labels covering
+//   semantics     GT labels warped by a smooth random displacement field (10 px correlation length)
+//                 with an RMS of boundary_px per axis (moves class boundaries by ~2-3 px) plus random blobs of wrong labels covering
 //                 ~blob_fraction of the image. Confidence is 1 far from boundaries, drops towards
 //                 ~0.5 within ~3 px of a (noisy) boundary and is ~0.45 inside blobs; probabilities
 //                 are p = c * onehot + (1 - c) / 4. Pixels that see nothing: class "other",

@@ -151,7 +151,8 @@ void SimulateSemantics(const ViewRender& gt, const PriorNoiseModel& noise, uint6
   // 1. Boundary errors: sample GT through a smooth random displacement field.
   std::vector<uint8_t> label = gt.label;
   if (noise.semantic_boundary_px > 0) {
-    const double amp = noise.semantic_boundary_px, cell = 10.0;
+    // Value noise has an RMS of ~0.45: scale it so that the RMS displacement per axis is boundary_px.
+    const double amp = noise.semantic_boundary_px / 0.45, cell = 10.0;
     const uint64_t sx = Hash(seed, 5), sy = Hash(seed, 6);
 #pragma omp parallel for schedule(static)
     for (int y = 0; y < h; ++y)
