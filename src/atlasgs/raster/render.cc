@@ -42,7 +42,39 @@ KernelOptions ToKernelOptions(const RasterSettings& s) {
   return o;
 }
 
+// Rasterizers keep their work buffers; re-using them across renders avoids ~100 MB of fresh,
+// page-faulting allocations per call at 1e5 surfels.
+template <typename S>
+class RasterizerPool {
+ public:
+  static RasterizerPool& Get() {
+    static RasterizerPool pool;
+    return pool;
+  }
+  std::unique_ptr<TileRasterizer<S>> Acquire() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (free_.empty()) return std::make_unique<TileRasterizer<S>>();
+    auto r = std::move(free_.back());
+    free_.pop_back();
+    return r;
+  }
+  void Release(std::unique_ptr<TileRasterizer<S>> r) {
+    if (!r) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (free_.size() < kMaxFree) free_.push_back(std::move(r));
+  }
+
+ private:
+  static constexpr size_t kMaxFree = 2;
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<TileRasterizer<S>>> free_;
+};
+
 struct CpuState : RasterBackendState {
+  ~CpuState() override {
+    RasterizerPool<float>::Get().Release(std::move(rasterizer_f));
+    RasterizerPool<double>::Get().Release(std::move(rasterizer_d));
+  }
   std::unique_ptr<TileRasterizer<float>> rasterizer_f;
   std::unique_ptr<TileRasterizer<double>> rasterizer_d;
   torch::ScalarType dtype = torch::kFloat32;
@@ -116,7 +148,7 @@ class CpuRasterBackend : public RasterBackend {
                                                 r.alpha.data_ptr<S>(),        r.normal.data_ptr<S>(),
                                                 r.median_depth.data_ptr<S>(), r.distortion.data_ptr<S>(),
                                                 r.semantics.data_ptr<S>()};
-      rasterizer = std::make_unique<TileRasterizer<S>>();
+      rasterizer = RasterizerPool<S>::Get().Acquire();
       rasterizer->Forward(in, ToCameraParams<S>(camera, settings.background.data()), kopt, out,
                           r.radii.data_ptr<int32_t>());
     };

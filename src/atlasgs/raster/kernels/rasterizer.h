@@ -61,6 +61,17 @@ class TileRasterizer {
   std::vector<S> final_t_, m1_, m2_;
   std::vector<int32_t> last_, median_;
   RasterStats forward_stats_, backward_stats_;
+  // Work buffers, kept between calls so that steady-state rendering allocates (and page-faults)
+  // nothing.
+  std::vector<Splat<S>> all_splats_;
+  std::vector<SurfelGeometry> all_geometry_;
+  std::vector<uint8_t> visible_;
+  std::vector<uint32_t> keys_, keys_tmp_;
+  std::vector<int32_t> order_, order_tmp_;
+  std::vector<int64_t> cursor_;
+  std::vector<S> acc_;
+  std::vector<ForwardTileScratch<S>> forward_scratch_;
+  std::vector<BackwardTileScratch<S>> backward_scratch_;
 };
 
 extern template class TileRasterizer<float>;

@@ -8,6 +8,7 @@
 
 #include "atlasgs/raster/kernels/fast_math.h"
 #include "atlasgs/raster/kernels/kernel_types.h"
+#include "atlasgs/raster/kernels/simd.h"
 
 namespace atlasgs::raster_kernels {
 
@@ -30,6 +31,8 @@ struct alignas(64) ForwardTileScratch {
   S median_depth[kTilePixels], median_index[kTilePixels], last[kTilePixels];
 };
 
+inline namespace ATLASGS_RASTER_ISA {
+
 template <typename S>
 int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int tile_x, int tile_y,
                     const CameraParams<S>& cam, const KernelOptions& opt,
@@ -51,12 +54,18 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
   const S alpha_max = S(opt.alpha_max), alpha_min = S(opt.alpha_min);
   const S t_min = S(opt.min_transmittance);
   const bool low_pass = opt.low_pass_filter;
+  using VV = simd::V<S>;
+  using MV = simd::M<S>;
+  constexpr int kLanes = simd::kLanes;
+  const VV lane_offset = simd::Iota<S>() + S(0.5);
+  const MV lane_index = simd::IotaMask<S>();
+  const VV one = simd::Splat(S(1)), zero = simd::Splat(S(0)), alpha_maxv = simd::Splat(alpha_max);
   int64_t evals = 0;
   for (int idx = 0; idx < count; ++idx) {
     const Splat<S>& g = splats[list[idx]];
     const int c0 = std::max(g.x0 - ox, 0), c1 = std::min(g.x1 - ox, tw_px - 1);
     const int r0 = std::max(g.y0 - oy, 0), r1 = std::min(g.y1 - oy, th_px - 1);
-    const S fidx = S(idx);
+    const VV fidxv = simd::Splat(S(idx));
     const S tu0 = g.tu[0], tu1 = g.tu[1], tu2 = g.tu[2];
     const S tw0 = g.tw[0], tw1 = g.tw[1], tw2 = g.tw[2];
     const S gcx = g.center[0], gcy = g.center[1], opacity = g.opacity;
@@ -71,54 +80,59 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
       const S ax = tw1 * l[2] - tw2 * l[1], ay = tw2 * l[0] - tw0 * l[2], az = tw0 * l[1] - tw1 * l[0];
       const S bx = tu1 * l[2] - tu2 * l[1], by = tu2 * l[0] - tu0 * l[2], bz = tu0 * l[1] - tu1 * l[0];
       const S dy = gcy - y;
-      const int base = r * kTileSize;
-      S* __restrict t_arr = st.t + base;
-      S* __restrict done_arr = st.done + base;
-#pragma omp simd
-      for (int c = c0; c <= c1; ++c) {
-        const S x = S(ox + c - origin_x) + S(0.5);
-        const S pxh = x * ax - bx, pyh = x * ay - by, pzh = x * az - bz;
-        const bool pz_ok = pzh != 0;
-        const S inv = S(1) / (pz_ok ? pzh : S(1));
-        const S u = pxh * inv, v = pyh * inv;
-        const S rho3 = u * u + v * v;
-        const S dx = gcx - x;
-        const S rho2 = S(kFilterInvSquare) * (dx * dx + dy * dy);
-        const S rho = (low_pass && rho2 < rho3) ? rho2 : rho3;
-        const S z = u * tw0 + v * tw1 + tw2;
-        const S gauss = KernelExp(S(-0.5) * rho);
-        S alpha = opacity * gauss;
-        alpha = alpha > alpha_max ? alpha_max : alpha;
-        const S t_cur = t_arr[c];
-        const S t_test = t_cur * (S(1) - alpha);
-        bool valid = pz_ok && z >= near && alpha >= alpha_min && done_arr[c] == 0;
-        const bool stop = valid && t_test < t_min;
-        valid = valid && !stop;
-        done_arr[c] = stop ? S(1) : done_arr[c];
-        const S w = valid ? alpha * t_cur : S(0);
-        const S zs = valid ? z : S(1);
-        const S m = m_scale * (S(1) - near / zs);
-        const S a_prev = S(1) - t_cur;
-        const int p = base + c;
-        st.dist[p] += w * (m * m * a_prev + st.m2[p] - S(2) * m * st.m1[p]);
-        st.m1[p] += w * m;
-        st.m2[p] += w * m * m;
-        st.depth[p] += w * zs;
-        st.color[0][p] += w * col0;
-        st.color[1][p] += w * col1;
-        st.color[2][p] += w * col2;
-        st.normal[0][p] += w * n0;
-        st.normal[1][p] += w * n1;
-        st.normal[2][p] += w * n2;
-        st.sem[0][p] += w * s0;
-        st.sem[1][p] += w * s1;
-        st.sem[2][p] += w * s2;
-        st.sem[3][p] += w * s3;
-        const bool is_median = valid && t_cur > S(0.5);
-        st.median_depth[p] = is_median ? zs : st.median_depth[p];
-        st.median_index[p] = is_median ? fidx : st.median_index[p];
-        st.last[p] = valid ? fidx + S(1) : st.last[p];
-        t_arr[c] = valid ? t_test : t_cur;
+      const S dy_sq = dy * dy;
+      // Half rows (8 pixels) that intersect the support columns [c0, c1].
+      for (int h = c0 / kLanes; h <= c1 / kLanes; ++h) {
+        const int cbase = h * kLanes;
+        const int p = r * kTileSize + cbase;
+        const MV cols = lane_index + cbase;
+        const VV done = simd::Load(st.done + p);
+        const MV in_range = (cols >= c0) & (cols <= c1) & (done == S(0));
+        if (!simd::Any<S>(in_range)) continue;  // outside the support or finished
+        const VV x = lane_offset + S(ox + cbase - origin_x);
+        const VV pxh = x * ax - bx, pyh = x * ay - by, pzh = x * az - bz;
+        const MV pz_ok = pzh != S(0);
+        const VV inv = S(1) / (pz_ok ? pzh : one);
+        const VV u = pxh * inv, v = pyh * inv;
+        const VV rho3 = u * u + v * v;
+        const VV dx = gcx - x;
+        const VV rho2 = S(kFilterInvSquare) * (dx * dx + dy_sq);
+        const VV rho = low_pass ? ((rho2 < rho3) ? rho2 : rho3) : rho3;
+        const VV z = u * tw0 + v * tw1 + tw2;
+        const VV gauss = simd::Exp(S(-0.5) * rho);
+        VV alpha = opacity * gauss;
+        alpha = alpha > alpha_max ? alpha_maxv : alpha;
+        const VV t_cur = simd::Load(st.t + p);
+        const VV t_test = t_cur * (S(1) - alpha);
+        MV valid = in_range & pz_ok & (z >= near) & (alpha >= alpha_min);
+        const MV stop = valid & (t_test < t_min);
+        valid = valid & ~stop;
+        if (!simd::Any<S>(valid | stop)) continue;
+        simd::Store(st.done + p, stop ? one : done);
+        const VV w = valid ? alpha * t_cur : zero;
+        const VV zs = valid ? z : one;
+        const VV m = m_scale * (S(1) - near / zs);
+        const VV a_prev = S(1) - t_cur;
+        const VV m1 = simd::Load(st.m1 + p), m2 = simd::Load(st.m2 + p);
+        simd::Store(st.dist + p, simd::Load(st.dist + p) + w * (m * m * a_prev + m2 - S(2) * m * m1));
+        simd::Store(st.m1 + p, m1 + w * m);
+        simd::Store(st.m2 + p, m2 + w * m * m);
+        simd::Store(st.depth + p, simd::Load(st.depth + p) + w * zs);
+        simd::Store(st.color[0] + p, simd::Load(st.color[0] + p) + w * col0);
+        simd::Store(st.color[1] + p, simd::Load(st.color[1] + p) + w * col1);
+        simd::Store(st.color[2] + p, simd::Load(st.color[2] + p) + w * col2);
+        simd::Store(st.normal[0] + p, simd::Load(st.normal[0] + p) + w * n0);
+        simd::Store(st.normal[1] + p, simd::Load(st.normal[1] + p) + w * n1);
+        simd::Store(st.normal[2] + p, simd::Load(st.normal[2] + p) + w * n2);
+        simd::Store(st.sem[0] + p, simd::Load(st.sem[0] + p) + w * s0);
+        simd::Store(st.sem[1] + p, simd::Load(st.sem[1] + p) + w * s1);
+        simd::Store(st.sem[2] + p, simd::Load(st.sem[2] + p) + w * s2);
+        simd::Store(st.sem[3] + p, simd::Load(st.sem[3] + p) + w * s3);
+        const MV is_median = valid & (t_cur > S(0.5));
+        simd::Store(st.median_depth + p, is_median ? zs : simd::Load(st.median_depth + p));
+        simd::Store(st.median_index + p, is_median ? fidxv : simd::Load(st.median_index + p));
+        simd::Store(st.last + p, valid ? fidxv + S(1) : simd::Load(st.last + p));
+        simd::Store(st.t + p, valid ? t_test : t_cur);
       }
     }
     evals += int64_t(std::max(0, c1 - c0 + 1)) * std::max(0, r1 - r0 + 1);
@@ -151,4 +165,5 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
   return evals;
 }
 
+}  // namespace ATLASGS_RASTER_ISA
 }  // namespace atlasgs::raster_kernels

@@ -1,0 +1,110 @@
+// 8-lane SIMD helpers on GCC/Clang vector extensions: the tile kernels process half a tile row (8
+// pixels) per operation. The compiler lowers them to whatever the target ISA has (2 x SSE2 for
+// float by default, 1 x AVX2 with -mavx2), so the same source serves every build; results do not
+// depend on the lowering (no reassociation, no contraction in ISO C++ mode).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#ifndef ATLASGS_RASTER_ISA
+#define ATLASGS_RASTER_ISA isa_generic
+#endif
+
+namespace atlasgs::raster_kernels {
+// The tile kernels are compiled once per instruction set (see tile_kernels_avx2.cc); the inline
+// namespace gives each build its own symbols.
+inline namespace ATLASGS_RASTER_ISA {
+namespace simd {
+
+inline constexpr int kLanes = 8;
+
+template <typename S>
+struct Types;
+template <>
+struct Types<float> {
+  typedef float V __attribute__((vector_size(32)));
+  typedef int32_t M __attribute__((vector_size(32)));
+};
+template <>
+struct Types<double> {
+  typedef double V __attribute__((vector_size(64)));
+  typedef int64_t M __attribute__((vector_size(64)));
+};
+
+template <typename S>
+using V = typename Types<S>::V;
+template <typename S>
+using M = typename Types<S>::M;
+
+template <typename S>
+inline V<S> Load(const S* p) {
+  V<S> v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+template <typename S>
+inline void Store(S* p, const V<S>& v) {
+  std::memcpy(p, &v, sizeof(v));
+}
+template <typename S>
+inline V<S> Splat(S x) {
+  return V<S>{} + x;
+}
+template <typename S>
+inline V<S> Iota() {
+  V<S> v;
+  for (int i = 0; i < kLanes; ++i) v[i] = S(i);
+  return v;
+}
+template <typename S>
+inline M<S> IotaMask() {
+  M<S> v;
+  for (int i = 0; i < kLanes; ++i) v[i] = i;
+  return v;
+}
+template <typename S>
+inline S Sum(const V<S>& v) {
+  S s = 0;
+  for (int i = 0; i < kLanes; ++i) s += v[i];
+  return s;
+}
+template <typename S>
+inline bool Any(const M<S>& m) {
+  for (int i = 0; i < kLanes; ++i)
+    if (m[i]) return true;
+  return false;
+}
+
+// exp(x) for x <= 0, lane-wise; the float version is the same algorithm as KernelExp(float), so
+// scalar and vector code agree bit for bit; double uses std::exp (tests only).
+inline V<float> Exp(V<float> x) {
+  typedef V<float> VF;
+  typedef M<float> VI;
+  x = x < -87.0f ? Splat(-87.0f) : x;
+  const VF t = x * 1.44269504088896341f;
+  const VI n = __builtin_convertvector(t - 0.5f, VI);
+  const VF nf = __builtin_convertvector(n, VF);
+  VF r = x - nf * 0.693359375f;
+  r = r - nf * -2.12194440e-4f;
+  VF p = Splat(1.9875691500e-4f);
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  const VI bits = (n + 127) << 23;
+  VF scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  return p * scale;
+}
+inline V<double> Exp(V<double> x) {
+  for (int i = 0; i < kLanes; ++i) x[i] = std::exp(x[i]);
+  return x;
+}
+
+}  // namespace simd
+}  // namespace ATLASGS_RASTER_ISA
+}  // namespace atlasgs::raster_kernels

@@ -1,0 +1,34 @@
+// Instruction-set dispatch for the tile kernels: the same source (tile_forward.h,
+// tile_backward.h) is compiled for baseline x86-64 and for AVX2+FMA; BestTileKernels() picks the
+// best one the CPU supports (override with ATLASGS_RASTER_ISA=generic). Both give identical
+// results: no FMA contraction in ISO C++ mode, no reassociation.
+#pragma once
+
+#include <cstdint>
+
+#include "atlasgs/raster/kernels/kernel_types.h"
+#include "atlasgs/raster/kernels/tile_backward.h"
+#include "atlasgs/raster/kernels/tile_forward.h"
+
+namespace atlasgs::raster_kernels {
+
+template <typename S>
+struct TileKernels {
+  int64_t (*forward)(const Splat<S>*, const int32_t*, int, int, int, const CameraParams<S>&,
+                     const KernelOptions&, ForwardTileScratch<S>&, const ImageOutputs<S>&,
+                     const PixelState<S>&) = nullptr;
+  int64_t (*backward)(const Splat<S>*, const int32_t*, int, int, int, const CameraParams<S>&,
+                      const KernelOptions&, const PixelState<S>&, const ImageGrads<S>&,
+                      BackwardTileScratch<S>&, S*) = nullptr;
+  const char* isa = "";
+};
+
+template <typename S>
+TileKernels<S> GenericTileKernels();
+template <typename S>
+TileKernels<S> Avx2TileKernels();  // only call when the CPU has AVX2 and FMA
+bool CpuHasAvx2();
+template <typename S>
+const TileKernels<S>& BestTileKernels();
+
+}  // namespace atlasgs::raster_kernels
