@@ -19,9 +19,11 @@ void PrintText(const RasterBenchmarkResult& r) {
   std::cout << std::fixed << std::setprecision(2);
   std::cout << "raster benchmark: " << o.width << "x" << o.height << ", " << o.surfels << " surfels ("
             << r.visible << " visible, " << r.tile_pairs << " surfel-tile pairs), " << r.threads
-            << " thread(s), median of " << o.repeats << "\n";
-  std::cout << "  kernel forward            " << std::setw(8) << r.forward_ms << " ms\n";
-  std::cout << "  kernel forward+backward   " << std::setw(8) << r.forward_backward_ms << " ms\n";
+            << " thread(s), " << r.isa << " kernels, median of " << o.repeats << "\n";
+  std::cout << "  kernel forward            " << std::setw(8) << r.forward_ms << " ms   (CPU time "
+            << r.forward_cpu_ms << " ms)\n";
+  std::cout << "  kernel forward+backward   " << std::setw(8) << r.forward_backward_ms << " ms   (CPU time "
+            << r.forward_backward_cpu_ms << " ms)\n";
   std::cout << "  RenderSurfels forward     " << std::setw(8) << r.torch_forward_ms << " ms\n";
   std::cout << "  RenderSurfels fwd+bwd     " << std::setw(8) << r.torch_forward_backward_ms << " ms\n";
   std::cout << "  surfel-pixel pairs        " << r.pixel_evals << " forward, " << r.pixel_evals_backward

@@ -5,12 +5,14 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <fstream>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "atlasgs/raster/kernels/rasterizer.h"
+#include "atlasgs/raster/kernels/tile_kernels.h"
 #include "atlasgs/raster/render.h"
 #include "atlasgs/raster/synthetic_surfels.h"
 #include "atlasgs/util/error.h"
@@ -18,17 +20,32 @@
 namespace atlasgs {
 namespace {
 
+double ProcessCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+struct Timing {
+  double wall_ms, cpu_ms;  // medians
+};
+
 template <typename F>
-double MedianMs(int repeats, F&& run) {
+Timing Measure(int repeats, F&& run) {
   run();  // warm-up
-  std::vector<double> ms;
+  std::vector<double> wall, cpu;
   for (int r = 0; r < repeats; ++r) {
+    const double c0 = ProcessCpuMs();
     const auto t0 = std::chrono::steady_clock::now();
     run();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    cpu.push_back(ProcessCpuMs() - c0);
   }
-  std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
-  return ms[ms.size() / 2];
+  auto median = [](std::vector<double>& v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  return {median(wall), median(cpu)};
 }
 
 }  // namespace
@@ -61,6 +78,9 @@ nlohmann::json RasterBenchmarkResult::ToJson() const {
           {"pixel_evals_backward", pixel_evals_backward},
           {"forward_ms", forward_ms},
           {"forward_backward_ms", forward_backward_ms},
+          {"forward_cpu_ms", forward_cpu_ms},
+          {"forward_backward_cpu_ms", forward_backward_cpu_ms},
+          {"isa", isa},
           {"torch_forward_ms", torch_forward_ms},
           {"torch_forward_backward_ms", torch_forward_backward_ms},
           {"pairs_per_second", pairs_per_second},
@@ -108,11 +128,16 @@ RasterBenchmarkResult RunRasterBenchmark(const RasterBenchmarkOptions& options) 
                                                 grad2d.data()};
   std::vector<int32_t> radii(n);
   raster_kernels::TileRasterizer<float> rasterizer;
-  result.forward_ms = MedianMs(options.repeats, [&] { rasterizer.Forward(inputs, cam, kopt, out, radii.data()); });
-  result.forward_backward_ms = MedianMs(options.repeats, [&] {
+  const Timing fwd = Measure(options.repeats, [&] { rasterizer.Forward(inputs, cam, kopt, out, radii.data()); });
+  const Timing fwd_bwd = Measure(options.repeats, [&] {
     rasterizer.Forward(inputs, cam, kopt, out, radii.data());
     rasterizer.Backward(dout, gout);
   });
+  result.forward_ms = fwd.wall_ms;
+  result.forward_cpu_ms = fwd.cpu_ms;
+  result.forward_backward_ms = fwd_bwd.wall_ms;
+  result.forward_backward_cpu_ms = fwd_bwd.cpu_ms;
+  result.isa = raster_kernels::BestTileKernels<float>().isa;
   result.visible = rasterizer.forward_stats().visible;
   result.tile_pairs = rasterizer.forward_stats().tile_pairs;
   result.pixel_evals = rasterizer.forward_stats().pixel_evals;
@@ -131,21 +156,21 @@ RasterBenchmarkResult RunRasterBenchmark(const RasterBenchmarkOptions& options) 
   settings.num_threads = result.threads;
   {
     torch::NoGradGuard no_grad;
-    result.torch_forward_ms = MedianMs(options.repeats, [&] { RenderSurfels(s, camera, settings); });
+    result.torch_forward_ms = Measure(options.repeats, [&] { RenderSurfels(s, camera, settings); }).wall_ms;
   }
   for (torch::Tensor* t : {&s.means, &s.scales, &s.quats, &s.opacities, &s.colors, &s.semantics})
     t->requires_grad_(true);
   std::vector<torch::Tensor> w;
   for (int c = 0; c < 7; ++c)
     w.push_back(torch::from_blob(dimages[c].data(), {int64_t(dimages[c].size())}, torch::kFloat32));
-  result.torch_forward_backward_ms = MedianMs(options.repeats, [&] {
+  result.torch_forward_backward_ms = Measure(options.repeats, [&] {
     RenderOutput o = RenderSurfels(s, camera, settings);
     const torch::Tensor loss = (o.color.reshape(-1) * w[0]).sum() + (o.depth_sum.reshape(-1) * w[1]).sum() +
                                (o.alpha.reshape(-1) * w[2]).sum() + (o.normal.reshape(-1) * w[3]).sum() +
                                (o.median_depth.reshape(-1) * w[4]).sum() +
                                (o.distortion.reshape(-1) * w[5]).sum() + (o.semantics.reshape(-1) * w[6]).sum();
     loss.backward();
-  });
+  }).wall_ms;
   at::set_num_threads(torch_threads);
   result.peak_rss_bytes = PeakResidentBytes();
   return result;

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <string>
 
 namespace atlasgs {
 
@@ -27,6 +28,10 @@ struct RasterBenchmarkResult {
   // (tensors + autograd; the loss is a weighted sum of every output channel).
   double forward_ms = 0, forward_backward_ms = 0;
   double torch_forward_ms = 0, torch_forward_backward_ms = 0;
+  // Median process CPU time (all threads) of the kernel-level runs: robust to other load on the
+  // machine (with 1 thread it is the wall time an idle machine would give).
+  double forward_cpu_ms = 0, forward_backward_cpu_ms = 0;
+  std::string isa;  // tile-kernel instruction set used
   double pairs_per_second = 0;  // pixel_evals / forward time
   int64_t peak_rss_bytes = 0;   // VmHWM of the process
   nlohmann::json ToJson() const;

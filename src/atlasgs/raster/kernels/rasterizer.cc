@@ -91,23 +91,46 @@ void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>
     geometry_[k] = all_geometry_[order_[k]];
   }
 
-  // 2. Bin (splat, tile) pairs with a counting sort; lists stay in depth order.
-  tile_offsets_.assign(num_tiles + 1, 0);
-  for (int64_t k = 0; k < num_visible; ++k) {
-    const Splat<S>& s = splats_[k];
-    for (int ty = s.y0 / kTileSize; ty <= s.y1 / kTileSize; ++ty)
-      for (int tx = s.x0 / kTileSize; tx <= s.x1 / kTileSize; ++tx) ++tile_offsets_[ty * tiles_x_ + tx + 1];
-  }
-  for (int t = 0; t < num_tiles; ++t) tile_offsets_[t + 1] += tile_offsets_[t];
-  tile_lists_.resize(tile_offsets_[num_tiles]);
+  // 2. Bin (splat, tile) pairs with a counting sort; lists stay in depth order. Parallel: each
+  // thread counts, then fills, a contiguous range of splats; per tile, thread t's entries follow
+  // those of threads < t, so the order is the same for any thread count.
+  const int bin_threads = int(std::max<int64_t>(1, std::min<int64_t>(threads, num_visible / 4096 + 1)));
+  cursor_.assign(size_t(bin_threads) * num_tiles, 0);
+  auto splat_range = [&](int t) {
+    return std::pair<int64_t, int64_t>{num_visible * t / bin_threads, num_visible * (t + 1) / bin_threads};
+  };
+#pragma omp parallel num_threads(bin_threads)
   {
-    std::vector<int64_t>& cursor = cursor_;
-    cursor.assign(tile_offsets_.begin(), tile_offsets_.end() - 1);
-    for (int64_t k = 0; k < num_visible; ++k) {
+    const int t = omp_get_thread_num();
+    int64_t* count = cursor_.data() + int64_t(t) * num_tiles;
+    const auto [k0, k1] = splat_range(t);
+    for (int64_t k = k0; k < k1; ++k) {
+      const Splat<S>& s = splats_[k];
+      for (int ty = s.y0 / kTileSize; ty <= s.y1 / kTileSize; ++ty)
+        for (int tx = s.x0 / kTileSize; tx <= s.x1 / kTileSize; ++tx) ++count[ty * tiles_x_ + tx];
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      tile_offsets_.assign(num_tiles + 1, 0);
+      int64_t total = 0;
+      for (int tile = 0; tile < num_tiles; ++tile) {
+        tile_offsets_[tile] = total;
+        for (int u = 0; u < bin_threads; ++u) {
+          int64_t& c = cursor_[int64_t(u) * num_tiles + tile];
+          const int64_t n_here = c;
+          c = total;  // becomes thread u's write cursor for this tile
+          total += n_here;
+        }
+      }
+      tile_offsets_[num_tiles] = total;
+      tile_lists_.resize(total);
+    }
+    for (int64_t k = k0; k < k1; ++k) {
       const Splat<S>& s = splats_[k];
       for (int ty = s.y0 / kTileSize; ty <= s.y1 / kTileSize; ++ty)
         for (int tx = s.x0 / kTileSize; tx <= s.x1 / kTileSize; ++tx)
-          tile_lists_[cursor[ty * tiles_x_ + tx]++] = static_cast<int32_t>(k);
+          tile_lists_[count[ty * tiles_x_ + tx]++] = static_cast<int32_t>(k);
     }
   }
 

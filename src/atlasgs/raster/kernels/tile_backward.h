@@ -107,6 +107,7 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   for (int idx = max_last - 1; idx >= 0; --idx) {
     const int32_t splat_index = list[idx];
     const Splat<S>& g = splats[splat_index];
+    if (idx >= 2) __builtin_prefetch(&splats[list[idx - 2]]);  // hides the gather latency
     const int c0 = std::max(g.x0 - ox, 0), c1 = std::min(g.x1 - ox, tw_px - 1);
     const int r0 = std::max(g.y0 - oy, 0), r1 = std::min(g.y1 - oy, th_px - 1);
     if (c0 > c1 || r0 > r1) continue;
@@ -155,10 +156,12 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
         const VV a = valid ? alpha : zero;
         const VV one_minus_a = S(1) - a;
         const VV t_now = simd::Load(st.t + p);
-        const VV t_i = t_now / one_minus_a;  // T before this surfel
+        const VV inv_oma = S(1) / one_minus_a;
+        const VV t_i = t_now * inv_oma;  // T before this surfel
         const VV w = a * t_i;
         const VV zs = valid ? z : one;
-        const VV m = m_scale * (S(1) - near / zs);
+        const VV inv_z = S(1) / zs;
+        const VV m = m_scale * (S(1) - near * inv_z);
         const VV final_a = simd::Load(st.final_a + p), m1 = simd::Load(st.m1 + p);
         const VV dc0 = simd::Load(st.dcolor[0] + p), dc1 = simd::Load(st.dcolor[1] + p),
                  dc2 = simd::Load(st.dcolor[2] + p);
@@ -171,8 +174,6 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
            bc2 = simd::Load(st.b_color[2] + p);
         VV bn0 = simd::Load(st.b_normal[0] + p), bn1 = simd::Load(st.b_normal[1] + p),
            bn2 = simd::Load(st.b_normal[2] + p);
-        VV bs0 = simd::Load(st.b_sem[0] + p), bs1 = simd::Load(st.b_sem[1] + p),
-           bs2 = simd::Load(st.b_sem[2] + p), bs3 = simd::Load(st.b_sem[3] + p);
         VV bdep = simd::Load(st.b_depth + p), balpha = simd::Load(st.b_alpha + p),
            bdist = simd::Load(st.b_dist + p);
         // dL/dalpha, before the factor T_i.
@@ -180,13 +181,18 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
         da += (zs - bdep) * ddep;
         da += (S(1) - balpha) * simd::Load(st.dalpha + p);
         da += (n0 - bn0) * dn0 + (n1 - bn1) * dn1 + (n2 - bn2) * dn2;
-        if (sem_alpha) da += (s0 - bs0) * ds0 + (s1 - bs1) * ds1 + (s2 - bs2) * ds2 + (s3 - bs3) * ds3;
+        VV bs0 = zero, bs1 = zero, bs2 = zero, bs3 = zero;
+        if (sem_alpha) {
+          bs0 = simd::Load(st.b_sem[0] + p), bs1 = simd::Load(st.b_sem[1] + p);
+          bs2 = simd::Load(st.b_sem[2] + p), bs3 = simd::Load(st.b_sem[3] + p);
+          da += (s0 - bs0) * ds0 + (s1 - bs1) * ds1 + (s2 - bs2) * ds2 + (s3 - bs3) * ds3;
+        }
         const VV gw = (m * m * final_a + simd::Load(st.m2 + p) - S(2) * m * m1) * ddist;
         da += gw - bdist;
-        da = da * t_i - simd::Load(st.final_t + p) / one_minus_a * simd::Load(st.bg_dot + p);
+        da = da * t_i - simd::Load(st.final_t + p) * inv_oma * simd::Load(st.bg_dot + p);
         // Depth of the intersection: expected depth, median, distortion.
         VV dz = w * ddep + ((fidxv == simd::Load(st.median + p)) ? simd::Load(st.dmedian + p) : zero);
-        dz += S(2) * w * (m * final_a - m1) * ddist * dm_scale / (zs * zs);
+        dz += S(2) * w * (m * final_a - m1) * ddist * dm_scale * (inv_z * inv_z);
         const VV dgauss = clamped ? zero : opacity * da;
         const VV d_opacity = clamped ? zero : gauss * da;
         const VV dg_rho = -dgauss * gauss;

@@ -63,6 +63,7 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
   int64_t evals = 0;
   for (int idx = 0; idx < count; ++idx) {
     const Splat<S>& g = splats[list[idx]];
+    if (idx + 2 < count) __builtin_prefetch(&splats[list[idx + 2]]);  // hides the gather latency
     const int c0 = std::max(g.x0 - ox, 0), c1 = std::min(g.x1 - ox, tw_px - 1);
     const int r0 = std::max(g.y0 - oy, 0), r1 = std::min(g.y1 - oy, th_px - 1);
     const VV fidxv = simd::Splat(S(idx));
@@ -111,7 +112,7 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
         simd::Store(st.done + p, stop ? one : done);
         const VV w = valid ? alpha * t_cur : zero;
         const VV zs = valid ? z : one;
-        const VV m = m_scale * (S(1) - near / zs);
+        const VV m = m_scale * (S(1) - near * (S(1) / zs));
         const VV a_prev = S(1) - t_cur;
         const VV m1 = simd::Load(st.m1 + p), m2 = simd::Load(st.m2 + p);
         simd::Store(st.dist + p, simd::Load(st.dist + p) + w * (m * m * a_prev + m2 - S(2) * m * m1));

@@ -1,7 +1,7 @@
 // Instruction-set dispatch for the tile kernels: the same source (tile_forward.h,
 // tile_backward.h) is compiled for baseline x86-64 and for AVX2+FMA; BestTileKernels() picks the
-// best one the CPU supports (override with ATLASGS_RASTER_ISA=generic). Both give identical
-// results: no FMA contraction in ISO C++ mode, no reassociation.
+// best one the CPU supports (override with ATLASGS_RASTER_ISA=generic). They agree to rounding:
+// the AVX2 build contracts a * b + c into FMAs (GCC's default for C++), nothing is reassociated.
 #pragma once
 
 #include <cstdint>
