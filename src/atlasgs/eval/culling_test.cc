@@ -1,0 +1,107 @@
+#include "atlasgs/eval/culling.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "atlasgs/eval/test_meshes.h"
+
+namespace atlasgs {
+namespace {
+
+using testing_meshes::Append;
+using testing_meshes::Box;
+using testing_meshes::Plane;
+using testing_meshes::Transformed;
+
+// Camera at the origin looking along +z (identity cam_from_world), 80 x 60, fx = fy = 60: the view spans
+// |x| < 0.667 z, |y| < 0.5 z.
+Camera ForwardCamera() {
+  Camera c;
+  c.intrinsics = {80, 60, 60, 60, 40, 30};
+  return c;
+}
+
+// A square of side s centred at (cx, cy) at depth z.
+TriangleMesh Square(double s, double cx, double cy, double z, int n = 8) {
+  return Transformed(Plane(n, s, 0.0), Eigen::Matrix3d::Identity(), {cx - s / 2, cy - s / 2, z});
+}
+
+TEST(FrustumCull, RemovesTrianglesBehindOrOutsideAndKeepsVisibleOnes) {
+  const TriangleMesh visible = Square(0.5, 0, 0, 2, 1);          // 2 triangles in view
+  const TriangleMesh behind = Square(0.5, 0, 0, -2, 1);          // mirrored behind the camera
+  const TriangleMesh outside = Square(0.5, 5, 0, 2, 1);          // beside the frustum
+  const TriangleMesh straddling = Square(1.0, 1.5, 0, 2, 1);     // x from 1.0 to 2.0: one edge column inside
+  const TriangleMesh all = Append(Append(Append(visible, behind), outside), straddling);
+  const TriangleMesh culled = FrustumCull(all, {ForwardCamera()});
+  // visible (2) + the straddling triangle(s) with a vertex at x = 1.0 < 1.333 (both share vertex 0 or 2).
+  size_t straddle_kept = 0;
+  for (const auto& t : culled.triangles) {
+    const Eigen::Vector3d c = (culled.vertices[t[0]] + culled.vertices[t[1]] + culled.vertices[t[2]]) / 3;
+    EXPECT_GT(c.z(), 0) << "a triangle behind the camera survived";
+    EXPECT_LT(c.x(), 3) << "a triangle outside the frustum survived";
+    straddle_kept += c.x() > 0.5;
+  }
+  EXPECT_EQ(culled.triangles.size(), 4u);
+  EXPECT_EQ(straddle_kept, 2u);
+  // A second camera looking backwards sees the mirrored square.
+  Camera back = ForwardCamera();
+  back.cam_from_world.rotation = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  EXPECT_EQ(FrustumCull(all, {ForwardCamera(), back}).triangles.size(), 6u);
+}
+
+TEST(MeshDepthRenderer, RendersZDepthOfAPlane) {
+  const TriangleMesh wall = Square(10, 0, 0, 3);
+  Camera c = ForwardCamera();
+  c.intrinsics.cx = 31.0;  // off-centre principal point
+  std::vector<float> depth;
+  MeshDepthRenderer(wall).Render(c, &depth);
+  ASSERT_EQ(depth.size(), 80u * 60u);
+  for (float d : depth) ASSERT_NEAR(d, 3.0, 1e-5);
+}
+
+// Re-fusion keeps what the camera sees and nothing else: geometry behind the camera, outside the
+// frustum or hidden behind the visible wall disappears.
+TEST(RefuseCull, KeepsVisibleSurfaceOnly) {
+  const TriangleMesh visible = Square(1.0, 0, 0, 2, 20);
+  const TriangleMesh behind = Square(1.0, 0, 0, -2, 20);
+  const TriangleMesh outside = Square(1.0, 6, 0, 2, 20);
+  const TriangleMesh hidden = Square(0.4, 0, 0, 2.5, 20);  // behind the visible square
+  const TriangleMesh all = Append(Append(Append(visible, behind), outside), hidden);
+  const TriangleMesh culled = RefuseCull(all, {ForwardCamera()}, RefuseTsdfOptions());
+  ASSERT_GT(culled.vertices.size(), 1000u);
+  double min_x = 1e9, max_x = -1e9, min_y = 1e9, max_y = -1e9;
+  for (const auto& v : culled.vertices) {
+    ASSERT_NEAR(v.z(), 2.0, 0.02);
+    min_x = std::min(min_x, v.x()), max_x = std::max(max_x, v.x());
+    min_y = std::min(min_y, v.y()), max_y = std::max(max_y, v.y());
+  }
+  // The visible square is reproduced to within about a voxel of its border.
+  EXPECT_NEAR(min_x, -0.5, 0.03);
+  EXPECT_NEAR(max_x, 0.5, 0.03);
+  EXPECT_NEAR(min_y, -0.5, 0.03);
+  EXPECT_NEAR(max_y, 0.5, 0.03);
+}
+
+TEST(CropToOrientedBox, KeepsInsideScaledGtBox) {
+  // GT: a 4 x 3 x 2.5 room (distinct extents, so the PCA box is the room itself), rotated and moved.
+  // In its frame the x1.05 box spans x in [-0.1, 4.1], z in [-0.0625, 2.5625].
+  const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  const Eigen::Vector3d t(1, -2, 0.5);
+  const TriangleMesh gt = Transformed(Box({0, 0, 0}, {4, 3, 2.5}), r, t);
+  // Vertical squares x = const (y in [1, 2], z in [0.5, 1.5]) and a horizontal one below the floor.
+  const Eigen::Matrix3d to_yz = (Eigen::Matrix3d() << 0, 0, 1, 1, 0, 0, 0, 1, 0).finished();  // (a,b,c) -> (c,a,b)
+  auto wall_at = [&](double x) { return Transformed(Transformed(Plane(4, 1.0, x), to_yz, {0, 1, 0.5}), r, t); };
+  const TriangleMesh inside = wall_at(4.08), outside = wall_at(4.2);
+  const TriangleMesh below = Transformed(Square(0.5, 2, 1.5, -0.1), r, t);
+  const TriangleMesh pred = Append(Append(Append(gt, inside), outside), below);
+  const TriangleMesh culled = CropToOrientedBox(pred, gt, 1.05);
+  EXPECT_EQ(culled.triangles.size(), gt.triangles.size() + inside.triangles.size());
+  EXPECT_EQ(culled.vertices.size(), gt.vertices.size() + inside.vertices.size());
+  // x1.01 reaches x = 4.02 only: the inside wall goes too.
+  EXPECT_EQ(CropToOrientedBox(pred, gt, 1.01).triangles.size(), gt.triangles.size());
+}
+
+}  // namespace
+}  // namespace atlasgs

@@ -1,0 +1,134 @@
+#include "atlasgs/eval/protocol.h"
+
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+
+#include "atlasgs/eval/culling.h"
+#include "atlasgs/util/error.h"
+
+namespace atlasgs {
+
+void ProtocolSpec::Validate() const {
+  ATLASGS_CHECK(obb_crop_scale >= 0, "protocol ", name, ": OBB crop scale must be >= 0");
+  ATLASGS_CHECK(downsample_voxel >= 0, "protocol ", name, ": downsample voxel must be >= 0");
+  if (refuse_cull) refuse.Validate();
+  metrics.Validate();
+}
+
+std::vector<std::string> ProtocolNames() { return {"replica", "scannet", "scannetpp", "matrixcity"}; }
+
+ProtocolSpec GetProtocol(const std::string& name) {
+  ProtocolSpec p;
+  p.name = name;
+  p.refuse = RefuseTsdfOptions();
+  if (name == "replica") {
+    p.obb_crop_scale = 1.05;
+    p.surface_samples = 200000;
+  } else if (name == "scannet" || name == "scannetpp") {
+    p.refuse_cull = true;
+    p.downsample_voxel = 0.02;
+  } else if (name == "matrixcity") {
+    p.downsample_voxel = 0.02;
+  } else {
+    ATLASGS_CHECK(false, "unknown evaluation protocol '", name, "' (replica, scannet, scannetpp, matrixcity)");
+  }
+  return p;
+}
+
+namespace {
+SurfacePoints ToPoints(const TriangleMesh& mesh, const ProtocolSpec& p, uint64_t seed) {
+  SurfacePoints pts = p.surface_samples > 0 ? SampleSurface(mesh, p.surface_samples, seed) : MeshVertices(mesh);
+  if (p.downsample_voxel > 0) pts = VoxelDownsample(pts, p.downsample_voxel);
+  return pts;
+}
+}  // namespace
+
+EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const ProtocolSpec& protocol,
+                        const std::vector<Camera>& cameras, const std::function<void(int, int)>& progress) {
+  protocol.Validate();
+  const auto t0 = std::chrono::steady_clock::now();
+  ATLASGS_CHECK(!pred.triangles.empty(), "the predicted mesh has no triangles");
+  ATLASGS_CHECK(!gt.triangles.empty(), "the GT mesh has no triangles");
+  EvalReport r;
+  r.protocol = protocol;
+  r.pred_vertices = pred.vertices.size();
+  r.pred_triangles = pred.triangles.size();
+  r.gt_vertices = gt.vertices.size();
+  r.gt_triangles = gt.triangles.size();
+  TriangleMesh culled = pred;
+  if (protocol.obb_crop_scale > 0) culled = CropToOrientedBox(culled, gt, protocol.obb_crop_scale);
+  if (protocol.refuse_cull) {
+    ATLASGS_CHECK(!cameras.empty(), "protocol ", protocol.name,
+                  " culls by re-fusion from the scene's training poses: pass --scene <dataset>");
+    culled = RefuseCull(culled, cameras, protocol.refuse, progress);
+    r.cull_cameras = int(cameras.size());
+  }
+  r.culled_vertices = culled.vertices.size();
+  r.culled_triangles = culled.triangles.size();
+  ATLASGS_CHECK(!culled.triangles.empty(), "protocol ", protocol.name,
+                ": nothing of the prediction is left after culling (is it in the GT's frame?)");
+  const SurfacePoints pp = ToPoints(culled, protocol, protocol.seed);
+  const SurfacePoints gp = ToPoints(gt, protocol, protocol.seed + 1);
+  r.metrics = ComputeMetrics(pp, gp, protocol.metrics);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+nlohmann::json ToJson(const EvalReport& r) {
+  const ReconstructionMetrics& m = r.metrics;
+  nlohmann::json j = {
+      {"protocol", r.protocol.name},
+      {"threshold", m.threshold},
+      {"accuracy", m.accuracy},
+      {"completeness", m.completeness},
+      {"chamfer", m.chamfer},
+      {"precision", m.precision},
+      {"recall", m.recall},
+      {"fscore", m.fscore},
+      {"num_pred_points", m.num_pred},
+      {"num_gt_points", m.num_gt},
+      {"pred_vertices", r.pred_vertices},
+      {"pred_triangles", r.pred_triangles},
+      {"culled_vertices", r.culled_vertices},
+      {"culled_triangles", r.culled_triangles},
+      {"gt_vertices", r.gt_vertices},
+      {"gt_triangles", r.gt_triangles},
+      {"settings",
+       {{"obb_crop_scale", r.protocol.obb_crop_scale},
+        {"refuse_cull", r.protocol.refuse_cull},
+        {"refuse_cameras", r.cull_cameras},
+        {"refuse_voxel", r.protocol.refuse.voxel_size},
+        {"refuse_sdf_trunc", r.protocol.refuse.Truncation()},
+        {"refuse_depth_cut", r.protocol.refuse.depth_cut},
+        {"surface_samples", r.protocol.surface_samples},
+        {"downsample_voxel", r.protocol.downsample_voxel},
+        {"seed", r.protocol.seed}}},
+      {"seconds", r.seconds}};
+  if (m.has_normal_consistency) {
+    j["nc_accuracy"] = m.nc_accuracy;
+    j["nc_completeness"] = m.nc_completeness;
+    j["normal_consistency"] = m.normal_consistency;
+  } else {
+    j["normal_consistency"] = nullptr;
+  }
+  return j;
+}
+
+std::string FormatTable(const EvalReport& r) {
+  const ReconstructionMetrics& m = r.metrics;
+  char buf[512];
+  std::ostringstream s;
+  std::snprintf(buf, sizeof buf, "protocol %s, threshold %.1f cm, %zu predicted / %zu GT points\n",
+                r.protocol.name.c_str(), 100 * m.threshold, m.num_pred, m.num_gt);
+  s << buf;
+  s << "  Acc[cm]  Comp[cm]  Chamfer[cm]  Prec[%]  Recall[%]  F-score[%]  NC[%]\n";
+  char nc[32] = "      -";
+  if (m.has_normal_consistency) std::snprintf(nc, sizeof nc, "%7.2f", 100 * m.normal_consistency);
+  std::snprintf(buf, sizeof buf, "  %7.3f  %8.3f  %11.3f  %7.2f  %9.2f  %10.2f  %s\n", 100 * m.accuracy,
+                100 * m.completeness, 100 * m.chamfer, 100 * m.precision, 100 * m.recall, 100 * m.fscore, nc);
+  s << buf;
+  return s.str();
+}
+
+}  // namespace atlasgs

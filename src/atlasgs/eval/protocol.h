@@ -1,0 +1,60 @@
+// Evaluation protocols as data (atlasgs-reference.md §8, building-blocks.md §C; docs/evaluation.md):
+//   replica     crop the prediction to the GT oriented bounding box x 1.05; 200 000 surface samples on
+//               each mesh; normal consistency from the samples' face normals
+//   scannet     re-fusion culling of the prediction from the scene's poses at the scene's own
+//               intrinsics (voxel 0.01, trunc 0.03, depth cut 5.0); mesh vertices of both meshes,
+//   scannetpp   voxel-downsampled at 0.02 (ScanNet++ is the same with the H/W swap fixed)
+//   matrixcity  mesh vertices downsampled at 0.02, no culling
+// All with threshold 0.05. For the vertex protocols, normal consistency (not in the reference) uses
+// area-weighted vertex normals averaged by the downsampling.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "atlasgs/eval/mesh_metrics.h"
+#include "atlasgs/mesh/tsdf_fusion.h"
+#include "atlasgs/scene/camera.h"
+
+namespace atlasgs {
+
+struct ProtocolSpec {
+  std::string name;
+  double obb_crop_scale = 0;     // > 0: crop the prediction to the GT OBB with extents x this
+  bool refuse_cull = false;      // re-fusion culling from the scene's cameras
+  TsdfOptions refuse;            // its TSDF (RefuseTsdfOptions())
+  size_t surface_samples = 0;    // > 0: sample this many points on each surface; 0: mesh vertices
+  double downsample_voxel = 0;   // > 0: voxel-downsample both point sets
+  MetricOptions metrics;         // threshold
+  uint64_t seed = 0;             // surface sampling (prediction uses seed, GT seed + 1)
+
+  void Validate() const;
+};
+
+// "replica" | "scannet" | "scannetpp" | "matrixcity"; throws for anything else.
+ProtocolSpec GetProtocol(const std::string& name);
+std::vector<std::string> ProtocolNames();
+
+struct EvalReport {
+  ProtocolSpec protocol;
+  ReconstructionMetrics metrics;
+  size_t pred_vertices = 0, pred_triangles = 0;                // input prediction
+  size_t culled_vertices = 0, culled_triangles = 0;            // prediction after culling
+  size_t gt_vertices = 0, gt_triangles = 0;
+  int cull_cameras = 0;
+  double seconds = 0;
+};
+
+// `cameras` are used only by re-fusion culling (required then). `progress` reports culling views.
+EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const ProtocolSpec& protocol,
+                        const std::vector<Camera>& cameras = {},
+                        const std::function<void(int done, int total)>& progress = {});
+
+// metrics.json content (metres and fractions) and the human table (cm and %).
+nlohmann::json ToJson(const EvalReport& report);
+std::string FormatTable(const EvalReport& report);
+
+}  // namespace atlasgs

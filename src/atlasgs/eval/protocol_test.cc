@@ -1,0 +1,102 @@
+#include "atlasgs/eval/protocol.h"
+
+#include <gtest/gtest.h>
+
+#include "atlasgs/eval/test_meshes.h"
+
+namespace atlasgs {
+namespace {
+
+using testing_meshes::Append;
+using testing_meshes::Box;
+using testing_meshes::Plane;
+using testing_meshes::Transformed;
+
+TEST(Protocol, SettingsAreTheReferences) {
+  const ProtocolSpec replica = GetProtocol("replica");
+  EXPECT_DOUBLE_EQ(replica.obb_crop_scale, 1.05);
+  EXPECT_EQ(replica.surface_samples, 200000u);
+  EXPECT_FALSE(replica.refuse_cull);
+  EXPECT_DOUBLE_EQ(replica.downsample_voxel, 0.0);
+  for (const char* name : {"scannet", "scannetpp"}) {
+    const ProtocolSpec s = GetProtocol(name);
+    EXPECT_TRUE(s.refuse_cull);
+    EXPECT_DOUBLE_EQ(s.refuse.voxel_size, 0.01);
+    EXPECT_DOUBLE_EQ(s.refuse.Truncation(), 0.03);
+    EXPECT_DOUBLE_EQ(s.refuse.depth_cut, 5.0);
+    EXPECT_DOUBLE_EQ(s.downsample_voxel, 0.02);
+    EXPECT_EQ(s.surface_samples, 0u);
+  }
+  const ProtocolSpec city = GetProtocol("matrixcity");
+  EXPECT_FALSE(city.refuse_cull);
+  EXPECT_DOUBLE_EQ(city.obb_crop_scale, 0.0);
+  EXPECT_DOUBLE_EQ(city.downsample_voxel, 0.02);
+  for (const auto& n : ProtocolNames()) EXPECT_DOUBLE_EQ(GetProtocol(n).metrics.threshold, 0.05);
+  EXPECT_THROW(GetProtocol("dtu"), std::exception);
+}
+
+// Replica on a room evaluated against itself plus a stray piece outside the GT box: the piece is
+// cropped, the rest matches exactly.
+TEST(Protocol, ReplicaCropsAndMatchesItself) {
+  const TriangleMesh gt = Box({0, 0, 0}, {2, 1.5, 1.2});
+  const TriangleMesh stray = Transformed(Plane(2, 1.0, 0.0), Eigen::Matrix3d::Identity(), {10, 10, 1});
+  const ProtocolSpec p = GetProtocol("replica");  // 200k samples on 15.6 m^2: ~1 cm apart
+  const EvalReport r = EvaluateMesh(Append(gt, stray), gt, p);
+  EXPECT_EQ(r.culled_triangles, gt.triangles.size());
+  EXPECT_LT(r.metrics.accuracy, 0.01);
+  EXPECT_LT(r.metrics.completeness, 0.01);
+  EXPECT_DOUBLE_EQ(r.metrics.fscore, 1.0);
+  // Samples within a few mm of an edge may find their neighbour on the perpendicular face (|dot| = 0):
+  // about 1 % of them.
+  EXPECT_GT(r.metrics.normal_consistency, 0.98);
+  EXPECT_LT(r.metrics.normal_consistency, 1.0);
+  // Deterministic.
+  EXPECT_EQ(EvaluateMesh(Append(gt, stray), gt, p).metrics.accuracy, r.metrics.accuracy);
+  const nlohmann::json j = ToJson(r);
+  EXPECT_EQ(j["protocol"], "replica");
+  EXPECT_DOUBLE_EQ(j["fscore"].get<double>(), r.metrics.fscore);
+  EXPECT_NE(FormatTable(r).find("F-score"), std::string::npos);
+}
+
+TEST(Protocol, MatrixCityOnShiftedPlane) {
+  ProtocolSpec p = GetProtocol("matrixcity");
+  // 1 cm grids downsampled at 2 cm stay aligned grids of averaged points, 3 cm apart vertically.
+  const EvalReport r = EvaluateMesh(Plane(100, 1.0, 0.03), Plane(100, 1.0, 0.0), p);
+  EXPECT_NEAR(r.metrics.accuracy, 0.03, 1e-9);
+  EXPECT_NEAR(r.metrics.completeness, 0.03, 1e-9);
+  EXPECT_DOUBLE_EQ(r.metrics.fscore, 1.0);
+}
+
+TEST(Protocol, RefusionProtocolsNeedCameras) {
+  const TriangleMesh gt = Box({0, 0, 0}, {4, 3, 2.5});
+  EXPECT_THROW(EvaluateMesh(gt, gt, GetProtocol("scannet")), std::exception);
+}
+
+// Inside a room with cameras at its centre looking at the four walls, re-fusion culling reproduces
+// the room's walls and the metrics against the room are near perfect.
+TEST(Protocol, ScanNetRefusionInsideARoom) {
+  const TriangleMesh gt = testing_meshes::DenseBox({-1, -0.75, -0.6}, {1, 0.75, 0.6}, 100);
+  std::vector<Camera> cams;
+  for (int k = 0; k < 4; ++k) {
+    Camera c;
+    c.intrinsics = {64, 48, 30, 30, 32, 24};  // wide view
+    // Camera looking along world direction (cos, sin, 0) with y down = -z world.
+    const double a = k * M_PI / 2;
+    Eigen::Matrix3d world_from_cam;
+    world_from_cam.col(2) = Eigen::Vector3d(std::cos(a), std::sin(a), 0);
+    world_from_cam.col(1) = Eigen::Vector3d(0, 0, -1);
+    world_from_cam.col(0) = world_from_cam.col(1).cross(world_from_cam.col(2));
+    c.cam_from_world.rotation = world_from_cam.transpose();
+    cams.push_back(c);
+  }
+  const EvalReport r = EvaluateMesh(gt, gt, GetProtocol("scannet"), cams);
+  EXPECT_EQ(r.cull_cameras, 4);
+  EXPECT_LT(r.metrics.accuracy, 0.01);
+  EXPECT_GT(r.metrics.precision, 0.99);
+  // The cameras miss parts of floor and ceiling, which lowers recall but not to nothing.
+  EXPECT_GT(r.metrics.recall, 0.5);
+  EXPECT_LT(r.metrics.recall, 1.0);
+}
+
+}  // namespace
+}  // namespace atlasgs
