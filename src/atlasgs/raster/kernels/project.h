@@ -55,7 +55,6 @@ struct SurfelGeometry {
   S qn[4];      // unit quaternion
   S qnorm;      // |q| before normalisation
   S rot[9];     // R(qn), row-major; columns t_u, t_v, t_w
-  S p_view[3];  // R_cw p + t_cw
   S sign;       // +-1: normal flip so that it faces the camera
   S c2;         // cutoff^2
   bool c2_active;  // c2 = 9 + 2 ln o (not clamped, tight bbox): depends on the opacity
@@ -173,7 +172,6 @@ bool ProjectSurfel(const SurfelInputs<T>& in, int64_t i, const CameraParams<doub
     for (int k = 0; k < 4; ++k) geo->qn[k] = qn[k];
     geo->qnorm = qnorm;
     for (int k = 0; k < 9; ++k) geo->rot[k] = rot[k];
-    for (int k = 0; k < 3; ++k) geo->p_view[k] = pv[k];
     geo->sign = sign;
     geo->c2 = c2;
     geo->c2_active = c2_active;

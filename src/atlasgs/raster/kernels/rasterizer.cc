@@ -42,7 +42,7 @@ int TileRasterizer<S>::NumThreads() const {
 
 template <typename S>
 int64_t TileRasterizer<S>::StateBytes() const {
-  return int64_t(splats_.size()) * (sizeof(Splat<S>) + sizeof(SurfelGeometry)) +
+  return int64_t(splats_.size()) * sizeof(Splat<S>) + int64_t(all_geometry_.size()) * sizeof(SurfelGeometry) +
          int64_t(tile_offsets_.size()) * 8 + int64_t(tile_lists_.size()) * 4 +
          int64_t(final_t_.size()) * (3 * sizeof(S) + 8);
 }
@@ -84,12 +84,10 @@ void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>
   RadixSortByKey(keys_, order_, keys_tmp_, order_tmp_);
   const int64_t num_visible = int64_t(order_.size());
   splats_.resize(num_visible);
-  geometry_.resize(num_visible);
 #pragma omp parallel for schedule(static) num_threads(threads)
-  for (int64_t k = 0; k < num_visible; ++k) {
-    splats_[k] = all_splats_[order_[k]];
-    geometry_[k] = all_geometry_[order_[k]];
-  }
+  for (int64_t k = 0; k < num_visible; ++k) splats_[k] = all_splats_[order_[k]];
+  compact_index_.assign(n, -1);
+  for (int64_t k = 0; k < num_visible; ++k) compact_index_[order_[k]] = int32_t(k);
 
   // 2. Bin (splat, tile) pairs with a counting sort; lists stay in depth order. Parallel: each
   // thread counts, then fills, a contiguous range of splats; per tile, thread t's entries follow
@@ -183,19 +181,24 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
                             t % tiles_x_, t / tiles_x_, cam_, opt_, state, grads, scratch[tid], mine);
     }
   }
-  // Invisible surfels get zero gradients.
-  auto zero = [n](S* p, int channels) {
-    if (p) std::fill(p, p + n * channels, S(0));
-  };
-  zero(out.means, 3);
-  zero(out.scales, 2);
-  zero(out.quats, 4);
-  zero(out.opacities, 1);
-  zero(out.colors, 3);
-  zero(out.semantics, kNumSemantics);
-  zero(out.grad2d, 2);
+  // Reduce the per-thread buffers and finish each surfel, in input order (sequential access to
+  // the inputs' geometry and to the outputs); culled surfels get zero gradients.
 #pragma omp parallel for schedule(static) num_threads(threads)
-  for (int64_t k = 0; k < num_visible; ++k) {
+  for (int64_t i = 0; i < n; ++i) {
+    const int64_t k = compact_index_[i];
+    if (k < 0) {
+      auto zero = [i](S* p, int channels) {
+        if (p) std::fill(p + i * channels, p + (i + 1) * channels, S(0));
+      };
+      zero(out.means, 3);
+      zero(out.scales, 2);
+      zero(out.quats, 4);
+      zero(out.opacities, 1);
+      zero(out.colors, 3);
+      zero(out.semantics, kNumSemantics);
+      zero(out.grad2d, 2);
+      continue;
+    }
     S g[SplatGrad::kSize];
     const S* first = acc.data() + k * SplatGrad::kSize;
     for (int j = 0; j < SplatGrad::kSize; ++j) g[j] = first[j];
@@ -203,7 +206,7 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
       const S* other = acc.data() + tid * stride + k * SplatGrad::kSize;
       for (int j = 0; j < SplatGrad::kSize; ++j) g[j] += other[j];
     }
-    ProjectSurfelBackward(cam_double_, splats_[k], geometry_[k], g, out);
+    ProjectSurfelBackward(cam_double_, splats_[k], all_geometry_[i], g, out);
   }
   backward_stats_ = {num_visible, int64_t(tile_lists_.size()), evals};
 }

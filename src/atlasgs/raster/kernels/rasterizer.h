@@ -55,7 +55,6 @@ class TileRasterizer {
   KernelOptions opt_;
   int tiles_x_ = 0, tiles_y_ = 0;
   std::vector<Splat<S>> splats_;             // visible surfels, in depth order
-  std::vector<SurfelGeometry> geometry_;     // same order
   std::vector<int64_t> tile_offsets_;        // [tiles + 1] into tile_lists_
   std::vector<int32_t> tile_lists_;          // splat indices (ascending = front to back)
   std::vector<S> final_t_, m1_, m2_;
@@ -64,8 +63,9 @@ class TileRasterizer {
   // Work buffers, kept between calls so that steady-state rendering allocates (and page-faults)
   // nothing.
   std::vector<Splat<S>> all_splats_;
-  std::vector<SurfelGeometry> all_geometry_;
+  std::vector<SurfelGeometry> all_geometry_;  // by input index (not compacted: it is large)
   std::vector<uint8_t> visible_;
+  std::vector<int32_t> compact_index_;  // by input index: position in splats_, -1 if culled
   std::vector<uint32_t> keys_, keys_tmp_;
   std::vector<int32_t> order_, order_tmp_;
   std::vector<int64_t> cursor_;

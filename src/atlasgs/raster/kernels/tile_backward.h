@@ -107,7 +107,12 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   for (int idx = max_last - 1; idx >= 0; --idx) {
     const int32_t splat_index = list[idx];
     const Splat<S>& g = splats[splat_index];
-    if (idx >= 2) __builtin_prefetch(&splats[list[idx - 2]]);  // hides the gather latency
+    if (idx >= 2) {  // hide the latency of the splat gather and of the accumulator update
+      __builtin_prefetch(&splats[list[idx - 2]]);
+      const S* next_acc = acc + int64_t(list[idx - 2]) * SplatGrad::kSize;
+      __builtin_prefetch(next_acc, 1);
+      __builtin_prefetch(next_acc + SplatGrad::kSize - 1, 1);
+    }
     const int c0 = std::max(g.x0 - ox, 0), c1 = std::min(g.x1 - ox, tw_px - 1);
     const int r0 = std::max(g.y0 - oy, 0), r1 = std::min(g.y1 - oy, th_px - 1);
     if (c0 > c1 || r0 > r1) continue;
