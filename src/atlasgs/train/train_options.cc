@@ -40,6 +40,17 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("growth.densify_from", o.growth_schedule.densify_from);
   v("growth.densify_until", o.growth_schedule.densify_until);
   v("growth.interval", o.growth_schedule.interval);
+  v("2dgs.max_sh_degree", o.surfels.max_sh_degree);
+  v("2dgs.percent_dense", o.surfels.percent_dense);
+  v("2dgs.grad_threshold", o.surfels.grad_threshold);
+  v("2dgs.min_opacity", o.surfels.min_opacity);
+  v("2dgs.max_screen_radius", o.surfels.max_screen_radius);
+  v("2dgs.max_world_scale", o.surfels.max_world_scale);
+  v("2dgs.densify_from", o.surfel_schedule.densify_from);
+  v("2dgs.densify_until", o.surfel_schedule.densify_until);
+  v("2dgs.interval", o.surfel_schedule.interval);
+  v("2dgs.opacity_reset_interval", o.surfel_schedule.opacity_reset_interval);
+  v("2dgs.sh_degree_interval", o.surfel_schedule.sh_degree_interval);
   auto lr = [&](const std::string& name, LrSchedule& s) {
     v("lr." + name + ".init", s.init);
     v("lr." + name + ".final", s.final);
@@ -133,6 +144,8 @@ void TrainOptions::Validate() const {
   for (double c : checkpoints) ATLASGS_CHECK(c > 0 && c <= 1, "checkpoints are fractions in (0, 1], got ", c);
   anchor.Validate();
   growth.Validate();
+  surfels.Validate();
+  if (model == "2dgs") ATLASGS_CHECK(At(surfel_schedule.interval) >= 1, "2dgs.interval x iterations must be >= 1");
 }
 
 nlohmann::json ToJson(const TrainOptions& options) {

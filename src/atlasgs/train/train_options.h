@@ -11,6 +11,7 @@
 
 #include "atlasgs/model/anchor_growth.h"
 #include "atlasgs/model/anchor_model.h"
+#include "atlasgs/model/surfel_model.h"
 
 namespace atlasgs {
 
@@ -68,6 +69,13 @@ struct GrowthSchedule {
   double interval = 100.0 / 40000;
 };
 
+// Explicit 2DGS baseline schedule (2DGS train.py, 30k iterations), as fractions of the run.
+struct SurfelSchedule {
+  double densify_from = 500.0 / 30000, densify_until = 15000.0 / 30000, interval = 100.0 / 30000;
+  double opacity_reset_interval = 3000.0 / 30000;
+  double sh_degree_interval = 1000.0 / 30000;
+};
+
 struct TrainOptions {
   std::string preset = "paper";
   std::string model = "atlasgs";  // "atlasgs" (anchors) or "2dgs" (explicit surfels, ablation row 1)
@@ -83,6 +91,8 @@ struct TrainOptions {
   AnchorModelOptions anchor;
   AnchorGrowthOptions growth;
   GrowthSchedule growth_schedule;
+  SurfelModelOptions surfels;  // model = 2dgs
+  SurfelSchedule surfel_schedule;
   LearningRates lr;
   LossOptions loss;
   bool detach_semantics = true;

@@ -19,6 +19,7 @@ const char* const kPresets = R"json({
     "iterations": 120,
     "anchor": {"voxel_size": 0.05, "num_offsets": 5},
     "growth": {"interval": 0.05},
+    "2dgs": {"interval": 0.05, "opacity_reset_interval": 1.0},
     "checkpoints": [0.5, 1.0],
     "log_every": 20
   }

@@ -39,26 +39,21 @@ void SplitViews(int n, bool eval, int llffhold, std::vector<int>* train, std::ve
 }
 
 Trainer::Trainer(TrainOptions options, const Dataset& dataset)
-    : options_(std::move(options)), dataset_(dataset), model_(options_.anchor) {
+    : options_(std::move(options)), dataset_(dataset) {
   options_.Validate();
-  ATLASGS_CHECK(options_.model == "atlasgs", "model '", options_.model,
-                "' is not implemented yet in this build (only 'atlasgs')");
   ATLASGS_CHECK(!dataset_.frames.empty(), dataset_.root.string(), ": dataset has no frames");
   for (const auto& f : dataset_.frames)
     ATLASGS_CHECK(f.image.defined(), dataset_.root.string(), ": frame ", f.name, " has no image loaded");
   SplitViews(static_cast<int>(dataset_.frames.size()), options_.eval, options_.llffhold, &train_views_, &test_views_);
   ATLASGS_CHECK(!train_views_.empty(), dataset_.root.string(), ": no training views");
   camera_extent_ = std::max(dataset_.CameraExtent(), 1e-6);
+  driver_ = MakeModelDriver(options_, camera_extent_);
   rng_.seed(options_.seed);
 }
 
 void Trainer::Initialize() {
   ATLASGS_CHECK(dataset_.points.size() > 0, dataset_.root.string(), ": the initial point cloud is empty");
-  AnchorModelOptions anchor = options_.anchor;
-  anchor.seed = options_.seed;
-  model_ = AnchorModel(anchor);
-  model_.InitFromPoints(dataset_.points.xyz);
-  stats_.Reset(model_.NumAnchors(), anchor.num_offsets);
+  driver_->Initialize(dataset_.points);
   iteration_ = 0;
   view_stack_.clear();
   rng_.seed(options_.seed);
@@ -102,21 +97,6 @@ int Trainer::NextView() {
   return v;
 }
 
-void Trainer::UpdateLearningRates() {
-  const double p = static_cast<double>(iteration_) / options_.iterations;
-  const LearningRates& lr = options_.lr;
-  AnchorLearningRates r;
-  r.offset = lr.offset.At(p) * camera_extent_;
-  r.anchor_feat = lr.anchor_feat.At(p);
-  r.anchor_sem_feat = lr.anchor_sem_feat.At(p);
-  r.scaling = lr.scaling.At(p);
-  r.mlp_opacity = lr.mlp_opacity.At(p);
-  r.mlp_cov = lr.mlp_cov.At(p);
-  r.mlp_color = lr.mlp_color.At(p);
-  r.mlp_sem = lr.mlp_sem.At(p);
-  model_.SetLearningRates(r);
-}
-
 StepReport Trainer::Step() {
   ATLASGS_CHECK(!Done(), "training already finished (", options_.iterations, " iterations)");
   ++iteration_;
@@ -124,18 +104,18 @@ StepReport Trainer::Step() {
   const double progress = static_cast<double>(it) / options_.iterations;
   StepReport rep;
   rep.iteration = it;
-  UpdateLearningRates();
+  driver_->Prepare(it);
   const int view = NextView();
   rep.view = view;
   const Frame& frame = dataset_.frames[view];
   const auto& l = options_.loss;
 
   auto t0 = Clock::now();
-  const DecodedSurfels surfels = model_.DecodeForView(frame.camera);
+  const DecodedSurfels surfels = driver_->DecodeForView(frame.camera);
   auto t1 = Clock::now();
   rep.timings.decode = Seconds(t0, t1);
   rep.surfels = surfels.size();
-  rep.anchors = model_.NumAnchors();
+  rep.anchors = driver_->NumPrimitives();
 
   if (surfels.size() > 0) {
     const ViewMaps maps = RenderView(surfels, frame.camera, raster_settings());
@@ -171,43 +151,33 @@ StepReport Trainer::Step() {
     auto t4 = Clock::now();
     rep.timings.backward = Seconds(t3, t4);
 
-    const auto& gs = options_.growth_schedule;
-    if (it > options_.At(gs.stats_from) && it < options_.At(gs.densify_until))
-      stats_.Accumulate(surfels, maps.raw.radii, maps.raw.means2d.grad());
+    driver_->Accumulate(it, surfels, maps.raw);
   } else {
     LogWarning("iteration ", it, ": no surfel is visible from view ", frame.name);
   }
 
   auto t5 = Clock::now();
-  const auto& gs = options_.growth_schedule;
-  const int interval = std::max(1, options_.At(gs.interval));
-  if (it > options_.At(gs.densify_from) && it % interval == 0 && it < options_.At(gs.densify_until)) {
-    AnchorGrowthOptions growth = options_.growth;
-    growth.interval = interval;
-    GrowAndPruneAnchors(model_, stats_, growth, rng_);
+  if (driver_->Densify(it, rng_)) {
     rep.densified = true;
-    rep.anchors = model_.NumAnchors();
+    rep.anchors = driver_->NumPrimitives();
   }
   auto t6 = Clock::now();
   rep.timings.densify = Seconds(t5, t6);
-  if (it < options_.iterations) model_.params().Step();  // the reference takes no step at the last iteration
-  model_.params().ZeroGrad();
+  if (it < options_.iterations) driver_->params().Step();  // the reference takes no step at the last iteration
+  driver_->params().ZeroGrad();
   rep.timings.optimizer = Seconds(t6, Clock::now());
   return rep;
 }
 
 void Trainer::SaveCheckpoint(const std::filesystem::path& path) const {
   torch::serialize::OutputArchive a;
-  model_.Save(a);
+  driver_->Save(a);
   a.write("trainer/iteration", torch::tensor(static_cast<int64_t>(iteration_)));
   std::ostringstream rng_state;
   rng_state << rng_;
   a.write("trainer/rng", StringToTensor(rng_state.str()));
   a.write("trainer/view_stack", IntsToTensor(view_stack_));
   a.write("trainer/options", StringToTensor(ToJson(options_).dump()));
-  a.write("stats/offset_grad_accum", stats_.offset_grad_accum);
-  a.write("stats/offset_visits", stats_.offset_visits);
-  a.write("stats/anchor_visits", stats_.anchor_visits);
   const std::filesystem::path tmp = path.string() + ".tmp";
   a.save_to(tmp.string());
   std::filesystem::rename(tmp, path);
@@ -221,10 +191,7 @@ void Trainer::LoadCheckpoint(const std::filesystem::path& path) {
   } catch (const c10::Error& e) {
     throw Error(StrCat(path.string(), ": not a readable atlasgs checkpoint"));
   }
-  AnchorModelOptions anchor = options_.anchor;
-  anchor.seed = options_.seed;
-  model_ = AnchorModel(anchor);
-  model_.Load(a);
+  driver_->Load(a);
   // Each read needs a fresh tensor: InputArchive::read re-targets a defined one in place.
   auto read = [&](const char* key) {
     torch::Tensor t;
@@ -235,10 +202,6 @@ void Trainer::LoadCheckpoint(const std::filesystem::path& path) {
   std::istringstream rng_state(TensorToString(read("trainer/rng")));
   rng_state >> rng_;
   view_stack_ = TensorToInts(read("trainer/view_stack"));
-  stats_.offset_grad_accum = read("stats/offset_grad_accum");
-  stats_.offset_visits = read("stats/offset_visits");
-  stats_.anchor_visits = read("stats/anchor_visits");
-  stats_.num_offsets = anchor.num_offsets;
 }
 
 }  // namespace atlasgs

@@ -11,10 +11,9 @@
 #include <random>
 #include <string>
 
-#include "atlasgs/model/anchor_growth.h"
-#include "atlasgs/model/anchor_model.h"
 #include "atlasgs/raster/render.h"
 #include "atlasgs/scene/dataset.h"
+#include "atlasgs/train/model_driver.h"
 #include "atlasgs/train/train_options.h"
 
 namespace atlasgs {
@@ -44,8 +43,9 @@ class Trainer {
   const std::vector<int>& test_views() const { return test_views_; }
   int iteration() const { return iteration_; }
   bool Done() const { return iteration_ >= options_.iterations; }
-  const AnchorModel& model() const { return model_; }
-  AnchorModel& model() { return model_; }
+  // The model being trained (anchors or explicit surfels), behind one interface.
+  const ModelDriver& model() const { return *driver_; }
+  ModelDriver& model() { return *driver_; }
   const TrainOptions& options() const { return options_; }
   RasterSettings raster_settings() const;
 
@@ -60,12 +60,10 @@ class Trainer {
 
  private:
   int NextView();
-  void UpdateLearningRates();
 
   TrainOptions options_;
   const Dataset& dataset_;
-  AnchorModel model_;
-  AnchorGrowthStats stats_;
+  std::unique_ptr<ModelDriver> driver_;
   std::vector<int> train_views_, test_views_, view_stack_;
   std::mt19937_64 rng_;
   int iteration_ = 0;

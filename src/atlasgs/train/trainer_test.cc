@@ -68,6 +68,25 @@ TEST(Trainer, TestPresetImprovesPsnrAndDepth) {
   EXPECT_LT(last.depth_error, first.depth_error);
 }
 
+TEST(Trainer, ExplicitSurfelBaselineTrains) {
+  const Dataset ds = LoadDataset(SmallRoom());
+  // Explicit surfels learn through slow per-surfel rates (2DGS's, not the MLPs'), so the baseline
+  // gets more iterations than the anchor model's 120 to show the same kind of progress.
+  TrainOptions o = PresetOptions("test");
+  o.model = "2dgs";
+  o.iterations = 400;
+  Trainer trainer(o, ds);
+  trainer.Initialize();
+  trainer.Step();
+  const Quality first = Evaluate(trainer, ds);
+  while (!trainer.Done()) trainer.Step();
+  const Quality last = Evaluate(trainer, ds);
+  std::cout << "2dgs psnr " << first.psnr << " -> " << last.psnr << " dB, depth error " << first.depth_error << " -> "
+            << last.depth_error << " m, surfels " << trainer.model().NumPrimitives() << "\n";
+  EXPECT_GE(last.psnr, first.psnr + 5.0);
+  EXPECT_LT(last.depth_error, first.depth_error);
+}
+
 TEST(Trainer, ResumeEqualsUninterruptedTraining) {
   const auto dir = MakeTestDir();
   TrainRunOptions a;
@@ -94,7 +113,7 @@ TEST(Trainer, ResumeEqualsUninterruptedTraining) {
   tb.LoadCheckpoint(LatestCheckpoint(b.run_dir));
   EXPECT_EQ(ta.iteration(), 40);
   EXPECT_EQ(tb.iteration(), 40);
-  ASSERT_EQ(ta.model().NumAnchors(), tb.model().NumAnchors());
+  ASSERT_EQ(ta.model().NumPrimitives(), tb.model().NumPrimitives());
   for (const auto& name : ta.model().params().Names())
     EXPECT_TRUE(ta.model().params().Param(name).equal(tb.model().params().Param(name))) << name;
 }

@@ -96,7 +96,7 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
     nlohmann::json cfg = {{"scene", fs::absolute(options.scene).string()}, {"options", ToJson(train)}};
     WriteTextAtomic(options.run_dir / "config.json", cfg.dump(2) + "\n");
     LogInfo(dataset.frames.size(), " frames (", trainer.train_views().size(), " train, ", trainer.test_views().size(),
-            " test), ", dataset.points.size(), " points -> ", trainer.model().NumAnchors(), " anchors");
+            " test), ", dataset.points.size(), " points -> ", trainer.model().NumPrimitives(), " anchors");
   }
   for (const auto& line : trainer.DescribeLossTerms()) LogInfo("loss ", line);
 
@@ -137,7 +137,7 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
   }
   if (saved_at != trainer.iteration() && trainer.iteration() > start_it) save();
   result.final_iteration = trainer.iteration();
-  result.anchors = trainer.model().NumAnchors();
+  result.anchors = trainer.model().NumPrimitives();
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return result;
 }
