@@ -6,6 +6,7 @@
 
 #include "atlasgs/eval/culling.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/log.h"
 
 namespace atlasgs {
 
@@ -68,6 +69,16 @@ EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const 
   r.culled_triangles = culled.triangles.size();
   ATLASGS_CHECK(!culled.triangles.empty(), "protocol ", protocol.name,
                 ": nothing of the prediction is left after culling (is it in the GT's frame?)");
+  if (protocol.surface_samples == 0) {
+    // Vertex-based protocols assume dense meshes (scanned GT, marching cubes); a coarse GT (e.g. a
+    // synthetic mesh of large triangles) makes them meaningless.
+    double edge = 0;
+    for (const auto& f : gt.triangles) edge += (gt.vertices[f[0]] - gt.vertices[f[1]]).norm();
+    edge /= gt.triangles.size();
+    if (edge > protocol.metrics.threshold)
+      LogWarning("protocol ", protocol.name, " uses mesh vertices, but the GT's mean edge is ", edge,
+                 " m: its vertices do not sample the surface; use surface samples (--samples 200000)");
+  }
   const SurfacePoints pp = ToPoints(culled, protocol, protocol.seed);
   const SurfacePoints gp = ToPoints(gt, protocol, protocol.seed + 1);
   r.metrics = ComputeMetrics(pp, gp, protocol.metrics);

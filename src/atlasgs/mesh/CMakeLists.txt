@@ -6,4 +6,4 @@ atlasgs_add_library(NAME mesh_fusion TORCH
 atlasgs_add_library(NAME mesh TORCH
   SRCS extract_mesh.cc
   DEPS atlasgs_mesh_fusion atlasgs_train)
-atlasgs_add_test(NAME mesh SRCS tsdf_fusion_test.cc cluster_filter_test.cc)
+atlasgs_add_test(NAME mesh SRCS tsdf_fusion_test.cc cluster_filter_test.cc extract_mesh_test.cc DEPS atlasgs_synth)

@@ -1,0 +1,60 @@
+// `atlasgs mesh <run> -o mesh.ply`: TSDF mesh of a trained run (atlasgs-reference.md §7).
+#include <cstdio>
+#include <iostream>
+
+#include "atlasgs/cli/command.h"
+#include "atlasgs/mesh/extract_mesh.h"
+
+namespace atlasgs {
+namespace {
+
+struct MeshArgs {
+  std::string run_dir, output, raw_output;
+  MeshExtractionOptions options;
+  bool no_post = false, no_color = false;
+  int progress_every = 10;
+};
+
+CommandRunner Setup(CLI::App& app) {
+  auto a = std::make_shared<MeshArgs>();
+  auto* cmd = app.add_subcommand("mesh", "Extract a mesh from a trained run (TSDF fusion of rendered depth)");
+  cmd->add_option("run", a->run_dir, "Run folder written by `atlasgs train`")->required();
+  cmd->add_option("-o,--output", a->output, "Output mesh PLY (after cluster filtering)")->required();
+  cmd->add_option("--raw", a->raw_output, "Also write the unfiltered fused mesh here (the reference's fuse.ply)");
+  cmd->add_option("--voxel", a->options.tsdf.voxel_size, "TSDF voxel size in metres")->capture_default_str();
+  cmd->add_option("--sdf-trunc", a->options.tsdf.sdf_trunc, "Truncation in metres (< 0: --trunc-voxels voxels)")
+      ->capture_default_str();
+  cmd->add_option("--trunc-voxels", a->options.tsdf.truncation_voxels, "Truncation in voxels")->capture_default_str();
+  cmd->add_option("--depth-cut", a->options.tsdf.depth_cut, "Ignore depths beyond this (metres)")->capture_default_str();
+  cmd->add_option("--num-clusters", a->options.clusters.num_clusters, "Keep this many largest clusters")
+      ->capture_default_str();
+  cmd->add_option("--min-cluster-triangles", a->options.clusters.min_triangles, "Always drop smaller clusters")
+      ->capture_default_str();
+  cmd->add_flag("--no-post", a->no_post, "Skip the cluster filtering");
+  cmd->add_flag("--no-color", a->no_color, "Fuse depth only (no vertex colours)");
+  cmd->add_option("--progress-every", a->progress_every, "Print progress every N views")->capture_default_str();
+  return [a] {
+    a->options.post_process = !a->no_post;
+    a->options.tsdf.use_color = !a->no_color;
+    const int every = std::max(1, a->progress_every);
+    const MeshExtractionResult r = ExtractMeshFromRun(a->run_dir, a->options, [every](int done, int total) {
+      if (done % every == 0 || done == total) std::cout << "fused " << done << "/" << total << " views" << std::endl;
+    });
+    if (!a->raw_output.empty()) WriteMeshPly(a->raw_output, r.fused);
+    WriteMeshPly(a->output, r.mesh);
+    std::printf("iteration %d, %d views, voxel %.4g m, truncation %.4g m, depth cut %.4g m\n", r.iteration, r.views,
+                a->options.tsdf.voxel_size, a->options.tsdf.Truncation(), a->options.tsdf.depth_cut);
+    std::printf("fused: %zu vertices, %zu triangles\n", r.fused.vertices.size(), r.fused.triangles.size());
+    if (a->options.post_process)
+      std::printf("clusters: %zu, kept %zu (>= %zu triangles) -> %zu vertices, %zu triangles\n", r.clusters.clusters,
+                  r.clusters.kept_clusters, r.clusters.threshold, r.mesh.vertices.size(), r.mesh.triangles.size());
+    std::printf("time: render %.1f s, fuse %.1f s, post %.1f s; wrote %s\n", r.render_seconds, r.fuse_seconds,
+                r.post_seconds, a->output.c_str());
+    return 0;
+  };
+}
+
+const CommandRegistration kRegistration{"mesh", &Setup};
+
+}  // namespace
+}  // namespace atlasgs

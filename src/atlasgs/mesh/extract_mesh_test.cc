@@ -1,0 +1,58 @@
+#include "atlasgs/mesh/extract_mesh.h"
+
+#include <gtest/gtest.h>
+
+#include "atlasgs/synth/dataset.h"
+#include "atlasgs/train/train_options.h"
+#include "atlasgs/train/training_run.h"
+#include "atlasgs/util/testing.h"
+
+namespace atlasgs {
+namespace {
+
+// A short training run, then extraction: every training view is fused, colours come along, and the
+// surface lies where the model's surfels are (inside the GT room, which the SfM cloud initialises).
+TEST(ExtractMesh, FusesEveryTrainingViewOfARun) {
+  const auto dir = MakeTestDir();
+  SynthOptions so;
+  so.num_views = 6;
+  so.width = 64;
+  so.height = 48;
+  so.seed = 5;
+  so.sfm_candidates_per_view = 300;
+  GenerateDataset(so, dir / "scene");
+  TrainRunOptions run;
+  run.scene = dir / "scene";
+  run.run_dir = dir / "run";
+  run.train = PresetOptions("test");
+  run.train.iterations = 20;
+  run.train.checkpoints = {1.0};
+  RunTraining(run, nullptr, nullptr);
+
+  MeshExtractionOptions o;
+  o.tsdf.voxel_size = 0.03;
+  int calls = 0, last_total = 0;
+  const MeshExtractionResult r = ExtractMeshFromRun(run.run_dir, o, [&](int done, int total) {
+    ++calls;
+    EXPECT_EQ(done, calls);
+    last_total = total;
+  });
+  EXPECT_EQ(r.iteration, 20);
+  EXPECT_EQ(r.views, 6);
+  EXPECT_EQ(calls, 6);
+  EXPECT_EQ(last_total, 6);
+  ASSERT_GT(r.fused.triangles.size(), 100u);
+  EXPECT_LE(r.mesh.triangles.size(), r.fused.triangles.size());
+  EXPECT_EQ(r.clusters.triangles_before, r.fused.triangles.size());
+  EXPECT_EQ(r.mesh.vertex_colors.size(), r.mesh.vertices.size());
+  const TriangleMesh gt = ReadMeshPly(dir / "scene/gt/mesh.ply");
+  Eigen::Vector3d lo = gt.vertices[0], hi = gt.vertices[0];
+  for (const auto& v : gt.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  size_t inside = 0;
+  for (const auto& v : r.mesh.vertices)
+    inside += ((v.array() > lo.array() - 0.3).all() && (v.array() < hi.array() + 0.3).all());
+  EXPECT_GT(double(inside) / r.mesh.vertices.size(), 0.95);
+}
+
+}  // namespace
+}  // namespace atlasgs
