@@ -1,9 +1,14 @@
 // Forward of the tile rasterizer against the brute-force reference, and edge cases.
 #include "atlasgs/raster/kernels/rasterizer.h"
 
+#include "atlasgs/raster/kernels/tile_kernels.h"
+
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <memory>
 
 #include "atlasgs/raster/raster_test_util.h"
 #include "atlasgs/raster/reference_rasterizer.h"
@@ -124,6 +129,87 @@ TEST(ReferenceRasterizer, SignatureSeesDiscreteChanges) {
     changed += !(signature(opaque) == base);
   }
   EXPECT_GE(changed, 10);  // some surfels are off-screen or too small to clamp
+}
+
+// The forward is bit-identical for any thread count (tiles are independent). The backward sums
+// per-thread buffers whose tile sets depend on the schedule, so it agrees to rounding only.
+TEST(TileRasterizer, ThreadCountDoesNotChangeResults) {
+  const Camera camera = TestCamera(80, 50, 41.0, 23.0);
+  const SurfelSet set = RandomSurfels(400, camera, 77);
+  const auto typed = set.As<float>();
+  std::vector<float> ones(80 * 50 * 4, 0.25f);
+  const raster_kernels::ImageGrads<float> g{ones.data(), ones.data(), ones.data(), ones.data(),
+                                            ones.data(), ones.data(), ones.data()};
+  SurfelSet::Typed<float> grads[2];
+  ImageSet<float> images[2] = {ImageSet<float>(80, 50, set.count), ImageSet<float>(80, 50, set.count)};
+  for (int t = 0; t < 2; ++t) {
+    KernelOptions opt;
+    opt.num_threads = t + 1;
+    TileRasterizer<float> r;
+    r.Forward(typed.View(set.count), ToCameraParams<float>(camera), opt, images[t].View(), nullptr);
+    for (auto* v : {&grads[t].means, &grads[t].scales, &grads[t].quats, &grads[t].opacities,
+                    &grads[t].colors, &grads[t].semantics})
+      v->resize(4 * set.count);
+    std::vector<float> g2d(2 * set.count);
+    r.Backward(g, {grads[t].means.data(), grads[t].scales.data(), grads[t].quats.data(),
+                   grads[t].opacities.data(), grads[t].colors.data(), grads[t].semantics.data(),
+                   g2d.data()});
+  }
+  for (int c = 0; c < ImageSet<float>::kNumChannels; ++c) EXPECT_EQ(images[0].channels[c], images[1].channels[c]);
+  for (auto [a, b] : {std::pair{&grads[0].means, &grads[1].means}, {&grads[0].quats, &grads[1].quats},
+                      {&grads[0].opacities, &grads[1].opacities}, {&grads[0].colors, &grads[1].colors}}) {
+    float scale = 0;
+    for (float x : *a) scale = std::max(scale, std::abs(x));
+    ASSERT_GT(scale, 0);
+    for (size_t k = 0; k < a->size(); ++k) EXPECT_NEAR((*a)[k], (*b)[k], 1e-5f * scale);
+  }
+}
+
+// The AVX2 build of the tile kernels agrees with the baseline build (to rounding: FMAs).
+TEST(TileKernels, Avx2MatchesGeneric) {
+  if (!raster_kernels::CpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU";
+  const Camera camera = TestCamera(48, 40, 22.0, 21.0);
+  const SurfelSet set = RandomSurfels(200, camera, 15);
+  const auto typed = set.As<float>();
+  TileRasterizer<float> r;
+  ImageSet<float> img(48, 40, set.count);
+  r.Forward(typed.View(set.count), ToCameraParams<float>(camera), KernelOptions{}, img.View(), nullptr);
+  EXPECT_STREQ(raster_kernels::BestTileKernels<float>().isa, std::getenv("ATLASGS_RASTER_ISA") ? "generic" : "avx2");
+  // Run one tile list through both builds via a second forward with the generic kernels.
+  const auto generic = raster_kernels::GenericTileKernels<float>();
+  const auto avx2 = raster_kernels::Avx2TileKernels<float>();
+  ASSERT_NE(generic.forward, avx2.forward);
+  std::vector<raster_kernels::Splat<float>> splats;
+  std::vector<raster_kernels::SurfelGeometry> geo(set.count);
+  const auto cam_d = raster_kernels::ToDoubleCamera(ToCameraParams<float>(camera));
+  for (int64_t i = 0; i < set.count; ++i) {
+    raster_kernels::Splat<float> s;
+    if (raster_kernels::ProjectSurfel(typed.View(set.count), i, cam_d, KernelOptions{}, &s, &geo[i]))
+      splats.push_back(s);
+  }
+  std::stable_sort(splats.begin(), splats.end(), [](const auto& a, const auto& b) { return a.depth < b.depth; });
+  std::vector<int32_t> list;
+  for (int k = 0; k < int(splats.size()); ++k)
+    if (splats[k].x0 < 16 && splats[k].y0 < 16) list.push_back(k);  // tile (0, 0)
+  ASSERT_GT(list.size(), 10u);
+  ImageSet<float> a(48, 40, 0), b(48, 40, 0);
+  std::vector<float> ta[3], tb[3];
+  std::vector<int32_t> la[2], lb[2];
+  for (auto* v : {&ta[0], &ta[1], &ta[2], &tb[0], &tb[1], &tb[2]}) v->resize(48 * 40);
+  for (auto* v : {&la[0], &la[1], &lb[0], &lb[1]}) v->resize(48 * 40);
+  raster_kernels::PixelState<float> sa{ta[0].data(), ta[1].data(), ta[2].data(), la[0].data(), la[1].data()};
+  raster_kernels::PixelState<float> sb{tb[0].data(), tb[1].data(), tb[2].data(), lb[0].data(), lb[1].data()};
+  auto scratch = std::make_unique<raster_kernels::ForwardTileScratch<float>>();
+  const auto cam = ToCameraParams<float>(camera);
+  generic.forward(splats.data(), list.data(), int(list.size()), 0, 0, cam, KernelOptions{}, *scratch, a.View(), sa);
+  avx2.forward(splats.data(), list.data(), int(list.size()), 0, 0, cam, KernelOptions{}, *scratch, b.View(), sb);
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 16; ++x) {
+      const int p = y * 48 + x;
+      EXPECT_NEAR(a.channels[2][p], b.channels[2][p], 1e-5);
+      EXPECT_NEAR(a.channels[1][p], b.channels[1][p], 1e-5 * std::max(1.0f, std::abs(a.channels[1][p])));
+      EXPECT_EQ(la[0][p], lb[0][p]);
+    }
 }
 
 TEST(TileRasterizer, EmptySceneGivesBackground) {
