@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/serialize.h"
 
 namespace atlasgs {
 
@@ -100,18 +101,12 @@ void Adam::Save(torch::serialize::OutputArchive& archive) const {
 
 void Adam::Load(torch::serialize::InputArchive& archive) {
   for (auto& [name, s] : slots_) {
-    // Read into fresh tensors: InputArchive::read re-targets a defined tensor's storage in place.
-    torch::Tensor param, exp_avg, exp_avg_sq, step, lr;
-    archive.read("adam/" + name + "/param", param);
-    archive.read("adam/" + name + "/exp_avg", exp_avg);
-    archive.read("adam/" + name + "/exp_avg_sq", exp_avg_sq);
-    s.exp_avg = exp_avg;
-    s.exp_avg_sq = exp_avg_sq;
-    archive.read("adam/" + name + "/step", step);
-    archive.read("adam/" + name + "/lr", lr);
-    s.param = param.detach().requires_grad_(true);
-    s.step = step.item<int64_t>();
-    s.lr = lr.item<double>();
+    const std::string prefix = "adam/" + name + "/";
+    s.param = ReadTensor(archive, prefix + "param").detach().requires_grad_(true);
+    s.exp_avg = ReadTensor(archive, prefix + "exp_avg");
+    s.exp_avg_sq = ReadTensor(archive, prefix + "exp_avg_sq");
+    s.step = ReadTensor(archive, prefix + "step").item<int64_t>();
+    s.lr = ReadTensor(archive, prefix + "lr").item<double>();
   }
 }
 

@@ -7,6 +7,7 @@
 #include <unordered_set>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/serialize.h"
 
 namespace atlasgs {
 namespace {
@@ -227,9 +228,7 @@ void AnchorModel::Save(torch::serialize::OutputArchive& archive) const {
 }
 
 void AnchorModel::Load(torch::serialize::InputArchive& archive) {
-  torch::Tensor anchors;
-  archive.read("model/anchors", anchors);
-  anchors_ = anchors;
+  anchors_ = ReadTensor(archive, "model/anchors");
   // Parameter shapes follow the checkpoint: re-register with the right sizes, then load values.
   const int64_t n = anchors_.size(0);
   const int k = options_.num_offsets;

@@ -4,6 +4,7 @@
 #include <open3d/geometry/PointCloud.h>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/serialize.h"
 
 namespace atlasgs {
 namespace {
@@ -236,16 +237,11 @@ void SurfelModel::Save(torch::serialize::OutputArchive& archive) const {
 }
 
 void SurfelModel::Load(torch::serialize::InputArchive& archive) {
-  auto read = [&](const char* key) {
-    torch::Tensor t;
-    archive.read(key, t);
-    return t;
-  };
-  grad_accum_ = read("surfels/grad_accum");
-  grad_denom_ = read("surfels/grad_denom");
-  max_radii_ = read("surfels/max_radii");
-  active_sh_degree_ = static_cast<int>(read("surfels/sh_degree").item<int64_t>());
-  generator_.set_state(read("surfels/generator"));
+  grad_accum_ = ReadTensor(archive, "surfels/grad_accum");
+  grad_denom_ = ReadTensor(archive, "surfels/grad_denom");
+  max_radii_ = ReadTensor(archive, "surfels/max_radii");
+  active_sh_degree_ = static_cast<int>(ReadTensor(archive, "surfels/sh_degree").item<int64_t>());
+  generator_.set_state(ReadTensor(archive, "surfels/generator"));
   RegisterEmpty(grad_accum_.size(0));
   params_.Load(archive);
 }

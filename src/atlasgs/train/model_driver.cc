@@ -3,6 +3,7 @@
 #include "atlasgs/model/anchor_growth.h"
 #include "atlasgs/model/surfel_model.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/serialize.h"
 
 namespace atlasgs {
 namespace {
@@ -59,15 +60,9 @@ class AnchorDriver : public ModelDriver {
   void Load(torch::serialize::InputArchive& a) override {
     model_ = AnchorModel(AnchorOptions(o_));
     model_.Load(a);
-    // Each read needs a fresh tensor: InputArchive::read re-targets a defined one in place.
-    auto read = [&](const char* key) {
-      torch::Tensor t;
-      a.read(key, t);
-      return t;
-    };
-    stats_.offset_grad_accum = read("stats/offset_grad_accum");
-    stats_.offset_visits = read("stats/offset_visits");
-    stats_.anchor_visits = read("stats/anchor_visits");
+    stats_.offset_grad_accum = ReadTensor(a, "stats/offset_grad_accum");
+    stats_.offset_visits = ReadTensor(a, "stats/offset_visits");
+    stats_.anchor_visits = ReadTensor(a, "stats/anchor_visits");
     stats_.num_offsets = o_.anchor.num_offsets;
   }
 

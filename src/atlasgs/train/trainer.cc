@@ -6,6 +6,7 @@
 #include "atlasgs/train/losses.h"
 #include "atlasgs/train/view_render.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/serialize.h"
 #include "atlasgs/util/log.h"
 
 namespace atlasgs {
@@ -192,16 +193,10 @@ void Trainer::LoadCheckpoint(const std::filesystem::path& path) {
     throw Error(StrCat(path.string(), ": not a readable atlasgs checkpoint"));
   }
   driver_->Load(a);
-  // Each read needs a fresh tensor: InputArchive::read re-targets a defined one in place.
-  auto read = [&](const char* key) {
-    torch::Tensor t;
-    a.read(key, t);
-    return t;
-  };
-  iteration_ = static_cast<int>(read("trainer/iteration").item<int64_t>());
-  std::istringstream rng_state(TensorToString(read("trainer/rng")));
+  iteration_ = static_cast<int>(ReadTensor(a, "trainer/iteration").item<int64_t>());
+  std::istringstream rng_state(TensorToString(ReadTensor(a, "trainer/rng")));
   rng_state >> rng_;
-  view_stack_ = TensorToInts(read("trainer/view_stack"));
+  view_stack_ = TensorToInts(ReadTensor(a, "trainer/view_stack"));
 }
 
 }  // namespace atlasgs
