@@ -6,6 +6,21 @@
 //   // out.means2d.grad(): the densification statistic (see RenderOutput::means2d).
 //
 // The computation runs in a RasterBackend (CPU today; a CUDA backend can be registered later).
+//
+// Semantics: the 2DGS surfel rasterizer as modified by AtlasGS (hbb1/diff-surfel-rasterization
+// e0ed020 + TIGHTBBOX, 4 semantic channels, detach_sem), see building-blocks.md A3-A7 and
+// atlasgs-reference.md 3.1, with the COLMAP pixel convention (pixel (i, j) is evaluated at
+// (i + 0.5, j + 0.5) with the camera's own cx, cy: same geometry as the reference's integer centres
+// with cx = (W - 1) / 2). Deliberate differences, all documented where they are implemented:
+// - support: a surfel is evaluated on the pixels of its screen rectangle |x - centre| <= extent
+//   (extent = max(conic half extent at the opacity-aware cutoff, cutoff * sqrt(2)/2)), not on
+//   every pixel of the 16x16 tiles its square touches: the image does not depend on tiling;
+// - the backward is the exact derivative of the forward: zero gradient through the active 0.99
+//   alpha clamp, the low-pass branch's depth gradient also flows through (u, v), and the
+//   low-pass-centre gradient uses the actual cutoff and its dependence on the opacity;
+// - the quaternion is normalised inside, with gradient;
+// - the plane-distance channel (AtlasGS' visualisation-only output 11) is not produced.
+// The backward's float sums depend on how tiles were split over threads (rounding level).
 #pragma once
 
 #include <torch/torch.h>

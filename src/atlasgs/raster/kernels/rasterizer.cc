@@ -123,12 +123,25 @@ void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>
       }
       tile_offsets_[num_tiles] = total;
       tile_lists_.resize(total);
+      // Splat k's pairs, in the order its tiles are visited below, for the backward's reduction.
+      splat_pair_offsets_.resize(num_visible + 1);
+      splat_pair_offsets_[0] = 0;
+      for (int64_t k = 0; k < num_visible; ++k) {
+        const Splat<S>& s = splats_[k];
+        splat_pair_offsets_[k + 1] = splat_pair_offsets_[k] + int64_t(s.x1 / kTileSize - s.x0 / kTileSize + 1) *
+                                                                  (s.y1 / kTileSize - s.y0 / kTileSize + 1);
+      }
+      pair_positions_.resize(total);
     }
     for (int64_t k = k0; k < k1; ++k) {
       const Splat<S>& s = splats_[k];
+      int64_t j = splat_pair_offsets_[k];
       for (int ty = s.y0 / kTileSize; ty <= s.y1 / kTileSize; ++ty)
-        for (int tx = s.x0 / kTileSize; tx <= s.x1 / kTileSize; ++tx)
-          tile_lists_[count[ty * tiles_x_ + tx]++] = static_cast<int32_t>(k);
+        for (int tx = s.x0 / kTileSize; tx <= s.x1 / kTileSize; ++tx) {
+          const int64_t pos = count[ty * tiles_x_ + tx]++;
+          tile_lists_[pos] = static_cast<int32_t>(k);
+          pair_positions_[j++] = pos;
+        }
     }
   }
 
@@ -159,30 +172,23 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
   const int64_t num_visible = int64_t(splats_.size());
   const int num_tiles = tiles_x_ * tiles_y_;
   const PixelState<S> state{final_t_.data(), m1_.data(), m2_.data(), last_.data(), median_.data()};
-  // Per-thread accumulators (zeroed by their owner thread, first-touch).
-  const int64_t stride = num_visible * SplatGrad::kSize;
-  acc_.resize(size_t(threads) * stride);
-  std::vector<S>& acc = acc_;
+  // Per-pair accumulators: the tile kernel writes one SplatGrad row per (tile, splat) pair, at the
+  // pair's position in tile_lists_; no atomics, and the reduction below sums each splat's pairs in a
+  // fixed order, so the result does not depend on the thread count or the schedule.
+  const int64_t num_pairs = int64_t(tile_lists_.size());
+  acc_.resize(size_t(num_pairs) * SplatGrad::kSize);
   backward_scratch_.resize(threads);
-  std::vector<BackwardTileScratch<S>>& scratch = backward_scratch_;
   const TileKernels<S>& kernels = BestTileKernels<S>();
   int64_t evals = 0;
-#pragma omp parallel num_threads(threads) reduction(+ : evals)
-  {
-    const int tid = omp_get_thread_num();
-    S* mine = acc.data() + tid * stride;
-    std::fill(mine, mine + stride, S(0));
-    // Static round-robin: which tiles a thread sums is fixed, so gradients are bit-identical run to
-    // run for a given thread count (checkpoint resume reproduces uninterrupted training exactly).
-#pragma omp for schedule(static, 1)
-    for (int t = 0; t < num_tiles; ++t) {
-      const int64_t begin = tile_offsets_[t], end = tile_offsets_[t + 1];
-      evals += kernels.backward(splats_.data(), tile_lists_.data() + begin, int(end - begin),
-                            t % tiles_x_, t / tiles_x_, cam_, opt_, state, grads, scratch[tid], mine);
-    }
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) reduction(+ : evals)
+  for (int t = 0; t < num_tiles; ++t) {
+    const int64_t begin = tile_offsets_[t], end = tile_offsets_[t + 1];
+    evals += kernels.backward(splats_.data(), tile_lists_.data() + begin, int(end - begin), t % tiles_x_,
+                              t / tiles_x_, cam_, opt_, state, grads, backward_scratch_[omp_get_thread_num()],
+                              acc_.data() + begin * SplatGrad::kSize);
   }
-  // Reduce the per-thread buffers and finish each surfel, in input order (sequential access to
-  // the inputs' geometry and to the outputs); culled surfels get zero gradients.
+  // Reduce and finish each surfel, in input order (sequential access to the inputs' geometry and
+  // to the outputs); culled surfels get zero gradients.
 #pragma omp parallel for schedule(static) num_threads(threads)
   for (int64_t i = 0; i < n; ++i) {
     const int64_t k = compact_index_[i];
@@ -199,12 +205,10 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
       zero(out.grad2d, 2);
       continue;
     }
-    S g[SplatGrad::kSize];
-    const S* first = acc.data() + k * SplatGrad::kSize;
-    for (int j = 0; j < SplatGrad::kSize; ++j) g[j] = first[j];
-    for (int tid = 1; tid < threads; ++tid) {
-      const S* other = acc.data() + tid * stride + k * SplatGrad::kSize;
-      for (int j = 0; j < SplatGrad::kSize; ++j) g[j] += other[j];
+    S g[SplatGrad::kSize] = {};
+    for (int64_t j = splat_pair_offsets_[k]; j < splat_pair_offsets_[k + 1]; ++j) {
+      const S* row = acc_.data() + pair_positions_[j] * SplatGrad::kSize;
+      for (int c = 0; c < SplatGrad::kSize; ++c) g[c] += row[c];
     }
     ProjectSurfelBackward(cam_double_, splats_[k], all_geometry_[i], g, out);
   }

@@ -1,6 +1,7 @@
 // Tile-based CPU rasterizer for 2D Gaussian surfels: project, bin (surfel, tile) pairs in depth
 // order, blend each 16x16 tile front to back (OpenMP over tiles); the backward walks the same
-// lists back to front and accumulates per-thread gradient buffers that are reduced at the end.
+// lists back to front, writes one gradient row per (tile, surfel) pair (no atomics) and reduces the
+// pairs of each surfel in a fixed order (deterministic for any thread count).
 #pragma once
 
 #include <cstdint>
@@ -57,6 +58,8 @@ class TileRasterizer {
   std::vector<Splat<S>> splats_;             // visible surfels, in depth order
   std::vector<int64_t> tile_offsets_;        // [tiles + 1] into tile_lists_
   std::vector<int32_t> tile_lists_;          // splat indices (ascending = front to back)
+  std::vector<int64_t> splat_pair_offsets_;  // [visible + 1] into pair_positions_
+  std::vector<int64_t> pair_positions_;      // per splat: positions of its pairs in tile_lists_
   std::vector<S> final_t_, m1_, m2_;
   std::vector<int32_t> last_, median_;
   RasterStats forward_stats_, backward_stats_;
@@ -69,7 +72,7 @@ class TileRasterizer {
   std::vector<uint32_t> keys_, keys_tmp_;
   std::vector<int32_t> order_, order_tmp_;
   std::vector<int64_t> cursor_;
-  std::vector<S> acc_;
+  std::vector<S> acc_;  // [pairs, SplatGrad::kSize]
   std::vector<ForwardTileScratch<S>> forward_scratch_;
   std::vector<BackwardTileScratch<S>> backward_scratch_;
 };

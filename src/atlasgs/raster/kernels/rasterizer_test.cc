@@ -131,8 +131,8 @@ TEST(ReferenceRasterizer, SignatureSeesDiscreteChanges) {
   EXPECT_GE(changed, 10);  // some surfels are off-screen or too small to clamp
 }
 
-// The forward is bit-identical for any thread count (tiles are independent). The backward sums
-// per-thread buffers whose tile sets depend on the schedule, so it agrees to rounding only.
+// Forward and backward are bit-identical for any thread count: tiles are independent and each
+// surfel's per-tile gradients are summed in a fixed order.
 TEST(TileRasterizer, ThreadCountDoesNotChangeResults) {
   const Camera camera = TestCamera(80, 50, 41.0, 23.0);
   const SurfelSet set = RandomSurfels(400, camera, 77);
@@ -156,13 +156,12 @@ TEST(TileRasterizer, ThreadCountDoesNotChangeResults) {
                    g2d.data()});
   }
   for (int c = 0; c < ImageSet<float>::kNumChannels; ++c) EXPECT_EQ(images[0].channels[c], images[1].channels[c]);
-  for (auto [a, b] : {std::pair{&grads[0].means, &grads[1].means}, {&grads[0].quats, &grads[1].quats},
-                      {&grads[0].opacities, &grads[1].opacities}, {&grads[0].colors, &grads[1].colors}}) {
-    float scale = 0;
-    for (float x : *a) scale = std::max(scale, std::abs(x));
-    ASSERT_GT(scale, 0);
-    for (size_t k = 0; k < a->size(); ++k) EXPECT_NEAR((*a)[k], (*b)[k], 1e-5f * scale);
-  }
+  EXPECT_EQ(grads[0].means, grads[1].means);
+  EXPECT_EQ(grads[0].scales, grads[1].scales);
+  EXPECT_EQ(grads[0].quats, grads[1].quats);
+  EXPECT_EQ(grads[0].opacities, grads[1].opacities);
+  EXPECT_EQ(grads[0].colors, grads[1].colors);
+  EXPECT_EQ(grads[0].semantics, grads[1].semantics);
 }
 
 // The AVX2 build of the tile kernels agrees with the baseline build (to rounding: FMAs).

@@ -1,8 +1,8 @@
 // Backward of one tile (building-blocks A7.1-A7.2): back to front over the same depth-sorted
 // list, re-using the forward's per-pixel state (final T, M1, M2, last and median contributor), no
 // re-sorting. T is recovered by division, as in the reference. The gradient of each splat is
-// reduced over the tile's pixels in registers and added once per (tile, splat) to the calling
-// thread's buffer (no atomics).
+// reduced over the tile's pixels in registers and written once per (tile, splat) pair (no
+// atomics; the caller reduces the pairs of each splat).
 //
 // Exactness (differences from the reference backward): the alpha clamp has zero gradient where
 // it is active; in the low-pass branch the depth z still depends on (u, v), so dL/dz is also
@@ -40,7 +40,8 @@ inline void LoadPixelGrad(const S* src, int64_t pix, int channels, S* const* dst
 
 inline namespace ATLASGS_RASTER_ISA {
 
-// acc: the calling thread's [num_splats, SplatGrad::kSize] buffer, indexed like `splats`.
+// acc: [count, SplatGrad::kSize], row idx receives the gradient of list[idx] from this tile
+// (every row is written).
 template <typename S>
 int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int tile_x, int tile_y,
                      const CameraParams<S>& cam, const KernelOptions& opt,
@@ -91,6 +92,7 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
     st.b_depth[p] = st.b_alpha[p] = st.b_dist[p] = 0;
   }
   max_last = std::min(max_last, count);
+  std::fill(acc + int64_t(max_last) * SplatGrad::kSize, acc + int64_t(count) * SplatGrad::kSize, S(0));
   const S near = S(opt.near_plane), far = S(opt.far_plane);
   const S m_scale = far / (far - near);
   const S dm_scale = far * near / (far - near);
@@ -107,15 +109,14 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   for (int idx = max_last - 1; idx >= 0; --idx) {
     const int32_t splat_index = list[idx];
     const Splat<S>& g = splats[splat_index];
-    if (idx >= 2) {  // hide the latency of the splat gather and of the accumulator update
-      __builtin_prefetch(&splats[list[idx - 2]]);
-      const S* next_acc = acc + int64_t(list[idx - 2]) * SplatGrad::kSize;
-      __builtin_prefetch(next_acc, 1);
-      __builtin_prefetch(next_acc + SplatGrad::kSize - 1, 1);
-    }
+    if (idx >= 2) __builtin_prefetch(&splats[list[idx - 2]]);  // hides the gather latency
     const int c0 = std::max(g.x0 - ox, 0), c1 = std::min(g.x1 - ox, tw_px - 1);
     const int r0 = std::max(g.y0 - oy, 0), r1 = std::min(g.y1 - oy, th_px - 1);
-    if (c0 > c1 || r0 > r1) continue;
+    S* dst = acc + int64_t(idx) * SplatGrad::kSize;
+    if (c0 > c1 || r0 > r1) {
+      std::fill(dst, dst + SplatGrad::kSize, S(0));
+      continue;
+    }
     const VV fidxv = simd::Splat(S(idx));
     const S tu0 = g.tu[0], tu1 = g.tu[1], tu2 = g.tu[2];
     const S tw0 = g.tw[0], tw1 = g.tw[1], tw2 = g.tw[2];
@@ -254,13 +255,12 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
       }
     }
     evals += int64_t(c1 - c0 + 1) * (r1 - r0 + 1);
-    S* dst = acc + int64_t(splat_index) * SplatGrad::kSize;
     const VV* vecs[SplatGrad::kSize] = {&a_tu0, &a_tu1, &a_tu2, &a_tv0, &a_tv1, &a_tv2, &a_tw0, &a_tw1,
                                         &a_tw2, &a_cx,  &a_cy,  &a_n0,  &a_n1,  &a_n2,  &a_o,   &a_c0,
                                         &a_c1,  &a_c2,  &a_s0,  &a_s1,  &a_s2,  &a_s3,  &a_gu,  &a_gv};
     S vals[SplatGrad::kSize];
     for (int k = 0; k < SplatGrad::kSize; ++k) vals[k] = simd::Sum<S>(*vecs[k]);
-    for (int k = 0; k < SplatGrad::kSize; ++k) dst[k] += vals[k];
+    for (int k = 0; k < SplatGrad::kSize; ++k) dst[k] = vals[k];
   }
   return evals;
 }
