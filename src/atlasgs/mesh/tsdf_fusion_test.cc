@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 namespace atlasgs {
 namespace {
@@ -57,6 +58,41 @@ TEST(TsdfFusion, FusesAFlatWall) {
   TsdfFusion none(near);
   none.Integrate(cam, depth.data());
   EXPECT_TRUE(none.Extract().triangles.empty());
+}
+
+// Mean signed distance of the fused surface to the plane z = 2 + 0.5 x, when the exact depth of that
+// plane (as seen by `truth`) is integrated as if taken by `assumed`.
+double PlaneBias(const Camera& truth, const Camera& assumed) {
+  const Intrinsics& k = truth.intrinsics;
+  std::vector<float> depth(size_t(k.width) * k.height);
+  for (int y = 0; y < k.height; ++y)
+    for (int x = 0; x < k.width; ++x) {
+      const double a = (x + 0.5 - k.cx) / k.fx;  // ray through the pixel centre: X = a Z
+      depth[size_t(y) * k.width + x] = float(2.0 / (1.0 - 0.5 * a));
+    }
+  TsdfOptions o;
+  o.use_color = false;
+  TsdfFusion fusion(o);
+  fusion.Integrate(assumed, depth.data());
+  const TriangleMesh m = fusion.Extract();
+  EXPECT_GT(m.vertices.size(), 1000u);
+  double sum = 0;
+  for (const auto& v : m.vertices) sum += (v.z() - 2.0 - 0.5 * v.x()) / std::sqrt(1.25);
+  return sum / m.vertices.size();
+}
+
+// The half-pixel convention matters on a slanted surface: with the right conversion the fused plane is
+// unbiased; treating pixel centres as integers (passing cx unchanged to Open3D, i.e. a camera whose cx
+// is 0.5 px larger) shifts it by half a pixel's footprint, ~4 mm here.
+TEST(TsdfFusion, SlantedPlaneIsUnbiasedWithTheRightPixelConvention) {
+  Camera cam;
+  cam.intrinsics = {60, 40, 120, 120, 30, 20};
+  Camera wrong = cam;
+  wrong.intrinsics.cx += 0.5;
+  const double right_bias = PlaneBias(cam, cam), wrong_bias = PlaneBias(cam, wrong);
+  std::printf("slanted plane bias: right %.5f m, half-pixel off %.5f m\n", right_bias, wrong_bias);
+  EXPECT_LT(std::abs(right_bias), 0.001) << right_bias;
+  EXPECT_GT(std::abs(wrong_bias), 0.0025) << wrong_bias;
 }
 
 }  // namespace
