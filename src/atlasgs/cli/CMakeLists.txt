@@ -11,3 +11,7 @@ foreach(module ${ATLASGS_MODULES})
 endforeach()
 atlasgs_executable_pch(atlasgs)
 set_target_properties(atlasgs PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+if(ATLASGS_BUILD_TESTS)
+  add_test(NAME cli.ErrorsAndHappyPath COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:atlasgs>)
+endif()

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# End-to-end checks of the `atlasgs` executable: bad input gives one clear error line naming the
+# problem and a non-zero exit; the happy path of synth + info works. Usage: cli_test.sh <atlasgs>
+set -u
+bin="$1"
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+failures=0
+
+# expect_error <pattern> <command...>: the command must exit non-zero and print <pattern> on stderr.
+expect_error() {
+  local pattern="$1"; shift
+  local err rc
+  err="$("$@" 2>&1 >/dev/null)"; rc=$?
+  if [ $rc -eq 0 ]; then echo "FAIL (exit 0): $*"; failures=$((failures + 1)); return; fi
+  if ! grep -q -- "$pattern" <<<"$err"; then
+    echo "FAIL (message): $* -> '$err' lacks '$pattern'"; failures=$((failures + 1)); return
+  fi
+  echo "ok: $* -> exit $rc: $err"
+}
+
+"$bin" synth "$tmp/scene" --scene room --views 3 --width 48 --height 36 >/dev/null 2>&1 || { echo "FAIL: synth"; exit 1; }
+json="$("$bin" info "$tmp/scene" --json)" || { echo "FAIL: info"; exit 1; }
+grep -q '"frames": 3' <<<"$json" || { echo "FAIL: info --json lacks frames 3"; failures=$((failures + 1)); }
+grep -q '"layout": "atlasgs"' <<<"$json" || { echo "FAIL: info --json lacks layout"; failures=$((failures + 1)); }
+
+expect_error "dataset folder not found" "$bin" info "$tmp/nope"
+expect_error "unrecognised dataset layout" "$bin" info "$tmp"
+
+cp -r "$tmp/scene" "$tmp/opencv"
+rm "$tmp/opencv/sparse/cameras.bin"
+awk '/^#/ {print; next} {print $1, "OPENCV", $3, $4, $5, $6, $7, $8, 0.01, 0, 0, 0}' "$tmp/scene/sparse/cameras.txt" \
+  > "$tmp/opencv/sparse/cameras.txt"
+expect_error "OPENCV" "$bin" info "$tmp/opencv"
+
+cp -r "$tmp/scene" "$tmp/missing"
+rm "$tmp/missing/images/000001.png"
+expect_error "000001.png" "$bin" info "$tmp/missing"
+
+cp -r "$tmp/scene" "$tmp/truncated"
+head -c 100 "$tmp/scene/sparse/images.bin" > "$tmp/truncated/sparse/images.bin"
+expect_error "truncated" "$bin" info "$tmp/truncated"
+
+expect_error "unknown option 'loss.lamda_depth'" "$bin" train "$tmp/scene" -o "$tmp/run" --preset test --set loss.lamda_depth=1
+expect_error "unknown preset" "$bin" train "$tmp/scene" -o "$tmp/run2" --preset slow
+
+if [ $failures -ne 0 ]; then echo "$failures check(s) failed"; exit 1; fi
+echo "all CLI checks passed"
