@@ -18,6 +18,7 @@ struct EvalArgs {
   int64_t samples = -1;
   uint64_t seed = 0;
   int pose_stride = 1;
+  bool frustum_cull = false;
 };
 
 CommandRunner Setup(CLI::App& app) {
@@ -28,6 +29,8 @@ CommandRunner Setup(CLI::App& app) {
   cmd->add_option("--protocol", a->protocol, "replica | scannet | scannetpp | matrixcity")->capture_default_str();
   cmd->add_option("--scene", a->scene, "Dataset whose poses and intrinsics the re-fusion culling uses (scannet*)");
   cmd->add_option("--pose-stride", a->pose_stride, "Use every N-th pose of --scene for culling")->capture_default_str();
+  cmd->add_flag("--frustum-cull", a->frustum_cull,
+                "Also drop prediction faces no --scene camera sees (MonoSDF cull_mesh.py; no occlusion test)");
   cmd->add_option("--threshold", a->threshold, "Distance threshold in metres (default: the protocol's 0.05)");
   cmd->add_option("--samples", a->samples, "Surface samples per mesh (0 = mesh vertices; default: the protocol's)");
   cmd->add_option("--downsample", a->downsample, "Voxel downsampling in metres (0 = none; default: the protocol's)");
@@ -39,6 +42,7 @@ CommandRunner Setup(CLI::App& app) {
     if (a->samples >= 0) p.surface_samples = size_t(a->samples);
     if (a->downsample >= 0) p.downsample_voxel = a->downsample;
     p.seed = a->seed;
+    p.frustum_cull = a->frustum_cull;
     ATLASGS_CHECK(a->pose_stride >= 1, "--pose-stride must be >= 1, got ", a->pose_stride);
     std::vector<Camera> cameras;
     if (!a->scene.empty()) {
@@ -50,6 +54,7 @@ CommandRunner Setup(CLI::App& app) {
     }
     ATLASGS_CHECK(!p.refuse_cull || !cameras.empty(), "--protocol ", p.name,
                   " culls the prediction by re-fusion from the scene's poses: pass --scene <dataset folder>");
+    ATLASGS_CHECK(!p.frustum_cull || !cameras.empty(), "--frustum-cull needs --scene <dataset folder>");
     const TriangleMesh pred = ReadMeshPly(a->mesh);
     const TriangleMesh gt = ReadMeshPly(a->gt);
     const EvalReport r = EvaluateMesh(pred, gt, p, cameras, [](int done, int total) {

@@ -59,9 +59,13 @@ EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const 
   r.gt_triangles = gt.triangles.size();
   TriangleMesh culled = pred;
   if (protocol.obb_crop_scale > 0) culled = CropToOrientedBox(culled, gt, protocol.obb_crop_scale);
+  ATLASGS_CHECK(!(protocol.frustum_cull || protocol.refuse_cull) || !cameras.empty(), "protocol ", protocol.name,
+                " culls with the scene's training poses: pass --scene <dataset>");
+  if (protocol.frustum_cull) {
+    culled = FrustumCull(culled, cameras);
+    r.cull_cameras = int(cameras.size());
+  }
   if (protocol.refuse_cull) {
-    ATLASGS_CHECK(!cameras.empty(), "protocol ", protocol.name,
-                  " culls by re-fusion from the scene's training poses: pass --scene <dataset>");
     culled = RefuseCull(culled, cameras, protocol.refuse, progress);
     r.cull_cameras = int(cameras.size());
   }
@@ -107,8 +111,9 @@ nlohmann::json ToJson(const EvalReport& r) {
       {"gt_triangles", r.gt_triangles},
       {"settings",
        {{"obb_crop_scale", r.protocol.obb_crop_scale},
+        {"frustum_cull", r.protocol.frustum_cull},
         {"refuse_cull", r.protocol.refuse_cull},
-        {"refuse_cameras", r.cull_cameras},
+        {"cull_cameras", r.cull_cameras},
         {"refuse_voxel", r.protocol.refuse.voxel_size},
         {"refuse_sdf_trunc", r.protocol.refuse.Truncation()},
         {"refuse_depth_cut", r.protocol.refuse.depth_cut},

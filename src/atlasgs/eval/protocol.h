@@ -24,6 +24,7 @@ namespace atlasgs {
 struct ProtocolSpec {
   std::string name;
   double obb_crop_scale = 0;     // > 0: crop the prediction to the GT OBB with extents x this
+  bool frustum_cull = false;     // MonoSDF's cull_mesh.py step (off in every protocol; --frustum-cull)
   bool refuse_cull = false;      // re-fusion culling from the scene's cameras
   TsdfOptions refuse;            // its TSDF (RefuseTsdfOptions())
   size_t surface_samples = 0;    // > 0: sample this many points on each surface; 0: mesh vertices
@@ -48,7 +49,7 @@ struct EvalReport {
   double seconds = 0;
 };
 
-// `cameras` are used only by re-fusion culling (required then). `progress` reports culling views.
+// `cameras` are used only by frustum and re-fusion culling (required then). `progress` reports culling views.
 EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const ProtocolSpec& protocol,
                         const std::vector<Camera>& cameras = {},
                         const std::function<void(int done, int total)>& progress = {});

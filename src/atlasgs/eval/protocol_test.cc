@@ -67,6 +67,26 @@ TEST(Protocol, MatrixCityOnShiftedPlane) {
   EXPECT_DOUBLE_EQ(r.metrics.fscore, 1.0);
 }
 
+TEST(Protocol, OptionalFrustumCullRemovesUnseenPrediction) {
+  // Camera at the origin looking along +x at the GT wall x = 2; a stray piece behind it at x = -2.
+  const TriangleMesh wall = testing_meshes::Transformed(Plane(10, 1.0, 0.0),
+      (Eigen::Matrix3d() << 0, 0, 1, 1, 0, 0, 0, 1, 0).finished(), {2, -0.5, -0.5});
+  const TriangleMesh stray = testing_meshes::Transformed(wall, Eigen::Matrix3d::Identity(), {-4, 0, 0});
+  Camera c;
+  c.intrinsics = {64, 48, 40, 40, 32, 24};
+  c.cam_from_world.rotation << 0, 1, 0, 0, 0, 1, 1, 0, 0;  // cam z = world x, cam x = world y
+  ProtocolSpec p = GetProtocol("matrixcity");
+  p.downsample_voxel = 0;
+  const EvalReport plain = EvaluateMesh(Append(wall, stray), wall, p);
+  EXPECT_NEAR(plain.metrics.precision, 0.5, 1e-12);
+  p.frustum_cull = true;
+  EXPECT_THROW(EvaluateMesh(Append(wall, stray), wall, p), std::exception);
+  const EvalReport culled = EvaluateMesh(Append(wall, stray), wall, p, {c});
+  EXPECT_EQ(culled.culled_triangles, wall.triangles.size());
+  EXPECT_DOUBLE_EQ(culled.metrics.precision, 1.0);
+  EXPECT_NEAR(culled.metrics.accuracy, 0.0, 1e-12);
+}
+
 TEST(Protocol, RefusionProtocolsNeedCameras) {
   const TriangleMesh gt = Box({0, 0, 0}, {4, 3, 2.5});
   EXPECT_THROW(EvaluateMesh(gt, gt, GetProtocol("scannet")), std::exception);
