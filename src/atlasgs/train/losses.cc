@@ -9,11 +9,12 @@ namespace F = torch::nn::functional;
 
 namespace {
 
-torch::Tensor GaussianWindow(int size, double sigma, torch::ScalarType dtype) {
+// 1D Gaussian taps; the 11x11 window is their outer product, so SSIM filters separably (two
+// 11-tap passes instead of one 121-tap pass, same result with zero padding).
+torch::Tensor GaussianTaps(int size, double sigma, torch::ScalarType dtype) {
   torch::Tensor x = torch::arange(size, torch::TensorOptions().dtype(torch::kFloat64)) - (size / 2);
   torch::Tensor g = torch::exp(-(x * x) / (2 * sigma * sigma));
-  g = g / g.sum();
-  return torch::outer(g, g).to(dtype);
+  return (g / g.sum()).to(dtype);
 }
 
 // [H,W,C] -> [1,C,H,W]
@@ -23,9 +24,12 @@ torch::Tensor ToNchw(const torch::Tensor& hwc) { return hwc.permute({2, 0, 1}).u
 
 torch::Tensor Ssim(const torch::Tensor& image, const torch::Tensor& target) {
   const int64_t c = image.size(2);
-  const torch::Tensor w = GaussianWindow(11, 1.5, image.scalar_type()).expand({c, 1, 11, 11}).contiguous();
+  const torch::Tensor g = GaussianTaps(11, 1.5, image.scalar_type());
+  const torch::Tensor wx = g.view({1, 1, 1, 11}).expand({c, 1, 1, 11}).contiguous();
+  const torch::Tensor wy = g.view({1, 1, 11, 1}).expand({c, 1, 11, 1}).contiguous();
   auto filt = [&](const torch::Tensor& x) {
-    return F::conv2d(x, w, F::Conv2dFuncOptions().padding(5).groups(c));
+    const torch::Tensor h = F::conv2d(x, wx, F::Conv2dFuncOptions().padding({0, 5}).groups(c));
+    return F::conv2d(h, wy, F::Conv2dFuncOptions().padding({5, 0}).groups(c));
   };
   const torch::Tensor x = ToNchw(image), y = ToNchw(target);
   const torch::Tensor mu_x = filt(x), mu_y = filt(y);
