@@ -187,8 +187,20 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
                               t / tiles_x_, cam_, opt_, state, grads, backward_scratch_[omp_get_thread_num()],
                               acc_.data() + begin * SplatGrad::kSize);
   }
-  // Reduce and finish each surfel, in input order (sequential access to the inputs' geometry and
-  // to the outputs); culled surfels get zero gradients.
+  // Reduce the pairs of each surfel in depth order: consecutive surfels' rows are adjacent within
+  // each tile's block, so this pass streams through acc_.
+  reduced_.resize(size_t(num_visible) * SplatGrad::kSize);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int64_t k = 0; k < num_visible; ++k) {
+    S g[SplatGrad::kSize] = {};
+    for (int64_t j = splat_pair_offsets_[k]; j < splat_pair_offsets_[k + 1]; ++j) {
+      const S* row = acc_.data() + pair_positions_[j] * SplatGrad::kSize;
+      for (int c = 0; c < SplatGrad::kSize; ++c) g[c] += row[c];
+    }
+    std::copy(g, g + SplatGrad::kSize, reduced_.data() + k * SplatGrad::kSize);
+  }
+  // Finish each surfel in input order (sequential access to its geometry and to the outputs);
+  // culled surfels get zero gradients.
 #pragma omp parallel for schedule(static) num_threads(threads)
   for (int64_t i = 0; i < n; ++i) {
     const int64_t k = compact_index_[i];
@@ -205,12 +217,8 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
       zero(out.grad2d, 2);
       continue;
     }
-    S g[SplatGrad::kSize] = {};
-    for (int64_t j = splat_pair_offsets_[k]; j < splat_pair_offsets_[k + 1]; ++j) {
-      const S* row = acc_.data() + pair_positions_[j] * SplatGrad::kSize;
-      for (int c = 0; c < SplatGrad::kSize; ++c) g[c] += row[c];
-    }
-    ProjectSurfelBackward(cam_double_, splats_[k], all_geometry_[i], g, out);
+    ProjectSurfelBackward(cam_double_, splats_[k], all_geometry_[i],
+                          reduced_.data() + k * SplatGrad::kSize, out);
   }
   backward_stats_ = {num_visible, int64_t(tile_lists_.size()), evals};
 }
