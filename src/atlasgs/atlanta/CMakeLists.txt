@@ -1,0 +1,4 @@
+atlasgs_add_library(NAME atlanta TORCH
+  SRCS plane_ransac.cc structure_estimation.cc
+  DEPS atlasgs_scene)
+atlasgs_add_test(NAME atlanta SRCS plane_ransac_test.cc structure_estimation_test.cc DEPS atlasgs_synth)

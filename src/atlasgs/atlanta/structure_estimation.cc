@@ -1,0 +1,182 @@
+#include "atlasgs/atlanta/structure_estimation.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+#include "atlasgs/util/error.h"
+
+namespace atlasgs {
+
+void StructureEstimationOptions::Validate() const {
+  ransac.Validate();
+  ATLASGS_CHECK(min_floor_points >= 3, "min_floor_points must be >= 3");
+  ATLASGS_CHECK(ceiling_inlier_band > 0, "ceiling_inlier_band must be > 0");
+}
+
+namespace {
+
+// Bilinear sample of [H,W,4] probabilities at pixel coordinate (x, y) (COLMAP convention: pixel
+// centres at +0.5). Returns false outside the image. (The reference samples at the keypoint with
+// cv2.remap, i.e. integer-centre coordinates: half a pixel off; fixed here.)
+bool SampleProbabilities(const torch::TensorAccessor<float, 3>& p, int w, int h, double x, double y, double out[4]) {
+  const double u = x - 0.5, v = y - 0.5;
+  if (u < -0.5 || v < -0.5 || u > w - 0.5 || v > h - 0.5) return false;
+  const int x0 = std::clamp(static_cast<int>(std::floor(u)), 0, w - 1), y0 = std::clamp(static_cast<int>(std::floor(v)), 0, h - 1);
+  const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
+  const double fx = std::clamp(u - x0, 0.0, 1.0), fy = std::clamp(v - y0, 0.0, 1.0);
+  for (int c = 0; c < 4; ++c)
+    out[c] = (1 - fy) * ((1 - fx) * p[y0][x0][c] + fx * p[y0][x1][c]) + fy * ((1 - fx) * p[y1][x0][c] + fx * p[y1][x1][c]);
+  return true;
+}
+
+double Median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+std::vector<int> LiftSemantics(const Dataset& ds) {
+  const size_t n = ds.points.size();
+  std::vector<int> classes(n, -1);
+  std::vector<torch::Tensor> probs(ds.frames.size());
+  for (size_t f = 0; f < ds.frames.size(); ++f)
+    if (ds.frames[f].HasSemantics()) probs[f] = ds.frames[f].semantic_prob.to(torch::kFloat32).contiguous();
+#pragma omp parallel for schedule(dynamic, 256)
+  for (size_t i = 0; i < n; ++i) {
+    double votes[4] = {0, 0, 0, 0};
+    bool any = false;
+    auto vote = [&](size_t f) {
+      if (!probs[f].defined()) return;
+      const Camera& cam = ds.frames[f].camera;
+      const Eigen::Vector3d p = cam.Project(ds.points.xyz[i]);
+      if (p.z() <= 0) return;
+      double s[4];
+      auto acc = probs[f].accessor<float, 3>();
+      if (!SampleProbabilities(acc, cam.intrinsics.width, cam.intrinsics.height, p.x(), p.y(), s)) return;
+      for (int c = 0; c < 4; ++c) votes[c] += s[c];
+      any = true;
+    };
+    if (ds.points.HasTracks()) {
+      for (uint32_t f : ds.points.tracks[i]) vote(f);
+    } else {
+      for (size_t f = 0; f < ds.frames.size(); ++f) vote(f);
+    }
+    if (any) classes[i] = static_cast<int>(std::max_element(votes, votes + 4) - votes);
+  }
+  return classes;
+}
+
+Eigen::Vector3d GravityFromCamerasAndWalls(const Dataset& ds, std::string* source) {
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  for (const auto& f : ds.frames) up += -f.camera.cam_from_world.rotation.transpose().col(1);  // -y of OpenCV camera
+  up.normalize();
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  int64_t walls = 0;
+  for (const auto& f : ds.frames) {
+    if (!f.HasNormal() || !f.HasSemantics()) continue;
+    const torch::Tensor wall = (f.semantic_prob.argmax(-1) == kWall) & (f.semantic_conf > 0.5);
+    const torch::Tensor n_cam = f.normal.index({wall}).to(torch::kFloat64);  // [M,3]
+    if (n_cam.size(0) == 0) continue;
+    Eigen::Matrix3d r = f.camera.cam_from_world.rotation.transpose();  // world_from_cam
+    const torch::Tensor rot = torch::from_blob(r.data(), {3, 3}, torch::kFloat64).t().clone();  // row-major r
+    const torch::Tensor n_world = torch::matmul(n_cam, rot.t());
+    const torch::Tensor s = torch::matmul(n_world.t(), n_world).contiguous();
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) scatter(a, b) += s[a][b].item<double>();
+    walls += n_cam.size(0);
+  }
+  if (walls >= 1000) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
+    Eigen::Vector3d g = es.eigenvectors().col(0);
+    if (g.dot(up) < 0) g = -g;
+    // Accept the wall direction only if it roughly agrees with the cameras (walls could be mislabelled).
+    if (g.dot(up) > std::cos(30.0 * M_PI / 180)) {
+      *source = "wall normals + cameras";
+      return g;
+    }
+  }
+  *source = "cameras";
+  return up;
+}
+
+StructureEstimate EstimateStructure(const Dataset& ds, const std::vector<int>& classes,
+                                    const StructureEstimationOptions& opt) {
+  opt.Validate();
+  ATLASGS_CHECK(classes.size() == ds.points.size(), "point classes do not match the point cloud");
+  StructureEstimate est;
+  std::vector<Eigen::Vector3d> floor, ceiling;
+  for (size_t i = 0; i < classes.size(); ++i) {
+    switch (classes[i]) {
+      case kFloor: floor.push_back(ds.points.xyz[i]); break;
+      case kCeiling: ceiling.push_back(ds.points.xyz[i]); break;
+      case kWall: ++est.wall_points; break;
+      case kOther: ++est.other_points; break;
+      default: ++est.unlabelled_points;
+    }
+  }
+  est.floor_points = static_cast<int64_t>(floor.size());
+  est.ceiling_points = static_cast<int64_t>(ceiling.size());
+  const Eigen::Vector3d center = ds.CameraCentroid();
+
+  Eigen::Vector3d n;
+  double d_f = 0;
+  PlaneFit fit;
+  if (est.floor_points >= opt.min_floor_points) fit = FitPlaneRansac(floor, opt.ransac);
+  if (fit.ok && fit.inliers >= opt.min_floor_points) {
+    n = fit.normal;
+    d_f = -fit.offset;  // n . x = d_f on the floor
+    est.floor_inliers = fit.inliers;
+    est.gravity_source = "floor RANSAC";
+  } else {
+    n = GravityFromCamerasAndWalls(ds, &est.gravity_source);
+    est.warnings.push_back(StrCat("only ", est.floor_points, " floor-labelled points: gravity from ",
+                                  est.gravity_source));
+    // Floor offset: a low percentile of all points along n (the floor is the lowest large surface).
+    std::vector<double> h;
+    for (const auto& p : ds.points.xyz) h.push_back(n.dot(p));
+    if (!floor.empty()) {
+      h.clear();
+      for (const auto& p : floor) h.push_back(n.dot(p));
+      d_f = Median(h);
+    } else if (!h.empty()) {
+      std::sort(h.begin(), h.end());
+      d_f = h[static_cast<size_t>(0.02 * (h.size() - 1))];
+      est.warnings.push_back("no floor points: floor offset from the 2nd percentile of all points along gravity");
+    }
+  }
+  // Sign rule: gravity normal points from the floor up to the cameras.
+  if (n.dot(center) < d_f) {
+    n = -n;
+    d_f = -d_f;
+  }
+  est.structure.gravity_normal = n;
+  est.structure.floor_offset = d_f;
+
+  // Ceiling: median of n . x over ceiling points, then the mean of those within a band around it
+  // (the reference takes a plain mean, which mislabelled points drag).
+  est.structure.has_ceiling = false;
+  est.structure.ceiling_offset = 0;
+  if (est.ceiling_points >= opt.min_ceiling_points) {
+    std::vector<double> h;
+    for (const auto& p : ceiling) h.push_back(n.dot(p));
+    const double med = Median(h);
+    double sum = 0;
+    int64_t cnt = 0;
+    for (double v : h)
+      if (std::abs(v - med) < opt.ceiling_inlier_band) sum += v, ++cnt;
+    est.ceiling_inliers = cnt;
+    if (cnt > 0 && sum / cnt > d_f) {
+      est.structure.ceiling_offset = sum / cnt;
+      est.structure.has_ceiling = true;
+    } else {
+      est.warnings.push_back("ceiling points lie below the floor: ceiling ignored");
+    }
+  } else {
+    est.warnings.push_back(StrCat("only ", est.ceiling_points, " ceiling-labelled points: no ceiling (outdoor mode)"));
+  }
+  return est;
+}
+
+}  // namespace atlasgs

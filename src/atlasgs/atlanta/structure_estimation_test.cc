@@ -1,0 +1,94 @@
+#include "atlasgs/atlanta/structure_estimation.h"
+
+#include <gtest/gtest.h>
+
+#include "atlasgs/scene/dataset_readers.h"
+#include "atlasgs/synth/dataset.h"
+#include "atlasgs/util/image_io.h"
+
+namespace atlasgs {
+namespace {
+namespace fs = std::filesystem;
+
+fs::path Scene(const std::string& name, SynthSceneType type, PriorNoiseLevel noise) {
+  const fs::path dir = fs::temp_directory_path() / "atlasgs_tests" / ("atlanta_" + name);
+  if (!fs::exists(dir / "gt" / "scene.json")) {
+    fs::remove_all(dir);
+    SynthOptions o;
+    o.scene = type;
+    o.prior_noise = noise;
+    o.num_views = 24;
+    o.width = 160;
+    o.height = 120;
+    o.seed = 2;
+    GenerateDataset(o, dir);
+  }
+  return dir;
+}
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180 / M_PI;
+}
+
+TEST(SemanticLifting, MatchesGroundTruthLabelsWithCleanPriors) {
+  const fs::path dir = Scene("room_clean", SynthSceneType::kRoom, PriorNoiseLevel::kNone);
+  const Dataset ds = LoadDataset(dir);
+  const std::vector<int> classes = LiftSemantics(ds);
+  int64_t agree = 0, total = 0;
+  for (size_t i = 0; i < classes.size(); ++i) {
+    if (ds.points.tracks[i].empty()) continue;
+    const Frame& f = ds.frames[ds.points.tracks[i][0]];
+    const ImageU8 gt = ReadImage(dir / "gt" / "semantic" / (f.stem + ".png"), 1);
+    const Eigen::Vector3d p = f.camera.Project(ds.points.xyz[i]);
+    const int x = static_cast<int>(p.x()), y = static_cast<int>(p.y());
+    if (x < 0 || y < 0 || x >= gt.width || y >= gt.height) continue;
+    ++total;
+    agree += classes[i] == gt.at(x, y, 0);
+  }
+  ASSERT_GT(total, 1000);
+  const double fraction = static_cast<double>(agree) / total;
+  std::cout << "lifted classes agree with GT labels for " << 100 * fraction << "% of " << total << " points\n";
+  EXPECT_GE(fraction, 0.95);
+}
+
+void ExpectGravityMatchesGt(const fs::path& dir, bool expect_ceiling) {
+  const Dataset ds = LoadDataset(dir);
+  const AtlantaStructure gt = ReadStructureFile(dir / "gt" / "structure.txt");
+  const StructureEstimate est = EstimateStructure(ds, LiftSemantics(ds));
+  const double angle = AngleDeg(est.structure.gravity_normal, gt.gravity_normal);
+  std::cout << dir.filename() << ": gravity error " << angle << " deg (" << est.gravity_source << "), d_f "
+            << est.structure.floor_offset << " vs " << gt.floor_offset << ", d_c " << est.structure.ceiling_offset
+            << " vs " << gt.ceiling_offset << "; floor " << est.floor_inliers << "/" << est.floor_points << "\n";
+  EXPECT_LT(angle, 1.0);  // same sign convention: up
+  EXPECT_EQ(est.gravity_source, "floor RANSAC");
+  EXPECT_NEAR(est.structure.floor_offset, gt.floor_offset, 0.05);
+  EXPECT_EQ(est.structure.has_ceiling, expect_ceiling);
+  if (expect_ceiling) EXPECT_NEAR(est.structure.ceiling_offset, gt.ceiling_offset, 0.05);
+}
+
+TEST(StructureEstimation, GravityOnSynthRoomWithinOneDegree) {
+  ExpectGravityMatchesGt(Scene("room_default", SynthSceneType::kRoom, PriorNoiseLevel::kDefault), true);
+}
+
+TEST(StructureEstimation, GravityOnSynthStreetWithinOneDegreeAndNoCeiling) {
+  ExpectGravityMatchesGt(Scene("street_default", SynthSceneType::kStreet, PriorNoiseLevel::kDefault), false);
+}
+
+TEST(StructureEstimation, FallbackWithoutFloorPointsUsesWallsAndCameras) {
+  const fs::path dir = Scene("room_default", SynthSceneType::kRoom, PriorNoiseLevel::kDefault);
+  const Dataset ds = LoadDataset(dir);
+  const AtlantaStructure gt = ReadStructureFile(dir / "gt" / "structure.txt");
+  std::vector<int> classes = LiftSemantics(ds);
+  for (int& c : classes)
+    if (c == kFloor) c = kOther;  // delete every floor point
+  const StructureEstimate est = EstimateStructure(ds, classes);
+  const double angle = AngleDeg(est.structure.gravity_normal, gt.gravity_normal);
+  std::cout << "fallback gravity error " << angle << " deg (" << est.gravity_source << ")\n";
+  EXPECT_EQ(est.gravity_source, "wall normals + cameras");
+  EXPECT_FALSE(est.warnings.empty());
+  EXPECT_LT(angle, 2.0);
+  EXPECT_TRUE(std::isfinite(est.structure.floor_offset));
+}
+
+}  // namespace
+}  // namespace atlasgs
