@@ -1,5 +1,10 @@
 // Presets are data: JSON overrides of the reference defaults in train_options.h. Schedules are
 // fractions of `iterations`, so changing the iteration count keeps every preset consistent.
+// fast: the 2DGS baseline densifies every 60 iterations instead of the scaled 8. Its statistic is a
+// mean over the views seen since the last step, and 8 views make that mean so noisy that the
+// surfel count exploded (32k -> 776k by iteration 200, 0.85 it/s). Opacity resets are off: with
+// the scaled schedule (reset every 300, prune 60 later) the reset surfels could not recover above
+// the 0.05 prune threshold in time and the model collapsed (94k surfels at it 300 -> 30 at it 400).
 #include <map>
 
 #include "atlasgs/train/train_options.h"
@@ -13,6 +18,7 @@ const char* const kPresets = R"json({
   "fast": {
     "iterations": 3000,
     "anchor": {"voxel_size": 0.02},
+    "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
     "log_every": 25
   },
   "test": {
