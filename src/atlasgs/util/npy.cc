@@ -287,6 +287,8 @@ void WriteNpz(const fs::path& path, const std::map<std::string, NpyArray>& array
       throw Error(StrCat(path.string(), ": cannot add '", name, "' to npz"));
     }
     zip_set_file_compression(archive, idx, compress ? ZIP_CM_DEFLATE : ZIP_CM_STORE, 0);
+    // Fixed entry time (1980-01-01, the zip epoch) so identical arrays give identical files.
+    zip_file_set_mtime(archive, idx, 315532800, 0);
   }
   ATLASGS_CHECK(zip_close(archive) == 0, path.string(), ": failed to write npz");
   fs::rename(tmp, path);

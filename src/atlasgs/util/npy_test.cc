@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <fstream>
+#include <thread>
 
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/testing.h"
@@ -84,6 +86,15 @@ TEST(Npz, RoundTripCompressedAndStored) {
     EXPECT_EQ(arrays.at("probabilities").ToFloat(), p);
     EXPECT_EQ(arrays.at("confidence").ToFloat(), c);
   }
+}
+
+TEST(Npz, SameArraysGiveIdenticalFiles) {
+  const auto dir = MakeTestDir();
+  std::vector<float> v = {1.f, 2.f, 3.f};
+  WriteNpz(dir / "a.npz", {{"x", NpyArray::FromFloat({3}, v.data())}});
+  std::this_thread::sleep_for(std::chrono::milliseconds(2100));  // zip times have 2 s resolution
+  WriteNpz(dir / "b.npz", {{"x", NpyArray::FromFloat({3}, v.data())}});
+  EXPECT_EQ(ReadFileBytes(dir / "a.npz"), ReadFileBytes(dir / "b.npz"));
 }
 
 TEST(Npz, CorruptArchiveIsAClearError) {
