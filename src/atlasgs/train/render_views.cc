@@ -26,7 +26,7 @@ RenderViewsReport RenderViews(const fs::path& run_dir, const std::string& split,
   const std::vector<int>& views = split == "train" ? trainer.train_views() : trainer.test_views();
   ATLASGS_CHECK(!views.empty(), run_dir.string(), ": no ", split, " views (train with --set eval=true to hold out every ",
                 run.train.llffhold, "th view)");
-  for (const char* d : {"rgb", "depth", "normal", "semantic", "depth_npy"}) fs::create_directories(out_dir / d);
+  for (const char* d : {"rgb", "depth", "normal", "semantic", "depth_npy", "median_depth_npy", "alpha_npy"}) fs::create_directories(out_dir / d);
 
   torch::NoGradGuard no_grad;
   RenderViewsReport report;
@@ -43,8 +43,13 @@ RenderViewsReport RenderViews(const fs::path& run_dir, const std::string& split,
     WritePng(out_dir / "depth" / (f.stem + ".png"), DepthToImage(m.depth));
     WritePng(out_dir / "normal" / (f.stem + ".png"), NormalToImage(m.normal));
     WritePng(out_dir / "semantic" / (f.stem + ".png"), SemanticsToImage(m.semantics));
-    const torch::Tensor d = m.depth.to(torch::kFloat32).contiguous();
-    WriteNpy(out_dir / "depth_npy" / (f.stem + ".npy"), NpyArray::FromFloat({d.size(0), d.size(1)}, d.data_ptr<float>()));
+    auto save_map = [&](const char* folder, const torch::Tensor& map) {
+      const torch::Tensor t = map.to(torch::kFloat32).contiguous();
+      WriteNpy(out_dir / folder / (f.stem + ".npy"), NpyArray::FromFloat({t.size(0), t.size(1)}, t.data_ptr<float>()));
+    };
+    save_map("depth_npy", m.depth);
+    save_map("median_depth_npy", m.median_depth);
+    save_map("alpha_npy", m.alpha);
     report.views.push_back(rv);
     report.mean_psnr += rv.psnr / views.size();
     report.mean_ssim += rv.ssim / views.size();

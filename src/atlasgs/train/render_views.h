@@ -17,7 +17,7 @@ struct RenderViewsReport {
   double mean_psnr = 0, mean_ssim = 0;
 };
 
-// Writes <out>/{rgb,depth,normal,semantic}/<stem>.png, <out>/depth_npy/<stem>.npy and
+// Writes <out>/{rgb,depth,normal,semantic}/<stem>.png, <out>/{depth,median_depth,alpha}_npy/<stem>.npy and
 // <out>/metrics.json. split = "train" | "test" (test needs a run trained with eval = true).
 RenderViewsReport RenderViews(const std::filesystem::path& run_dir, const std::string& split,
                               const std::filesystem::path& out_dir);
