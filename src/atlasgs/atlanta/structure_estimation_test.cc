@@ -5,15 +5,16 @@
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/util/image_io.h"
+#include "atlasgs/util/testing.h"
 
 namespace atlasgs {
 namespace {
 namespace fs = std::filesystem;
 
+// Generated in the running test's own folder: CTest runs tests as parallel processes.
 fs::path Scene(const std::string& name, SynthSceneType type, PriorNoiseLevel noise) {
-  const fs::path dir = fs::temp_directory_path() / "atlasgs_tests" / ("atlanta_" + name);
-  if (!fs::exists(dir / "gt" / "scene.json")) {
-    fs::remove_all(dir);
+  const fs::path dir = MakeTestDir() / name;
+  {
     SynthOptions o;
     o.scene = type;
     o.prior_noise = noise;

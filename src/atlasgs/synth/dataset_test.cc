@@ -8,6 +8,8 @@
 #include <open3d/io/TriangleMeshIO.h>
 
 #include <cmath>
+#include <unistd.h>
+
 #include <fstream>
 
 #include "atlasgs/scene/colmap_io.h"
@@ -61,7 +63,9 @@ const Dataset& Generate(SynthSceneType type) {
   static Dataset room, street;
   Dataset& d = type == SynthSceneType::kRoom ? room : street;
   if (!d.dir.empty()) return d;
-  d.dir = fs::temp_directory_path() / "atlasgs_tests" / (type == SynthSceneType::kRoom ? "synth_room" : "synth_street");
+  // One folder per process: CTest runs the tests of this binary as parallel processes.
+  d.dir = fs::temp_directory_path() / "atlasgs_tests" /
+          ((type == SynthSceneType::kRoom ? "synth_room_" : "synth_street_") + std::to_string(::getpid()));
   fs::remove_all(d.dir);
   d.options.scene = type;
   d.options.num_views = 6;

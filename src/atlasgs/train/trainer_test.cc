@@ -14,20 +14,19 @@ namespace atlasgs {
 namespace {
 namespace fs = std::filesystem;
 
-// A small synth room shared by the tests of this file (generated once per process).
-const fs::path& SmallRoom() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / "atlasgs_tests" / "trainer_small_room";
-    fs::remove_all(d);
+// A small synth room in this test's own folder: CTest runs tests as parallel processes, so a
+// folder shared between tests would be rewritten under a running test.
+fs::path SmallRoom() {
+  const fs::path d = MakeTestDir() / "small_room";
+  if (!fs::exists(d / "gt" / "scene.json")) {
     SynthOptions o;
     o.num_views = 10;
     o.width = 80;
     o.height = 60;
     o.seed = 3;
     GenerateDataset(o, d);
-    return d;
-  }();
-  return dir;
+  }
+  return d;
 }
 
 struct Quality {
@@ -88,9 +87,10 @@ TEST(Trainer, ExplicitSurfelBaselineTrains) {
 }
 
 TEST(Trainer, ResumeEqualsUninterruptedTraining) {
-  const auto dir = MakeTestDir();
+  const fs::path room = SmallRoom();
+  const fs::path dir = room.parent_path();
   TrainRunOptions a;
-  a.scene = SmallRoom();
+  a.scene = room;
   a.train = PresetOptions("test");
   a.train.iterations = 40;
   a.train.checkpoints = {1.0};
@@ -107,7 +107,7 @@ TEST(Trainer, ResumeEqualsUninterruptedTraining) {
   b.resume = true;
   RunTraining(b, nullptr, nullptr);
 
-  const Dataset ds = LoadDataset(SmallRoom());
+  const Dataset ds = LoadDataset(room);
   Trainer ta(a.train, ds), tb(a.train, ds);
   ta.LoadCheckpoint(LatestCheckpoint(a.run_dir));
   tb.LoadCheckpoint(LatestCheckpoint(b.run_dir));
