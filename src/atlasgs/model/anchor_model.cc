@@ -187,9 +187,9 @@ DecodedSurfels AnchorModel::Decode(const torch::Tensor& ids, const Eigen::Vector
   out.opacities = opacity.index_select(0, keep);
   out.colors = color.index_select(0, keep);
   out.semantics = sem.index_select(0, keep);
-  const torch::Tensor slot_local = keep;
-  out.anchor_ids = ids.index_select(0, torch::div(slot_local, k, "floor"));
-  out.slot_ids = out.anchor_ids * k + torch::remainder(slot_local, k);
+  // keep indexes the flattened [V*K] visible slots: anchor = keep / K, offset = keep % K.
+  out.anchor_ids = ids.index_select(0, torch::div(keep, k, "floor"));
+  out.slot_ids = out.anchor_ids * k + torch::remainder(keep, k);
   return out;
 }
 

@@ -86,7 +86,6 @@ void SurfelModel::InitFromPoints(const std::vector<Eigen::Vector3d>& xyz, const 
       col[i * 3 + c] = static_cast<float>((rgb[i][c] - 0.5) / kC0);  // RGB2SH
     }
   }
-  RegisterEmpty(0);
   params_ = Adam();
   params_.Add("xyz", torch::from_blob(pos.data(), {n, 3}).clone(), 0);
   params_.Add("features_dc", torch::from_blob(col.data(), {n, 1, 3}).clone(), 0);
