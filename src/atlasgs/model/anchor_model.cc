@@ -6,6 +6,7 @@
 #include <cmath>
 #include <unordered_set>
 
+#include "atlasgs/model/frustum.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/serialize.h"
 
@@ -128,27 +129,11 @@ torch::Tensor AnchorModel::Mlp(const std::string& name, const torch::Tensor& x) 
 
 torch::Tensor AnchorModel::VisibleAnchors(const Camera& camera, double near_plane) const {
   torch::NoGradGuard no_grad;
-  const auto& k = camera.intrinsics;
-  const Eigen::Matrix3f r = camera.cam_from_world.rotation.cast<float>();
-  const Eigen::Vector3f t = camera.cam_from_world.translation.cast<float>();
-  const torch::Tensor rot = torch::from_blob(const_cast<float*>(r.data()), {3, 3}, torch::kFloat32).t().clone();
-  const torch::Tensor trans = torch::from_blob(const_cast<float*>(t.data()), {3}, torch::kFloat32).clone();
-  const torch::Tensor p = torch::matmul(anchors_, rot.t()) + trans;  // [N,3] camera frame
   const torch::Tensor scaling = params_.Param("scaling");
   const torch::Tensor reach =
       (params_.Param("offset") * torch::exp(scaling.slice(1, 0, 3)).unsqueeze(1)).norm(2, -1).amax(1) +
       3.0 * torch::exp(scaling.slice(1, 3, 5)).amax(1);
-  const torch::Tensor x = p.select(1, 0), y = p.select(1, 1), z = p.select(1, 2);
-  torch::Tensor ok = z > (near_plane - reach);
-  // Side planes through the camera centre: x >= a z etc., signed distance (x - a z) / sqrt(1 + a^2).
-  const double bounds[4] = {-k.cx / k.fx, (k.width - k.cx) / k.fx, -k.cy / k.fy, (k.height - k.cy) / k.fy};
-  const torch::Tensor coords[2] = {x, y};
-  for (int axis = 0; axis < 2; ++axis) {
-    const double lo = bounds[2 * axis], hi = bounds[2 * axis + 1];
-    ok &= (coords[axis] - lo * z) / std::sqrt(1 + lo * lo) >= -reach;
-    ok &= (hi * z - coords[axis]) / std::sqrt(1 + hi * hi) >= -reach;
-  }
-  return ok.nonzero().squeeze(1);
+  return SpheresInFrustum(anchors_, reach, camera, near_plane);
 }
 
 DecodedSurfels AnchorModel::Decode(const torch::Tensor& ids, const Eigen::Vector3d& center) const {

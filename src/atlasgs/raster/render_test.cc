@@ -144,6 +144,54 @@ TEST(RenderSurfels, FloatMatchesDouble) {
   EXPECT_FALSE(a.means2d.requires_grad());
 }
 
+// Absolute geometry, not just agreement with the reference rasterizer: a dense carpet of opaque
+// surfels lying in a tilted plane renders, at every covered pixel, the depth of the ray-plane
+// intersection (expected and median depth) and the plane's normal.
+TEST(RenderSurfels, SurfelPlaneRendersItsOwnDepthAndNormal) {
+  Camera camera;
+  camera.intrinsics = {64, 48, 60.0, 60.0, 31.0, 25.0};
+  camera.cam_from_world = Rigid3::FromQuaternionWxyz(Eigen::Vector4d(1, 0, 0, 0), Eigen::Vector3d::Zero());
+  const Eigen::Vector3d n = Eigen::Vector3d(0.3, -0.2, -1.0).normalized();  // facing the camera
+  const double c = n.dot(Eigen::Vector3d(0, 0, 3));                          // plane n.x = c through z = 3
+  const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), n);
+  const Eigen::Vector3d u = q * Eigen::Vector3d::UnitX(), v = q * Eigen::Vector3d::UnitY();
+  std::vector<double> means, scales, quats, opacities, colors, semantics;
+  const double step = 0.04;
+  for (int i = -90; i <= 90; ++i)
+    for (int j = -90; j <= 90; ++j) {
+      const Eigen::Vector3d p = Eigen::Vector3d(0, 0, 3) + i * step * u + j * step * v;
+      means.insert(means.end(), {p.x(), p.y(), p.z()});
+      scales.insert(scales.end(), {step, step});
+      quats.insert(quats.end(), {q.w(), q.x(), q.y(), q.z()});
+      opacities.push_back(0.8);
+      colors.insert(colors.end(), {0.5, 0.5, 0.5});
+      semantics.insert(semantics.end(), {1, 0, 0, 0});
+    }
+  const int64_t count = static_cast<int64_t>(opacities.size());
+  auto make = [](const std::vector<double>& x, std::vector<int64_t> shape) {
+    return torch::tensor(x, torch::kFloat64).reshape(shape);
+  };
+  const SurfelTensors s{make(means, {count, 3}), make(scales, {count, 2}), make(quats, {count, 4}),
+                        make(opacities, {count}), make(colors, {count, 3}), make(semantics, {count, 4})};
+  const RenderOutput out = RenderSurfels(s, camera);
+  const auto K = camera.intrinsics;
+  int checked = 0;
+  for (int y = 0; y < K.height; ++y)
+    for (int x = 0; x < K.width; ++x) {
+      const double alpha = out.alpha[y][x].item<double>();
+      ASSERT_GT(alpha, 0.99) << "pixel " << x << "," << y << " not covered";
+      const Eigen::Vector3d ray((x + 0.5 - K.cx) / K.fx, (y + 0.5 - K.cy) / K.fy, 1.0);
+      const double z = c / n.dot(ray);
+      EXPECT_NEAR(out.depth_sum[y][x].item<double>() / alpha, z, 1e-6 * z) << x << "," << y;
+      EXPECT_NEAR(out.median_depth[y][x].item<double>(), z, 1e-6 * z) << x << "," << y;
+      Eigen::Vector3d rendered_normal(out.normal[y][x][0].item<double>(), out.normal[y][x][1].item<double>(),
+                                      out.normal[y][x][2].item<double>());
+      EXPECT_GT(rendered_normal.normalized().dot(n), 1 - 1e-9) << x << "," << y;
+      ++checked;
+    }
+  EXPECT_EQ(checked, K.width * K.height);
+}
+
 TEST(RenderSurfels, EmptySceneAndValidation) {
   const Camera camera = TestCamera(20, 10, 10.0, 5.0);
   SurfelSet set;

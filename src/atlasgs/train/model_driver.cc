@@ -103,9 +103,10 @@ class SurfelDriver : public ModelDriver {
     const int every = std::max(1, o_.At(o_.surfel_schedule.sh_degree_interval));
     model_.SetActiveShDegree((it - 1) / every);
   }
-  DecodedSurfels DecodeForView(const Camera& camera) const override { return model_.Decode(camera.Center()); }
-  void Accumulate(int it, const DecodedSurfels&, const RenderOutput& out) override {
-    if (it < o_.At(o_.surfel_schedule.densify_until)) model_.AccumulateStats(out.radii, out.means2d.grad());
+  DecodedSurfels DecodeForView(const Camera& camera) const override { return model_.DecodeForView(camera); }
+  void Accumulate(int it, const DecodedSurfels& surfels, const RenderOutput& out) override {
+    if (it < o_.At(o_.surfel_schedule.densify_until))
+      model_.AccumulateStats(surfels.slot_ids, out.radii, out.means2d.grad());
   }
   bool Densify(int it, std::mt19937_64&) override {
     const auto& s = o_.surfel_schedule;
