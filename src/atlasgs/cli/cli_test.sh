@@ -44,5 +44,19 @@ expect_error "truncated" "$bin" info "$tmp/truncated"
 expect_error "unknown option 'loss.lamda_depth'" "$bin" train "$tmp/scene" -o "$tmp/run" --preset test --set loss.lamda_depth=1
 expect_error "unknown preset" "$bin" train "$tmp/scene" -o "$tmp/run2" --preset slow
 
+# Outputs of a run: export-splats, report, ablate.
+expect_error "$tmp/nope_run/config.json" "$bin" export-splats "$tmp/nope_run" -o "$tmp/s.ply"
+expect_error "$tmp/nope_run/config.json" "$bin" report "$tmp/nope_run"
+expect_error "$tmp/nope_scene: scene folder not found" "$bin" ablate "$tmp/nope_scene" -o "$tmp/abl"
+expect_error "unknown ablation row 'bogus'" "$bin" ablate "$tmp/scene" -o "$tmp/abl" --rows full,bogus
+expect_error "unknown option 'nope.key'" "$bin" ablate "$tmp/scene" -o "$tmp/abl" --preset test --set nope.key=1
+"$bin" train "$tmp/scene" -o "$tmp/tiny" --preset test --set iterations=20 --set checkpoints=[1.0] >/dev/null 2>&1 \
+  || { echo "FAIL: tiny train"; failures=$((failures + 1)); }
+expect_error "$tmp/tiny/mesh.ply: mesh not found" "$bin" report "$tmp/tiny" --mesh "$tmp/tiny/mesh.ply"
+out="$("$bin" export-splats "$tmp/tiny" -o "$tmp/tiny/splats.ply" 2>&1)" || { echo "FAIL: export-splats: $out"; failures=$((failures + 1)); }
+head -c 200 "$tmp/tiny/splats.ply" 2>/dev/null | grep -q "property float f_dc_0" || { echo "FAIL: splats.ply header"; failures=$((failures + 1)); }
+out="$("$bin" report "$tmp/tiny" 2>&1)" || { echo "FAIL: report: $out"; failures=$((failures + 1)); }
+grep -q "<section id=\"curves\">" "$tmp/tiny/report.html" 2>/dev/null || { echo "FAIL: report.html lacks curves"; failures=$((failures + 1)); }
+
 if [ $failures -ne 0 ]; then echo "$failures check(s) failed"; exit 1; fi
 echo "all CLI checks passed"

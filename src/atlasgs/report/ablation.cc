@@ -1,0 +1,212 @@
+#include "atlasgs/report/ablation.h"
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "atlasgs/eval/protocol.h"
+#include "atlasgs/scene/dataset_readers.h"
+#include "atlasgs/scene/ply_io.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/log.h"
+
+namespace atlasgs {
+namespace fs = std::filesystem;
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+void WriteJsonAtomic(const fs::path& path, const nlohmann::json& j) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    ATLASGS_CHECK(out.good(), tmp.string(), ": cannot write");
+    out << j.dump(2) << "\n";
+  }
+  fs::rename(tmp, path);
+}
+
+std::string Cell(const nlohmann::json& m, const char* key, double scale, const char* format) {
+  if (!m.is_object() || !m.contains(key) || !m[key].is_number()) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), format, scale * m[key].get<double>());
+  return buf;
+}
+
+TrainOptions RowOptions(const AblationOptions& o, const AblationRow& row) {
+  TrainOptions t = PresetOptions(o.preset);
+  for (const auto& s : o.settings) ApplySetting(t, s);
+  for (const auto& s : row.settings) ApplySetting(t, s);
+  t.Validate();
+  return t;
+}
+
+}  // namespace
+
+std::vector<AblationRow> DefaultAblationRows() {
+  return {
+      {"2dgs", {"model=2dgs", "structure.l3d=false", "structure.l2d=false"}, "explicit 2DGS surfels with priors, no Atlanta losses"},
+      {"structured", {"structure.l3d=false", "structure.l2d=false"}, "anchors + priors, no Atlanta losses"},
+      {"+l3d", {"structure.l2d=false"}, "structured + L3D"},
+      {"full", {}, "AtlasGS (L3D + L2D)"},
+  };
+}
+
+void AblationOptions::Validate() const {
+  mesh.Validate();
+  const auto defaults = DefaultAblationRows();
+  for (const auto& r : rows) {
+    bool known = false;
+    for (const auto& d : defaults) known |= d.name == r;
+    ATLASGS_CHECK(known, "unknown ablation row '", r, "' (choose 2dgs, structured, +l3d, full)");
+  }
+  if (!protocol.empty()) GetProtocol(protocol);
+}
+
+std::string ProtocolForScene(const fs::path& scene) {
+  const fs::path info = scene / "gt" / "scene.json";
+  if (fs::exists(info)) {
+    std::ifstream in(info);
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+    if (!j.is_discarded() && j.value("scene", "") == "street") return "matrixcity";
+  }
+  return "replica";
+}
+
+std::string AblationMarkdown(const std::vector<nlohmann::json>& records) {
+  std::ostringstream md;
+  md << "| row | settings | iterations | CD [cm] | F-score [%] | Acc [cm] | Comp [cm] | Prec [%] | Recall [%] | NC [%] "
+        "| train [s] | mesh [s] | eval [s] | total [s] |\n"
+     << "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  for (const auto& r : records) {
+    const nlohmann::json m = r.value("metrics", nlohmann::json());
+    std::string settings;
+    for (const auto& s : r.value("settings", std::vector<std::string>{})) settings += (settings.empty() ? "" : " ") + s;
+    md << "| " << r.value("row", "?") << " | " << (settings.empty() ? "-" : settings) << " | "
+       << r.value("iteration", 0) << " | " << Cell(m, "chamfer", 100, "%.2f") << " | " << Cell(m, "fscore", 100, "%.2f")
+       << " | " << Cell(m, "accuracy", 100, "%.2f") << " | " << Cell(m, "completeness", 100, "%.2f") << " | "
+       << Cell(m, "precision", 100, "%.2f") << " | " << Cell(m, "recall", 100, "%.2f") << " | "
+       << Cell(m, "normal_consistency", 100, "%.2f") << " | " << Cell(r, "train_seconds", 1, "%.0f") << " | "
+       << Cell(r, "mesh_seconds", 1, "%.0f") << " | " << Cell(r, "eval_seconds", 1, "%.0f") << " | "
+       << Cell(r, "total_seconds", 1, "%.0f") << " |\n";
+  }
+  return md.str();
+}
+
+AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const AblationOptions& options,
+                           const std::function<void(const std::string&, const StepReport&)>& progress) {
+  options.Validate();
+  ATLASGS_CHECK(fs::exists(scene), scene.string(), ": scene folder not found");
+  std::vector<AblationRow> rows;
+  for (const auto& d : DefaultAblationRows())
+    if (options.rows.empty()) rows.push_back(d);
+  for (const auto& name : options.rows)
+    for (const auto& d : DefaultAblationRows())
+      if (d.name == name) rows.push_back(d);
+  // Every row's options are checked before anything is trained (an unknown key fails at once).
+  std::vector<TrainOptions> row_options;
+  for (const auto& r : rows) row_options.push_back(RowOptions(options, r));
+
+  const fs::path gt_path = options.gt_mesh.empty() ? scene / "gt" / "mesh.ply" : options.gt_mesh;
+  ATLASGS_CHECK(options.gt_mesh.empty() || fs::exists(gt_path), gt_path.string(), ": GT mesh not found");
+  const bool has_gt = fs::exists(gt_path);
+  ProtocolSpec protocol = GetProtocol(options.protocol.empty() ? ProtocolForScene(scene) : options.protocol);
+  if (options.samples >= 0) protocol.surface_samples = size_t(options.samples);
+  if (!has_gt) LogWarning(gt_path.string(), " not found: ablation rows are trained and meshed, not evaluated");
+  fs::create_directories(out_dir);
+
+  AblationResult result;
+  std::vector<nlohmann::json> records;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const AblationRow& row = rows[i];
+    const fs::path dir = out_dir / row.name;
+    const fs::path record_path = dir / "row.json";
+    AblationRowResult rr;
+    rr.name = row.name;
+    if (fs::exists(record_path)) {
+      std::ifstream in(record_path);
+      rr.record = nlohmann::json::parse(in, nullptr, false);
+      ATLASGS_CHECK(!rr.record.is_discarded(), record_path.string(), ": malformed (delete the row folder to redo it)");
+      rr.skipped = true;
+      LogInfo("ablation row ", row.name, ": already done (", record_path.string(), ")");
+    } else {
+      LogInfo("ablation row ", row.name, " (", row.description, "): training in ", dir.string());
+      TrainRunOptions run;
+      run.scene = scene;
+      run.run_dir = dir;
+      run.train = row_options[i];
+      run.resume = fs::exists(dir / "checkpoints" / "latest");
+      auto t0 = std::chrono::steady_clock::now();
+      const TrainRunResult tr = RunTraining(run, nullptr, [&](const StepReport& s, double, double) {
+        if (progress) progress(row.name, s);
+      });
+      const double train_s = Since(t0);
+      t0 = std::chrono::steady_clock::now();
+      const MeshExtractionResult mr = ExtractMeshFromRun(dir, options.mesh);
+      WriteMeshPly(dir / "mesh.tmp.ply", mr.mesh);
+      fs::rename(dir / "mesh.tmp.ply", dir / "mesh.ply");
+      const double mesh_s = Since(t0);
+      nlohmann::json metrics;
+      double eval_s = 0;
+      if (has_gt) {
+        t0 = std::chrono::steady_clock::now();
+        std::vector<Camera> cameras;
+        if (protocol.refuse_cull || protocol.frustum_cull) {
+          DatasetOptions dopt;
+          dopt.load_images = false;
+          dopt.load_priors = false;
+          for (const Frame& f : LoadDataset(scene, dopt).frames) cameras.push_back(f.camera);
+        }
+        const EvalReport er = EvaluateMesh(mr.mesh, ReadMeshPly(gt_path), protocol, cameras);
+        metrics = ToJson(er);
+        metrics["mesh"] = (dir / "mesh.ply").string();
+        metrics["gt"] = gt_path.string();
+        WriteJsonAtomic(dir / "metrics.json", metrics);
+        eval_s = Since(t0);
+        LogInfo("ablation row ", row.name, ":\n", FormatTable(er));
+      }
+      rr.record = {{"row", row.name},
+                   {"description", row.description},
+                   {"settings", row.settings},
+                   {"model", run.train.model},
+                   {"preset", options.preset},
+                   {"iteration", tr.final_iteration},
+                   {"resumed", run.resume},
+                   {"train_seconds", train_s},
+                   {"mesh_seconds", mesh_s},
+                   {"eval_seconds", eval_s},
+                   {"total_seconds", train_s + mesh_s + eval_s},
+                   {"mesh_vertices", mr.mesh.vertices.size()},
+                   {"mesh_triangles", mr.mesh.triangles.size()},
+                   {"protocol", has_gt ? nlohmann::json(protocol.name) : nlohmann::json()},
+                   {"metrics", metrics}};
+      WriteJsonAtomic(record_path, rr.record);
+    }
+    records.push_back(rr.record);
+    result.rows.push_back(rr);
+  }
+  result.markdown = out_dir / "ablation.md";
+  result.json = out_dir / "ablation.json";
+  std::ostringstream md;
+  md << "# Ablation on " << scene.string() << "\n\npreset " << options.preset;
+  for (const auto& s : options.settings) md << ", --set " << s;
+  md << "; protocol " << (has_gt ? protocol.name : std::string("none (no GT mesh)")) << "; CD = (Acc + Comp) / 2"
+     << "; F-score at " << protocol.metrics.threshold * 100 << " cm; times are wall seconds of the invocation that ran the row.\n\n"
+     << AblationMarkdown(records);
+  {
+    std::ofstream out(result.markdown);
+    ATLASGS_CHECK(out.good(), result.markdown.string(), ": cannot write");
+    out << md.str();
+  }
+  WriteJsonAtomic(result.json, {{"scene", fs::absolute(scene).string()},
+                                {"preset", options.preset},
+                                {"settings", options.settings},
+                                {"protocol", has_gt ? nlohmann::json(protocol.name) : nlohmann::json()},
+                                {"rows", records}});
+  return result;
+}
+
+}  // namespace atlasgs

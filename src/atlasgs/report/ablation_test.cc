@@ -1,0 +1,96 @@
+#include "atlasgs/report/ablation.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "atlasgs/report/test_util.h"
+#include "atlasgs/util/testing.h"
+
+namespace atlasgs {
+namespace {
+namespace fs = std::filesystem;
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(Ablation, ProtocolFromScene) {
+  const fs::path dir = MakeTestDir();
+  fs::create_directories(dir / "street/gt");
+  std::ofstream(dir / "street/gt/scene.json") << R"({"scene": "street"})";
+  EXPECT_EQ(ProtocolForScene(dir / "street"), "matrixcity");
+  fs::create_directories(dir / "room/gt");
+  std::ofstream(dir / "room/gt/scene.json") << R"({"scene": "room"})";
+  EXPECT_EQ(ProtocolForScene(dir / "room"), "replica");
+  EXPECT_EQ(ProtocolForScene(dir / "nothing"), "replica");
+}
+
+TEST(Ablation, BadRowsAndKeysFailBeforeTraining) {
+  const fs::path dir = MakeTestDir();
+  const fs::path scene = report_testing::TinyRoom(dir / "scene", 4);
+  AblationOptions o;
+  o.preset = "test";
+  o.rows = {"full", "nope"};
+  EXPECT_THROW(RunAblation(scene, dir / "out", o), Error);
+  o.rows = {"full"};
+  o.settings = {"no.such_key=1"};
+  try {
+    RunAblation(scene, dir / "out", o);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no.such_key"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(dir / "out" / "full"));
+}
+
+// Two rows with the test preset on a tiny synth room: run folders, metrics, the tables, and a
+// second invocation that skips both finished rows.
+TEST(Ablation, TwoRowsProduceTablesAndResume) {
+  const fs::path dir = MakeTestDir();
+  const fs::path scene = report_testing::TinyRoom(dir / "scene");
+  AblationOptions o;
+  o.preset = "test";
+  o.settings = {"iterations=30", "checkpoints=[1.0]"};
+  o.rows = {"2dgs", "full"};
+  o.mesh.tsdf.voxel_size = 0.03;
+  o.samples = 20000;
+  int steps = 0;
+  const AblationResult r = RunAblation(scene, dir / "out", o, [&](const std::string&, const StepReport&) { ++steps; });
+  ASSERT_EQ(r.rows.size(), 2u);
+  EXPECT_GT(steps, 0);
+  for (const auto& row : r.rows) {
+    EXPECT_FALSE(row.skipped);
+    const fs::path d = dir / "out" / row.name;
+    EXPECT_TRUE(fs::exists(d / "mesh.ply")) << row.name;
+    EXPECT_TRUE(fs::exists(d / "metrics.json")) << row.name;
+    EXPECT_EQ(row.record["iteration"], 30);
+    EXPECT_EQ(row.record["protocol"], "replica");
+    EXPECT_GT(row.record["metrics"]["fscore"].get<double>(), 0);
+    EXPECT_GT(row.record["total_seconds"].get<double>(), 0);
+  }
+  EXPECT_EQ(r.rows[0].record["model"], "2dgs");
+  EXPECT_EQ(r.rows[1].record["model"], "atlasgs");
+  const nlohmann::json j = nlohmann::json::parse(Slurp(r.json));
+  ASSERT_EQ(j["rows"].size(), 2u);
+  EXPECT_EQ(j["rows"][0]["row"], "2dgs");
+  const std::string md = Slurp(r.markdown);
+  EXPECT_NE(md.find("| 2dgs | model=2dgs structure.l3d=false structure.l2d=false | 30 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| full | - | 30 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("CD [cm]"), std::string::npos);
+  char f[32];
+  std::snprintf(f, sizeof(f), "%.2f", 100 * r.rows[1].record["metrics"]["fscore"].get<double>());
+  EXPECT_NE(md.find(f), std::string::npos) << f << "\n" << md;
+
+  const AblationResult again = RunAblation(scene, dir / "out", o);
+  ASSERT_EQ(again.rows.size(), 2u);
+  EXPECT_TRUE(again.rows[0].skipped && again.rows[1].skipped);
+  EXPECT_EQ(Slurp(again.json), Slurp(r.json));
+}
+
+}  // namespace
+}  // namespace atlasgs

@@ -1,0 +1,140 @@
+#include "atlasgs/report/html_report.h"
+
+#include <gtest/gtest.h>
+#include <stb/stb_image.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
+
+#include "atlasgs/eval/protocol.h"
+#include "atlasgs/mesh/extract_mesh.h"
+#include "atlasgs/report/svg_chart.h"
+#include "atlasgs/report/test_util.h"
+#include "atlasgs/util/testing.h"
+
+namespace atlasgs {
+namespace {
+namespace fs = std::filesystem;
+
+std::vector<uint8_t> DecodeBase64(const std::string& s) {
+  auto value = [](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    return -1;
+  };
+  std::vector<uint8_t> out;
+  uint32_t acc = 0;
+  int bits = 0;
+  for (char c : s) {
+    if (c == '=') break;
+    const int v = value(c);
+    if (v < 0) throw Error("bad base64 character");
+    acc = acc << 6 | uint32_t(v);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out.push_back(uint8_t(acc >> bits & 0xff));
+    }
+  }
+  return out;
+}
+
+TEST(ReportHelpers, Base64AndPng) {
+  EXPECT_EQ(Base64({'M', 'a', 'n'}), "TWFu");
+  EXPECT_EQ(Base64({'M', 'a'}), "TWE=");
+  EXPECT_EQ(Base64({'M'}), "TQ==");
+  ImageU8 img{5, 3, 3, std::vector<uint8_t>(45)};
+  for (size_t i = 0; i < img.pixels.size(); ++i) img.pixels[i] = uint8_t(17 * i);
+  const std::string uri = PngDataUri(img);
+  ASSERT_EQ(uri.rfind("data:image/png;base64,", 0), 0u);
+  const std::vector<uint8_t> png = DecodeBase64(uri.substr(22));
+  int w, h, c;
+  uint8_t* px = stbi_load_from_memory(png.data(), int(png.size()), &w, &h, &c, 3);
+  ASSERT_NE(px, nullptr);
+  EXPECT_EQ(w, 5);
+  EXPECT_EQ(h, 3);
+  EXPECT_TRUE(std::equal(img.pixels.begin(), img.pixels.end(), px));
+  stbi_image_free(px);
+}
+
+TEST(ReportHelpers, NiceTicksAndCharts) {
+  EXPECT_EQ(NiceTicks(0, 5, 5), (std::vector<double>{0, 1, 2, 3, 4, 5}));
+  EXPECT_EQ(NiceTicks(0, 100, 5), (std::vector<double>{0, 20, 40, 60, 80, 100}));
+  const std::string svg = LineChartSvg({{"a<b", {1, 2, 3}, {1, 0.1, 0.01}}}, {"t", "x", "y", 400, 200, true});
+  EXPECT_NE(svg.find("<polyline"), std::string::npos);
+  EXPECT_NE(svg.find("a&lt;b"), std::string::npos);
+  EXPECT_NE(LineChartSvg({}, {}).find("no data"), std::string::npos);
+}
+
+// End to end: a test-preset run on a tiny synth room -> mesh -> eval metrics.json -> report.html with
+// every section and decodable embedded images.
+TEST(Report, EndToEndOnTinyRun) {
+  const fs::path dir = MakeTestDir();
+  const fs::path scene = report_testing::TinyRoom(dir / "scene", 9);
+  report_testing::ShortRun(scene, dir / "run", "atlasgs", 30, /*eval=*/true);
+  MeshExtractionOptions mo;
+  mo.tsdf.voxel_size = 0.03;
+  const MeshExtractionResult mesh = ExtractMeshFromRun(dir / "run", mo);
+  ASSERT_GT(mesh.mesh.triangles.size(), 100u);
+  WriteMeshPly(dir / "run/mesh.ply", mesh.mesh);
+  ProtocolSpec p = GetProtocol("replica");
+  p.surface_samples = 20000;
+  const EvalReport er = EvaluateMesh(mesh.mesh, ReadMeshPly(scene / "gt/mesh.ply"), p);
+  std::ofstream(dir / "run/metrics.json") << ToJson(er).dump(2);
+
+  ReportOptions o;
+  o.num_views = 2;
+  o.mesh_views = 2;
+  o.mesh_image_width = 96;
+  const ReportSummary s = WriteReport(dir / "run", o);
+  EXPECT_EQ(s.path, dir / "run/report.html");
+  EXPECT_EQ(s.split, "test");  // 9 views, every 8th held out: 2 test views
+  EXPECT_EQ(s.metric_views, 2);
+  EXPECT_GT(s.mean_psnr, 5);
+  EXPECT_TRUE(s.has_mesh && s.has_gt && s.has_mesh_metrics);
+  EXPECT_EQ(s.images, 2 * 5 + 2 + 1);
+
+  std::ifstream in(s.path);
+  std::stringstream buf;
+  buf << in.rdbuf();
+  const std::string html = buf.str();
+  for (const char* needle : {"<section id=\"run\">", "<section id=\"metrics\">", "<section id=\"curves\">",
+                             "<section id=\"views\">", "<section id=\"mesh\">", "F-score", "Chamfer", "PSNR (test",
+                             "<polyline", "linearGradient", "GT RGB", "semantics", "</html>"})
+    EXPECT_NE(html.find(needle), std::string::npos) << needle;
+  char fscore[32];
+  std::snprintf(fscore, sizeof(fscore), "%.2f %%", 100 * er.metrics.fscore);
+  EXPECT_NE(html.find(fscore), std::string::npos) << fscore;
+  // Every embedded image decodes; the view maps have the training resolution, mesh renders 96 wide.
+  const std::regex uri("data:image/png;base64,([A-Za-z0-9+/=]+)\"");
+  int decoded = 0, mesh_sized = 0;
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), uri); it != std::sregex_iterator(); ++it) {
+    const std::vector<uint8_t> png = DecodeBase64((*it)[1].str());
+    int w = 0, h = 0, c = 0;
+    ASSERT_EQ(stbi_info_from_memory(png.data(), int(png.size()), &w, &h, &c), 1);
+    EXPECT_TRUE((w == 64 && h == 48) || w == 96) << w << "x" << h;
+    mesh_sized += w == 96;
+    ++decoded;
+  }
+  EXPECT_EQ(decoded, s.images);
+  EXPECT_EQ(mesh_sized, 3);
+
+  // Missing inputs named in the error.
+  ReportOptions bad;
+  bad.eval_json = dir / "nope.json";
+  try {
+    WriteReport(dir / "run", bad);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("nope.json"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(WriteReport(dir / "missing_run"), Error);
+}
+
+}  // namespace
+}  // namespace atlasgs
