@@ -2,10 +2,12 @@
 #include <iostream>
 
 #include "atlasgs/cli/command.h"
+#include "atlasgs/util/allocator.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
 
 int main(int argc, char** argv) {
+  atlasgs::ConfigureHeapForLargeTensors();
   CLI::App app{"atlasgs: Atlanta-world structured 2D Gaussian surfels for indoor and urban surfaces"};
   app.require_subcommand(1);
   bool verbose = false;

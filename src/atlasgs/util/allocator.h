@@ -1,0 +1,13 @@
+// Process-wide heap settings for training: libtorch allocates and frees tensors of tens of MB
+// every iteration (per-surfel parameters, gradients, Adam moments). glibc serves allocations above
+// its mmap threshold (at most 32 MiB) with fresh mmap()s, so every such tensor costs a round of
+// page faults and page clearing; with 240k explicit surfels this tripled the time per iteration.
+// Keeping everything on the heap, and not trimming it, lets freed blocks be reused.
+#pragma once
+
+namespace atlasgs {
+
+// Call once at start-up, before any large allocation. No effect on non-glibc platforms.
+void ConfigureHeapForLargeTensors();
+
+}  // namespace atlasgs
