@@ -35,6 +35,7 @@ class AnchorDriver : public ModelDriver {
     model_.SetLearningRates(r);
   }
   DecodedSurfels DecodeForView(const Camera& camera) const override { return model_.DecodeForView(camera); }
+  DecodedSurfels DecodeAll() const override { return model_.DecodeAll(Eigen::Vector3d::Zero()); }
   void Accumulate(int it, const DecodedSurfels& s, const RenderOutput& out) override {
     const auto& gs = o_.growth_schedule;
     if (it > o_.At(gs.stats_from) && it < o_.At(gs.densify_until)) stats_.Accumulate(s, out.radii, out.means2d.grad());
@@ -104,6 +105,7 @@ class SurfelDriver : public ModelDriver {
     model_.SetActiveShDegree((it - 1) / every);
   }
   DecodedSurfels DecodeForView(const Camera& camera) const override { return model_.DecodeForView(camera); }
+  DecodedSurfels DecodeAll() const override { return model_.Decode(Eigen::Vector3d::Zero()); }
   void Accumulate(int it, const DecodedSurfels& surfels, const RenderOutput& out) override {
     if (it < o_.At(o_.surfel_schedule.densify_until))
       model_.AccumulateStats(surfels.slot_ids, out.radii, out.means2d.grad());

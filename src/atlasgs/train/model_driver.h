@@ -23,6 +23,8 @@ class ModelDriver {
   // Learning rates (and SH degree) for iteration `it` (1-based).
   virtual void Prepare(int it) = 0;
   virtual DecodedSurfels DecodeForView(const Camera& camera) const = 0;
+  // Every surfel of the model, no view culling (colours for an arbitrary viewpoint): structure re-fit.
+  virtual DecodedSurfels DecodeAll() const = 0;
   // Growth/densification statistics from one rendered view, after backward.
   virtual void Accumulate(int it, const DecodedSurfels& surfels, const RenderOutput& out) = 0;
   // Densification step of iteration `it` if the schedule has one; true if it ran.

@@ -90,6 +90,28 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("loss.semantic", l.semantic);
   v("loss.lambda_semantic", l.lambda_semantic);
   v("loss.semantic_from", l.semantic_from);
+  StructureOptions& st = o.structure;
+  v("structure.enabled", st.enabled);
+  v("structure.l3d", st.l3d);
+  v("structure.l2d", st.l2d);
+  v("structure.lambda", st.lambda);
+  v("structure.lambda_wall_2d", st.lambda_wall_2d);
+  v("structure.lambda_horizontal_2d", st.lambda_horizontal_2d);
+  v("structure.start", st.start);
+  v("structure.l2d_from", st.l2d_from);
+  v("structure.refit", st.refit);
+  v("structure.update_full", st.update_full);
+  v("structure.min_opacity_3d", st.min_opacity_3d);
+  v("structure.min_opacity_refit", st.min_opacity_refit);
+  v("structure.min_floor_surfels", st.min_floor_surfels);
+  v("structure.min_ceiling_surfels", st.min_ceiling_surfels);
+  v("structure.lr.init", st.lr.init);
+  v("structure.lr.final", st.lr.final);
+  v("structure.wall_directions", st.wall_directions);
+  v("structure.lambda_wall_directions", st.lambda_wall_directions);
+  v("structure.wall_directions_interval", st.wall_directions_interval);
+  v("structure.max_wall_directions", st.max_wall_directions);
+  v("structure.wall_directions_assign_deg", st.wall_directions_assign_deg);
 }
 
 void SetPath(nlohmann::json& j, const std::string& dotted, const nlohmann::json& value) {
@@ -130,6 +152,23 @@ double LossOptions::NormalPriorWeight(double progress) const {
   return lambda_normal_prior;
 }
 
+void StructureOptions::Validate() const {
+  ATLASGS_CHECK(lambda >= 0 && lambda_wall_2d >= 0 && lambda_horizontal_2d >= 0 && lambda_wall_directions >= 0,
+                "structure: loss weights must be >= 0");
+  ATLASGS_CHECK(start >= 0 && start <= 1, "structure.start is a fraction in [0, 1], got ", start);
+  ATLASGS_CHECK(l2d_from >= 0 && l2d_from <= 1, "structure.l2d_from is a fraction in [0, 1], got ", l2d_from);
+  ATLASGS_CHECK(min_opacity_3d >= 0 && min_opacity_3d < 1 && min_opacity_refit >= 0 && min_opacity_refit < 1,
+                "structure: opacity thresholds must be in [0, 1)");
+  ATLASGS_CHECK(min_floor_surfels >= 3 && min_ceiling_surfels >= 1, "structure: min_floor_surfels must be >= 3, "
+                "min_ceiling_surfels >= 1");
+  ATLASGS_CHECK(lr.init > 0 && lr.final > 0, "structure.lr.init and structure.lr.final must be > 0");
+  ATLASGS_CHECK(wall_directions_interval > 0 && wall_directions_interval <= 1,
+                "structure.wall_directions_interval is a fraction in (0, 1]");
+  ATLASGS_CHECK(max_wall_directions >= 1, "structure.max_wall_directions must be >= 1");
+  ATLASGS_CHECK(wall_directions_assign_deg > 0 && wall_directions_assign_deg <= 90,
+                "structure.wall_directions_assign_deg must be in (0, 90]");
+}
+
 int TrainOptions::At(double fraction) const {
   return std::max(0, static_cast<int>(std::lround(fraction * iterations)));
 }
@@ -145,6 +184,7 @@ void TrainOptions::Validate() const {
   anchor.Validate();
   growth.Validate();
   surfels.Validate();
+  structure.Validate();
   if (model == "2dgs") ATLASGS_CHECK(At(surfel_schedule.interval) >= 1, "2dgs.interval x iterations must be >= 1");
 }
 

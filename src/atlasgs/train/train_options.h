@@ -76,6 +76,36 @@ struct SurfelSchedule {
   double sh_degree_interval = 1000.0 / 30000;
 };
 
+// Atlanta-world structure prior (atlasgs-reference.md §4.3, §4.4, §5): a learnable [n_raw(3), d_f,
+// d_c], re-fitted from the model's surfels at `start`, with the 3D planar loss (it > start) and the
+// 2D per-pixel loss (it > l2d_from and it > start). l3d / l2d are the ablation switches.
+struct StructureOptions {
+  bool enabled = true;
+  bool l3d = true;
+  bool l2d = true;
+  double lambda = 0.1;                    // lambda_struct, both losses
+  double lambda_wall_2d = 1.0, lambda_horizontal_2d = 1.0;  // lambda_wall, lambda_floor of L_2D
+  double start = 7000.0 / 40000;          // loss_structure_begin
+  double l2d_from = 20000.0 / 40000;      // loss_structure_2D_begin
+  bool refit = true;                      // update_structure_prior at it == start
+  bool update_full = false;               // the re-fit also replaces the normal
+  double min_opacity_3d = 0.05;           // L_3D uses surfels with radii > 0 and opacity above this
+  double min_opacity_refit = 0.2;
+  int min_floor_surfels = 30, min_ceiling_surfels = 20;
+  LrSchedule lr{0.005, 0.001};            // log-linear from `start` to the end (lr.start is ignored)
+  // "True Atlanta" (beyond the reference, off by default): cluster the horizontal wall normals into
+  // a few directions at the re-fit and every wall_directions_interval, and pull wall surfel normals
+  // to their nearest direction (atlanta/structure_losses.h).
+  bool wall_directions = false;
+  double lambda_wall_directions = 0.1;
+  double wall_directions_interval = 0.05;
+  int max_wall_directions = 4;
+  double wall_directions_assign_deg = 30;
+
+  LrSchedule Lr() const { return {lr.init, lr.final, start}; }
+  void Validate() const;
+};
+
 struct TrainOptions {
   std::string preset = "paper";
   std::string model = "atlasgs";  // "atlasgs" (anchors) or "2dgs" (explicit surfels, ablation row 1)
@@ -95,6 +125,7 @@ struct TrainOptions {
   SurfelSchedule surfel_schedule;
   LearningRates lr;
   LossOptions loss;
+  StructureOptions structure;
   bool detach_semantics = true;
 
   // Absolute iteration of a fraction of the run (rounded, >= 0).

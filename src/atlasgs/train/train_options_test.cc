@@ -60,5 +60,30 @@ TEST(TrainOptions, OverridesJsonAndSetRoundTrip) {
   EXPECT_THROW(ApplySetting(o, "loss.semantic=3x"), Error);  // a string for a bool
 }
 
+TEST(TrainOptions, StructureKeysAndAblationSwitches) {
+  TrainOptions o = PresetOptions("fast");
+  EXPECT_TRUE(o.structure.enabled && o.structure.l3d && o.structure.l2d);
+  EXPECT_FALSE(o.structure.wall_directions);
+  // Reference schedule, scaled: re-fit at 7000/40000, L2D from 20000/40000, lr from the start.
+  EXPECT_EQ(o.At(o.structure.start), std::lround(7000.0 / 40000 * o.iterations));
+  EXPECT_EQ(PresetOptions("paper").At(o.structure.l2d_from), 20000);
+  EXPECT_EQ(o.structure.Lr().At(o.structure.start * 0.99), 0.0);
+  EXPECT_DOUBLE_EQ(o.structure.Lr().At(o.structure.start), 0.005);
+  EXPECT_NEAR(o.structure.Lr().At(1.0), 0.001, 1e-15);
+  ApplySetting(o, "structure.l3d=false");
+  ApplySetting(o, "structure.l2d=false");
+  ApplySetting(o, "structure.update_full=true");
+  ApplyJson(o, nlohmann::json::parse(R"({"structure": {"lambda": 0.2, "lr": {"init": 0.01}}})"), "cfg.json");
+  EXPECT_FALSE(o.structure.l3d);
+  EXPECT_FALSE(o.structure.l2d);
+  EXPECT_TRUE(o.structure.update_full);
+  EXPECT_DOUBLE_EQ(o.structure.lambda, 0.2);
+  EXPECT_DOUBLE_EQ(o.structure.lr.init, 0.01);
+  EXPECT_EQ(ToJson(o)["structure"]["l3d"], false);
+  EXPECT_THROW(ApplySetting(o, "structure.lr.start=0.5"), Error);  // the lr starts with structure.start
+  ApplySetting(o, "structure.start=1.5");
+  EXPECT_THROW(o.Validate(), Error);
+}
+
 }  // namespace
 }  // namespace atlasgs

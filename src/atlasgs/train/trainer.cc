@@ -49,12 +49,14 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
   ATLASGS_CHECK(!train_views_.empty(), dataset_.root.string(), ": no training views");
   camera_extent_ = std::max(dataset_.CameraExtent(), 1e-6);
   driver_ = MakeModelDriver(options_, camera_extent_);
+  structure_ = std::make_unique<StructurePrior>(options_, dataset_);
   rng_.seed(options_.seed);
 }
 
 void Trainer::Initialize() {
   ATLASGS_CHECK(dataset_.points.size() > 0, dataset_.root.string(), ": the initial point cloud is empty");
   driver_->Initialize(dataset_.points);
+  structure_->Initialize();
   iteration_ = 0;
   view_stack_.clear();
   rng_.seed(options_.seed);
@@ -85,6 +87,7 @@ std::vector<std::string> Trainer::DescribeLossTerms() const {
   term("normal consistency", l.normal_consistency, n, StrCat(", from it ", options_.At(l.normal_consistency_from)));
   term("distortion", l.distortion, n, StrCat(", from it ", options_.At(l.distortion_from)));
   term("semantics", l.semantic, dataset_.NumWithSemantics(), "");
+  for (const auto& line : structure_->Describe()) lines.push_back(line);
   return lines;
 }
 
@@ -106,6 +109,12 @@ StepReport Trainer::Step() {
   StepReport rep;
   rep.iteration = it;
   driver_->Prepare(it);
+  structure_->Prepare(it);
+  if (const std::string line = structure_->Update(it, *driver_); !line.empty()) {
+    LogInfo(line);
+    const auto raw = structure_->Raw();
+    rep.structure.assign(raw.begin(), raw.end());
+  }
   const int view = NextView();
   rep.view = view;
   const Frame& frame = dataset_.frames[view];
@@ -144,6 +153,7 @@ StepReport Trainer::Step() {
       add("distortion", l.lambda_distortion, maps.distortion.mean());
     if (l.semantic && frame.HasSemantics() && it > options_.At(l.semantic_from))
       add("semantic", l.lambda_semantic, SemanticLoss(maps.semantics, frame.semantic_prob, frame.semantic_conf));
+    for (const auto& [name, value] : structure_->Losses(it, surfels, maps, frame.camera)) add(name.c_str(), 1.0, value);
     auto t3 = Clock::now();
     rep.timings.losses = Seconds(t2, t3);
     rep.loss = loss.item<double>();
@@ -164,8 +174,12 @@ StepReport Trainer::Step() {
   }
   auto t6 = Clock::now();
   rep.timings.densify = Seconds(t5, t6);
-  if (it < options_.iterations) driver_->params().Step();  // the reference takes no step at the last iteration
+  if (it < options_.iterations) {  // the reference takes no step at the last iteration
+    driver_->params().Step();
+    structure_->params().Step();
+  }
   driver_->params().ZeroGrad();
+  structure_->params().ZeroGrad();
   rep.timings.optimizer = Seconds(t6, Clock::now());
   return rep;
 }
@@ -173,6 +187,7 @@ StepReport Trainer::Step() {
 void Trainer::SaveCheckpoint(const std::filesystem::path& path) const {
   torch::serialize::OutputArchive a;
   driver_->Save(a);
+  structure_->Save(a);
   a.write("trainer/iteration", torch::tensor(static_cast<int64_t>(iteration_)));
   std::ostringstream rng_state;
   rng_state << rng_;
@@ -193,6 +208,7 @@ void Trainer::LoadCheckpoint(const std::filesystem::path& path) {
     throw Error(StrCat(path.string(), ": not a readable atlasgs checkpoint"));
   }
   driver_->Load(a);
+  structure_->Load(a);
   iteration_ = static_cast<int>(ReadTensor(a, "trainer/iteration").item<int64_t>());
   std::istringstream rng_state(TensorToString(ReadTensor(a, "trainer/rng")));
   rng_state >> rng_;

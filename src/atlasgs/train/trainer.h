@@ -14,6 +14,7 @@
 #include "atlasgs/raster/render.h"
 #include "atlasgs/scene/dataset.h"
 #include "atlasgs/train/model_driver.h"
+#include "atlasgs/train/structure_prior.h"
 #include "atlasgs/train/train_options.h"
 
 namespace atlasgs {
@@ -30,6 +31,7 @@ struct StepReport {
   int64_t surfels = 0, anchors = 0;
   StepTimings timings;
   bool densified = false;
+  std::vector<double> structure;  // the raw structure vector after a re-fit at this iteration, else empty
 };
 
 class Trainer {
@@ -47,6 +49,8 @@ class Trainer {
   const ModelDriver& model() const { return *driver_; }
   ModelDriver& model() { return *driver_; }
   const TrainOptions& options() const { return options_; }
+  // The Atlanta structure being learned (atlasgs-reference.md §5).
+  const StructurePrior& structure() const { return *structure_; }
   RasterSettings raster_settings() const;
 
   // Runs iteration_ + 1.
@@ -64,6 +68,7 @@ class Trainer {
   TrainOptions options_;
   const Dataset& dataset_;
   std::unique_ptr<ModelDriver> driver_;
+  std::unique_ptr<StructurePrior> structure_;
   std::vector<int> train_views_, test_views_, view_stack_;
   std::mt19937_64 rng_;
   int iteration_ = 0;

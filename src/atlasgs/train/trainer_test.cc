@@ -7,6 +7,7 @@
 #include "atlasgs/train/losses.h"
 #include "atlasgs/train/training_run.h"
 #include "atlasgs/train/view_render.h"
+#include "atlasgs/train/train_options.h"
 #include "atlasgs/util/npy.h"
 #include "atlasgs/util/testing.h"
 
@@ -116,6 +117,133 @@ TEST(Trainer, ResumeEqualsUninterruptedTraining) {
   ASSERT_EQ(ta.model().NumPrimitives(), tb.model().NumPrimitives());
   for (const auto& name : ta.model().params().Names())
     EXPECT_TRUE(ta.model().params().Param(name).equal(tb.model().params().Param(name))) << name;
+  // The structure (re-fitted at it 7, learned by L3D from 8 and L2D from 20; the interruption at 23
+  // falls after both) resumes bit for bit too, and it did move.
+  EXPECT_EQ(ta.structure().Raw(), tb.structure().Raw());
+  EXPECT_TRUE(ta.structure().params().Param("structure").equal(tb.structure().params().Param("structure")));
+  Trainer fresh(a.train, ds);
+  fresh.Initialize();
+  EXPECT_NE(ta.structure().Raw(), fresh.structure().Raw());
+  EXPECT_TRUE(fs::exists(a.run_dir / "structure.txt"));
+  const AtlantaStructure exported = ReadStructureFile(a.run_dir / "structure.txt");
+  EXPECT_LT((exported.gravity_normal - ta.structure().Current().gravity_normal).norm(), 1e-6);
+  EXPECT_NEAR(exported.floor_offset, ta.structure().Current().floor_offset, 1e-6);
+}
+
+// Steps through `iterations` and returns, per term name, the iterations where it was reported.
+std::map<std::string, std::vector<int>> TermIterations(Trainer& trainer) {
+  std::map<std::string, std::vector<int>> seen;
+  while (!trainer.Done()) {
+    const StepReport r = trainer.Step();
+    for (const auto& [name, value] : r.terms) {
+      EXPECT_TRUE(std::isfinite(value)) << name << " at " << r.iteration;
+      seen[name].push_back(r.iteration);
+    }
+    if (!r.structure.empty()) seen["refit"].push_back(r.iteration);
+  }
+  return seen;
+}
+
+bool Mentions(const std::vector<std::string>& lines, const std::string& text) {
+  for (const auto& l : lines)
+    if (l.find(text) != std::string::npos) return true;
+  return false;
+}
+
+TEST(Trainer, StructureTermsFollowTheScheduleAndTheAblationSwitches) {
+  const Dataset ds = LoadDataset(SmallRoom());
+  TrainOptions o = PresetOptions("test");
+  o.iterations = 24;
+  ApplySetting(o, "structure.start=0.25");     // re-fit at 6, L3D from 7
+  ApplySetting(o, "structure.l2d_from=0.5");  // L2D from 13
+  {
+    Trainer t(o, ds);
+    t.Initialize();
+    EXPECT_TRUE(Mentions(t.DescribeLossTerms(), "structure L3D: on, from it 7"));
+    EXPECT_TRUE(Mentions(t.DescribeLossTerms(), "structure L2D: on, from it 13"));
+    auto seen = TermIterations(t);
+    EXPECT_EQ(seen["refit"], std::vector<int>{6});
+    ASSERT_FALSE(seen["l3d"].empty());
+    EXPECT_EQ(seen["l3d"].front(), 7);
+    ASSERT_FALSE(seen["l2d"].empty());
+    EXPECT_EQ(seen["l2d"].front(), 13);
+    EXPECT_EQ(seen.count("wall_dir"), 0u);
+  }
+  TrainOptions off = o;
+  ApplySetting(off, "structure.l3d=false");
+  {
+    Trainer t(off, ds);
+    t.Initialize();
+    EXPECT_TRUE(Mentions(t.DescribeLossTerms(), "structure L3D: off (structure.l3d=false)"));
+    auto seen = TermIterations(t);
+    EXPECT_EQ(seen.count("l3d"), 0u);
+    EXPECT_FALSE(seen["l2d"].empty());
+  }
+  ApplySetting(off, "structure.l2d=false");
+  {
+    Trainer t(off, ds);
+    t.Initialize();
+    auto seen = TermIterations(t);
+    EXPECT_EQ(seen.count("l3d") + seen.count("l2d"), 0u);
+  }
+}
+
+TEST(Trainer, StructureLossesReachTheModelAndTheStructure) {
+  const Dataset ds = LoadDataset(SmallRoom());
+  for (const std::string model : {"atlasgs", "2dgs"}) {
+    TrainOptions o = PresetOptions("test");
+    o.model = model;
+    ApplySetting(o, "structure.wall_directions=true");
+    Trainer t(o, ds);
+    t.Initialize();
+    const Frame& f = ds.frames[t.train_views()[0]];
+    const DecodedSurfels s = t.model().DecodeForView(f.camera);
+    const ViewMaps maps = RenderView(s, f.camera, t.raster_settings());
+    const auto terms = t.structure().Losses(t.options().iterations, s, maps, f.camera);
+    ASSERT_EQ(terms.count("l3d") + terms.count("l2d"), 2u) << model;
+    (terms.at("l3d") + terms.at("l2d")).backward();
+    const torch::Tensor& g = t.structure().params().Param("structure").grad();
+    ASSERT_TRUE(g.defined());
+    EXPECT_GT(g.slice(0, 0, 4).abs().sum().item<double>(), 0) << model;  // n_raw and d_f
+    const std::vector<std::string> reached =
+        model == "atlasgs" ? std::vector<std::string>{"offset", "mlp_cov.w2", "mlp_sem.w2", "anchor_sem_feat"}
+                           : std::vector<std::string>{"xyz", "rotation", "semantic"};
+    for (const auto& name : reached) {
+      const torch::Tensor& pg = t.model().params().Param(name).grad();
+      ASSERT_TRUE(pg.defined()) << model << " " << name;
+      EXPECT_GT(pg.abs().sum().item<double>(), 0) << model << " " << name;
+    }
+  }
+}
+
+TEST(Trainer, StructureOutdoorSceneHasNoCeilingAndTrains) {
+  const fs::path d = MakeTestDir() / "street";
+  SynthOptions so;
+  so.scene = SynthSceneType::kStreet;
+  so.num_views = 10;
+  so.width = 80;
+  so.height = 60;
+  so.seed = 3;
+  GenerateDataset(so, d);
+  // The dataset's structure file without a ceiling (d_c = 0): outdoor mode. (Estimating it from
+  // this tiny scene's 128 floor points is unreliable; the estimation has its own tests.)
+  fs::copy_file(d / "gt" / "structure.txt", d / "sparse" / "structure_normal.txt");
+  const Dataset ds = LoadDataset(d);
+  TrainOptions o = PresetOptions("test");
+  o.iterations = 16;
+  ApplySetting(o, "structure.start=0.25");
+  ApplySetting(o, "structure.l2d_from=0.5");
+  Trainer t(o, ds);
+  t.Initialize();
+  EXPECT_FALSE(t.structure().Current().has_ceiling);
+  EXPECT_TRUE(Mentions(t.DescribeLossTerms(), "ceiling terms off"));
+  auto seen = TermIterations(t);
+  EXPECT_FALSE(seen["l3d"].empty());
+  EXPECT_FALSE(seen["l2d"].empty());
+  EXPECT_EQ(t.structure().Raw()[4], 0.0);
+  // Learning keeps gravity near the GT (the re-fit keeps the normal; the losses move it slowly).
+  const AtlantaStructure gt = ReadStructureFile(d / "gt" / "structure.txt");
+  EXPECT_GT(std::abs(t.structure().Current().gravity_normal.dot(gt.gravity_normal)), std::cos(2 * M_PI / 180));
 }
 
 TEST(Trainer, SplitHoldsOutEveryEighthView) {

@@ -33,6 +33,7 @@ nlohmann::json ReportJson(const StepReport& r, double seconds) {
                       {"psnr", r.psnr},           {"surfels", r.surfels},   {"anchors", r.anchors},
                       {"time", seconds},          {"densified", r.densified}};
   j["terms"] = r.terms;
+  if (!r.structure.empty()) j["structure"] = r.structure;
   j["timings_ms"] = {{"decode", 1e3 * r.timings.decode},       {"render_forward", 1e3 * r.timings.render},
                      {"losses", 1e3 * r.timings.losses},       {"backward", 1e3 * r.timings.backward},
                      {"densify", 1e3 * r.timings.densify},     {"optimizer", 1e3 * r.timings.optimizer}};
@@ -109,6 +110,7 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
     const std::string name = CheckpointName(trainer.iteration());
     trainer.SaveCheckpoint(ckpt_dir / name);
     WriteTextAtomic(ckpt_dir / "latest", name + "\n");
+    WriteRawStructure(options.run_dir / "structure.txt", trainer.structure().Raw());
   };
 
   TrainRunResult result;
@@ -125,7 +127,7 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
     result.last_psnr = rep.psnr;
     result.surfels = rep.surfels;
     const bool last = trainer.Done();
-    if (rep.iteration % train.log_every == 0 || last || rep.iteration == 1) {
+    if (rep.iteration % train.log_every == 0 || last || rep.iteration == 1 || !rep.structure.empty()) {
       const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_loop).count();
       const double ips = (trainer.iteration() - start_it) / std::max(elapsed, 1e-9);
       const double eta = (train.iterations - trainer.iteration()) / std::max(ips, 1e-9);

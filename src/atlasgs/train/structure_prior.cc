@@ -1,0 +1,263 @@
+#include "atlasgs/train/structure_prior.h"
+
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "atlasgs/atlanta/structure_estimation.h"
+#include "atlasgs/atlanta/structure_losses.h"
+#include "atlasgs/atlanta/structure_refit.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/log.h"
+#include "atlasgs/util/serialize.h"
+
+namespace atlasgs {
+namespace {
+
+constexpr const char* kParam = "structure";
+
+std::string Describe(const AtlantaStructure& s) {
+  std::ostringstream o;
+  o << std::setprecision(5) << "n_g = (" << s.gravity_normal.x() << ", " << s.gravity_normal.y() << ", "
+    << s.gravity_normal.z() << "), d_f = " << s.floor_offset;
+  if (s.has_ceiling) o << ", d_c = " << s.ceiling_offset;
+  else o << ", no ceiling (outdoor mode)";
+  return o.str();
+}
+
+}  // namespace
+
+StructurePrior::StructurePrior(const TrainOptions& options, const Dataset& dataset)
+    : options_(options), dataset_(dataset) {
+  params_.Add(kParam, torch::tensor({0.f, 0.f, 1.f, 0.f, 0.f}), 0);
+}
+
+void StructurePrior::Initialize() {
+  const StructureOptions& o = options_.structure;
+  AtlantaStructure s;
+  source_ = "default [0, 0, 1, 0, 0]";
+  if (dataset_.structure) {
+    s = *dataset_.structure;
+    source_ = "dataset (sparse/structure_normal.txt)";
+  } else if (o.enabled && dataset_.points.size() > 0) {
+    try {
+      const StructureEstimate est = EstimateStructure(dataset_, LiftSemantics(dataset_));
+      for (const auto& w : est.warnings) LogWarning("structure estimation: ", w);
+      s = est.structure;
+      source_ = StrCat("estimated from the SfM cloud (gravity from ", est.gravity_source, ")");
+    } catch (const Error& e) {
+      LogWarning("structure estimation failed (", e.what(), "): using the default [0, 0, 1, 0, 0]");
+    }
+  }
+  Set(s);
+  wall_directions_.clear();
+  if (o.enabled) LogInfo("structure: ", source_, ": ", atlasgs::Describe(Current()));
+}
+
+void StructurePrior::Set(const AtlantaStructure& s) {
+  torch::NoGradGuard g;
+  const Eigen::Vector3d n = s.gravity_normal.normalized();
+  params_.Param(kParam).copy_(torch::tensor({static_cast<float>(n.x()), static_cast<float>(n.y()),
+                                             static_cast<float>(n.z()), static_cast<float>(s.floor_offset),
+                                             static_cast<float>(s.has_ceiling ? s.ceiling_offset : 0.0)}));
+  has_ceiling_ = s.has_ceiling;
+  params_.ResetState(kParam);
+}
+
+std::array<double, 5> StructurePrior::Raw() const {
+  const torch::Tensor p = params_.Param(kParam).detach().to(torch::kFloat64).contiguous();
+  std::array<double, 5> r;
+  for (int i = 0; i < 5; ++i) r[i] = p.data_ptr<double>()[i];
+  return r;
+}
+
+AtlantaStructure StructurePrior::Current() const {
+  const std::array<double, 5> r = Raw();
+  AtlantaStructure s;
+  s.gravity_normal = Eigen::Vector3d(r[0], r[1], r[2]).normalized();
+  s.floor_offset = r[3];
+  s.has_ceiling = has_ceiling_;
+  s.ceiling_offset = has_ceiling_ ? r[4] : 0.0;
+  return s;
+}
+
+bool StructurePrior::Enabled() const { return options_.structure.enabled && dataset_.NumWithSemantics() > 0; }
+int StructurePrior::RefitIteration() const { return std::max(1, options_.At(options_.structure.start)); }
+bool StructurePrior::L3dActive(int it) const {
+  return Enabled() && options_.structure.l3d && it > options_.At(options_.structure.start);
+}
+bool StructurePrior::L2dActive(int it) const {
+  const StructureOptions& o = options_.structure;
+  return Enabled() && o.l2d && it > options_.At(o.l2d_from) && it > options_.At(o.start);
+}
+bool StructurePrior::WallDirectionsActive(int it) const {
+  return Enabled() && options_.structure.wall_directions && it > options_.At(options_.structure.start) &&
+         !wall_directions_.empty();
+}
+
+void StructurePrior::Prepare(int it) {
+  const double progress = static_cast<double>(it) / options_.iterations;
+  params_.SetLr(kParam, Enabled() ? options_.structure.Lr().At(progress) : 0.0);
+}
+
+void StructurePrior::ClusterWalls(const DecodedSurfels& all) {
+  const StructureOptions& o = options_.structure;
+  torch::NoGradGuard g;
+  const torch::Tensor walls =
+      ((all.opacities.reshape({-1}) > o.min_opacity_refit) & (all.semantics.argmax(1) == kWall)).nonzero().squeeze(1);
+  WallDirectionOptions w;
+  w.max_directions = o.max_wall_directions;
+  w.assign_deg = o.wall_directions_assign_deg;
+  wall_directions_ = ClusterWallDirections(SurfelNormals(all.quats.index_select(0, walls)),
+                                           all.opacities.reshape({-1}).index_select(0, walls),
+                                           Current().gravity_normal, w);
+}
+
+std::string StructurePrior::Update(int it, const ModelDriver& model) {
+  const StructureOptions& o = options_.structure;
+  if (!Enabled()) return "";
+  const int refit_it = RefitIteration();
+  const bool refit = o.refit && it == refit_it;
+  const int every = std::max(1, options_.At(o.wall_directions_interval));
+  const bool cluster = o.wall_directions && it >= refit_it && (it - refit_it) % every == 0;
+  if (!refit && !cluster) return "";
+  torch::NoGradGuard g;
+  const DecodedSurfels all = model.DecodeAll();
+  std::string line;
+  if (refit) {
+    StructureRefitOptions r;
+    r.min_opacity = o.min_opacity_refit;
+    r.min_floor_surfels = o.min_floor_surfels;
+    r.min_ceiling_surfels = o.min_ceiling_surfels;
+    r.update_full = o.update_full;
+    r.ransac.seed = options_.seed;
+    const StructureRefit fit =
+        all.size() > 0 ? RefitStructure(all.means, all.opacities, all.semantics, Current(), dataset_.CameraCentroid(), r)
+                       : StructureRefit{Current()};
+    for (const auto& w : fit.warnings) LogWarning("iteration ", it, ": ", w);
+    if (all.size() == 0) LogWarning("iteration ", it, ": structure re-fit: the model has no surfel");
+    if (fit.refitted) {
+      torch::NoGradGuard ng;
+      torch::Tensor& p = params_.Param(kParam);
+      if (o.update_full) {
+        Set(fit.structure);
+      } else {
+        // Keep the raw normal (its scale too); only the offsets change.
+        p[3] = static_cast<float>(fit.structure.floor_offset);
+        p[4] = static_cast<float>(fit.structure.has_ceiling ? fit.structure.ceiling_offset : 0.0);
+        has_ceiling_ = fit.structure.has_ceiling;
+        params_.ResetState(kParam);
+      }
+      const double change = std::acos(std::clamp(std::abs(fit.fitted_normal.dot(Current().gravity_normal)), 0.0, 1.0));
+      line = StrCat("structure re-fit at iteration ", it, " from ", fit.floor_surfels, " floor surfels (",
+                    fit.floor_inliers, " inliers), ", fit.ceiling_surfels, " ceiling surfels: ",
+                    atlasgs::Describe(Current()), "; fitted normal ", change * 180 / M_PI, " deg from it",
+                    o.update_full ? "" : " (normal kept: structure.update_full=false)");
+    } else {
+      line = StrCat("structure re-fit at iteration ", it, " skipped: ", atlasgs::Describe(Current()));
+    }
+  }
+  if (cluster) {
+    ClusterWalls(all);
+    std::ostringstream s;
+    s << std::setprecision(4) << (line.empty() ? "" : "; ") << wall_directions_.size() << " wall directions";
+    for (const auto& d : wall_directions_) s << " (" << d.x() << ", " << d.y() << ", " << d.z() << ")";
+    line += s.str();
+  }
+  return line;
+}
+
+std::map<std::string, torch::Tensor> StructurePrior::Losses(int it, const DecodedSurfels& s, const ViewMaps& maps,
+                                                            const Camera& camera) const {
+  const StructureOptions& o = options_.structure;
+  std::map<std::string, torch::Tensor> out;
+  const torch::Tensor& st = params_.Param(kParam);
+  const bool l3d = L3dActive(it), walls = WallDirectionsActive(it);
+  if ((l3d || walls) && s.size() > 0) {
+    torch::Tensor select;
+    {
+      torch::NoGradGuard g;
+      select = (maps.raw.radii > 0) & (s.opacities.detach().reshape({-1}) > o.min_opacity_3d);
+    }
+    if (l3d) out["l3d"] = o.lambda * Structure3dLoss(s.means, s.quats, s.semantics, select, st, has_ceiling_).Total();
+    if (walls) {
+      torch::Tensor idx;
+      {
+        torch::NoGradGuard g;
+        idx = (select & (s.semantics.argmax(1) == kWall)).nonzero().squeeze(1);
+      }
+      std::vector<float> d;
+      for (const auto& e : wall_directions_) d.insert(d.end(), {float(e.x()), float(e.y()), float(e.z())});
+      const torch::Tensor dirs =
+          torch::tensor(d).view({static_cast<int64_t>(wall_directions_.size()), 3}).to(s.quats.dtype());
+      out["wall_dir"] = o.lambda_wall_directions *
+                        WallDirectionLoss(SurfelNormals(s.quats.index_select(0, idx)), dirs, o.wall_directions_assign_deg);
+    }
+  }
+  if (L2dActive(it)) {
+    const torch::Tensor g = GravityInCamera(st, camera.cam_from_world.rotation);
+    out["l2d"] = o.lambda * Structure2dLoss(maps.normal, maps.surface_normal, maps.semantics, g, o.lambda_wall_2d,
+                                            o.lambda_horizontal_2d);
+  }
+  return out;
+}
+
+void StructurePrior::Save(torch::serialize::OutputArchive& a) const {
+  params_.Save(a);
+  a.write("structure/has_ceiling", torch::tensor(static_cast<int64_t>(has_ceiling_)));
+  std::vector<double> d;
+  for (const auto& e : wall_directions_) d.insert(d.end(), {e.x(), e.y(), e.z()});
+  a.write("structure/wall_directions",
+          torch::tensor(d, torch::kFloat64).view({static_cast<int64_t>(wall_directions_.size()), 3}));
+}
+
+void StructurePrior::Load(torch::serialize::InputArchive& a) {
+  c10::IValue probe;
+  if (!a.try_read("adam/structure/param", probe)) {
+    LogWarning("the checkpoint has no Atlanta structure (older run): initialising it");
+    Initialize();
+    return;
+  }
+  params_.Load(a);
+  has_ceiling_ = ReadTensor(a, "structure/has_ceiling").item<int64_t>() != 0;
+  const torch::Tensor d = ReadTensor(a, "structure/wall_directions").to(torch::kFloat64).contiguous();
+  wall_directions_.clear();
+  for (int64_t i = 0; i < d.size(0); ++i)
+    wall_directions_.emplace_back(d[i][0].item<double>(), d[i][1].item<double>(), d[i][2].item<double>());
+  source_ = "checkpoint";
+}
+
+std::vector<std::string> StructurePrior::Describe() const {
+  const StructureOptions& o = options_.structure;
+  std::vector<std::string> lines;
+  std::string off;
+  if (!o.enabled) off = "off (structure.enabled=false)";
+  else if (dataset_.NumWithSemantics() == 0) off = "off (no frame has semantic priors: no floor/wall/ceiling labels)";
+  auto line = [&](const std::string& name, bool on, const std::string& why_off, const std::string& detail) {
+    lines.push_back(name + ": " + (!off.empty() ? off : on ? "on" + detail : why_off));
+  };
+  const int start = options_.At(o.start);
+  line("structure L3D", o.l3d, "off (structure.l3d=false)",
+       StrCat(", from it ", start + 1, has_ceiling_ ? "" : "; ceiling terms off (no ceiling: outdoor mode)"));
+  line("structure L2D", o.l2d, "off (structure.l2d=false)",
+       StrCat(", from it ", std::max(start, options_.At(o.l2d_from)) + 1));
+  line("structure re-fit", o.refit, "off (structure.refit=false)",
+       StrCat(" at it ", RefitIteration(), o.update_full ? " (normal and offsets)" : " (offsets; normal kept)"));
+  line("structure wall directions", o.wall_directions, "off (structure.wall_directions=false)",
+       StrCat(", clustered from it ", RefitIteration(), " every ", std::max(1, options_.At(o.wall_directions_interval)),
+              " its"));
+  return lines;
+}
+
+void WriteRawStructure(const std::filesystem::path& path, const std::array<double, 5>& r) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    ATLASGS_CHECK(out.good(), tmp.string(), ": cannot write");
+    out << std::setprecision(10) << r[0] << " " << r[1] << " " << r[2] << " " << r[3] << " " << r[4] << "\n";
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace atlasgs

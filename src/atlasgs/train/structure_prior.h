@@ -1,0 +1,75 @@
+// The Atlanta-world structure prior during training (atlasgs-reference.md §4.3, §4.4, §5): the
+// learnable 5-vector [n_raw(3), d_f, d_c] in its own Adam group (lr 0 before structure.start, then
+// 0.005 -> 0.001 log-linear to the end), initialised from the dataset's structure (else estimated
+// from its SfM cloud, else the estimation module's fallback), re-fitted from the model's own
+// surfels at it == start, and the loss terms of one view (L_3D, L_2D and the optional true-Atlanta
+// wall-direction term). The pure loss and re-fit functions live in atlanta/; this class is the
+// schedule and state glue, saved in checkpoints so that resuming stays bit for bit.
+#pragma once
+
+#include <array>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "atlasgs/model/adam.h"
+#include "atlasgs/scene/dataset.h"
+#include "atlasgs/train/model_driver.h"
+#include "atlasgs/train/train_options.h"
+#include "atlasgs/train/view_render.h"
+
+namespace atlasgs {
+
+class StructurePrior {
+ public:
+  // `dataset` must outlive the prior.
+  StructurePrior(const TrainOptions& options, const Dataset& dataset);
+
+  // Initial structure (fresh run); logs where it came from.
+  void Initialize();
+  // Replaces the value (normal normalised) and resets the Adam moments.
+  void Set(const AtlantaStructure& structure);
+  AtlantaStructure Current() const;      // unit normal; ceiling_offset 0 without a ceiling
+  std::array<double, 5> Raw() const;     // the learnable vector as the reference stores it (structure.txt)
+  const std::string& source() const { return source_; }
+  const std::vector<Eigen::Vector3d>& wall_directions() const { return wall_directions_; }
+
+  bool Enabled() const;                  // enabled and the dataset has semantic priors
+  int RefitIteration() const;            // it == this: re-fit (structure.start, >= 1)
+  bool L3dActive(int it) const;
+  bool L2dActive(int it) const;
+  bool WallDirectionsActive(int it) const;
+
+  // Learning rate of iteration `it`.
+  void Prepare(int it);
+  // Before the step of `it`: the re-fit at RefitIteration() and the wall-direction clustering when
+  // due, from all surfels of the model. Returns a log line ("" when nothing ran).
+  std::string Update(int it, const ModelDriver& model);
+  // Weighted loss terms of `it` on one rendered view, by name ("l3d", "l2d", "wall_dir").
+  std::map<std::string, torch::Tensor> Losses(int it, const DecodedSurfels& surfels, const ViewMaps& maps,
+                                              const Camera& camera) const;
+
+  Adam& params() { return params_; }
+  const Adam& params() const { return params_; }
+  void Save(torch::serialize::OutputArchive& archive) const;
+  // A checkpoint without a structure (older runs) re-initialises it, with a warning.
+  void Load(torch::serialize::InputArchive& archive);
+
+  // One line per structure term: on (from which iteration) or why it is off.
+  std::vector<std::string> Describe() const;
+
+ private:
+  void ClusterWalls(const DecodedSurfels& all);
+
+  TrainOptions options_;
+  const Dataset& dataset_;
+  Adam params_;  // "structure": [5] float32
+  bool has_ceiling_ = true;
+  std::vector<Eigen::Vector3d> wall_directions_;
+  std::string source_ = "default [0, 0, 1, 0, 0]";
+};
+
+// Writes the raw 5-vector "nx ny nz d_f d_c" (the reference's structure.txt format) atomically.
+void WriteRawStructure(const std::filesystem::path& path, const std::array<double, 5>& raw);
+
+}  // namespace atlasgs
