@@ -1,0 +1,49 @@
+// `atlasgs structure-stats <run>`: how well a trained run obeys the Atlanta structure (wall
+// verticality, floor/ceiling flatness and plane distance, against the learned and the GT structure)
+// and its expected-depth error against GT depth; JSON on stdout or to -o.
+#include <fstream>
+#include <iostream>
+
+#include "atlasgs/cli/command.h"
+#include "atlasgs/train/structure_diagnostics.h"
+#include "atlasgs/util/error.h"
+
+namespace atlasgs {
+namespace {
+
+struct StatsArgs {
+  std::string run, output, split = "train";
+  bool no_depth = false;
+  double min_opacity = 0.05;
+};
+
+CommandRunner Setup(CLI::App& app) {
+  auto a = std::make_shared<StatsArgs>();
+  auto* cmd = app.add_subcommand("structure-stats", "Atlanta-structure statistics and depth error of a trained run");
+  cmd->add_option("run", a->run, "Run folder")->required();
+  cmd->add_option("--split", a->split, "Views for the depth error: train | test")->capture_default_str();
+  cmd->add_flag("--no-depth", a->no_depth, "Skip the depth error (no rendering)");
+  cmd->add_option("--min-opacity", a->min_opacity, "Surfels counted in the statistics")->capture_default_str();
+  cmd->add_option("-o,--output", a->output, "Write the JSON here instead of stdout");
+  return [a] {
+    StructureDiagnosticsOptions o;
+    o.split = a->split;
+    o.depth = !a->no_depth;
+    o.min_opacity = a->min_opacity;
+    const nlohmann::json j = StructureDiagnostics(a->run, o);
+    if (a->output.empty()) {
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::ofstream out(a->output);
+      ATLASGS_CHECK(out.good(), a->output, ": cannot write");
+      out << j.dump(2) << "\n";
+      std::cout << "wrote " << a->output << "\n";
+    }
+    return 0;
+  };
+}
+
+const CommandRegistration kRegistration{"structure-stats", &Setup};
+
+}  // namespace
+}  // namespace atlasgs
