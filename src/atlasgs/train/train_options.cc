@@ -28,6 +28,9 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("anchor.semantic_dim", o.anchor.semantic_dim);
   v("anchor.hidden_dim", o.anchor.hidden_dim);
   v("anchor.min_scale", o.anchor.min_scale);
+  v("init_filter.enabled", o.init_filter.enabled);
+  v("init_filter.neighbors", o.init_filter.neighbors);
+  v("init_filter.std_ratio", o.init_filter.std_ratio);
   v("growth.grad_threshold", o.growth.grad_threshold);
   v("growth.update_depth", o.growth.update_depth);
   v("growth.hierarchy_factor", o.growth.hierarchy_factor);
@@ -181,6 +184,7 @@ void TrainOptions::Validate() const {
   ATLASGS_CHECK(log_every > 0, "log_every must be > 0");
   ATLASGS_CHECK(At(growth_schedule.interval) >= 1, "growth.interval x iterations must be >= 1 iteration");
   for (double c : checkpoints) ATLASGS_CHECK(c > 0 && c <= 1, "checkpoints are fractions in (0, 1], got ", c);
+  init_filter.Validate();
   anchor.Validate();
   growth.Validate();
   surfels.Validate();

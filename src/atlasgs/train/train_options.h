@@ -12,6 +12,7 @@
 #include "atlasgs/model/anchor_growth.h"
 #include "atlasgs/model/anchor_model.h"
 #include "atlasgs/model/surfel_model.h"
+#include "atlasgs/scene/point_filter.h"
 
 namespace atlasgs {
 
@@ -118,6 +119,9 @@ struct TrainOptions {
   int log_every = 10;             // iterations between progress lines
   int num_threads = 0;            // 0 = all cores
 
+  // Statistical outlier removal on the SfM cloud before the model is initialised from it (not in the
+  // reference; see scene/point_filter.h).
+  OutlierFilterOptions init_filter;
   AnchorModelOptions anchor;
   AnchorGrowthOptions growth;
   GrowthSchedule growth_schedule;

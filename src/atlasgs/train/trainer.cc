@@ -3,6 +3,7 @@
 #include <chrono>
 #include <sstream>
 
+#include "atlasgs/scene/point_filter.h"
 #include "atlasgs/train/losses.h"
 #include "atlasgs/train/view_render.h"
 #include "atlasgs/util/error.h"
@@ -55,7 +56,15 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
 
 void Trainer::Initialize() {
   ATLASGS_CHECK(dataset_.points.size() > 0, dataset_.root.string(), ": the initial point cloud is empty");
-  driver_->Initialize(dataset_.points);
+  if (options_.init_filter.enabled) {
+    int64_t removed = 0;
+    const PointCloud points = RemoveStatisticalOutliers(dataset_.points, options_.init_filter, &removed);
+    LogInfo("initial cloud: removed ", removed, " of ", dataset_.points.size(), " points as statistical outliers (",
+            options_.init_filter.neighbors, " neighbours, ", options_.init_filter.std_ratio, " sigma)");
+    driver_->Initialize(points);
+  } else {
+    driver_->Initialize(dataset_.points);
+  }
   structure_->Initialize();
   iteration_ = 0;
   view_stack_.clear();
