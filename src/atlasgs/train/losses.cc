@@ -93,8 +93,10 @@ torch::Tensor CosineSimilarity(const torch::Tensor& a, const torch::Tensor& b) {
 }
 
 torch::Tensor NormalPriorLoss(const torch::Tensor& prior, const torch::Tensor& rendered_unit,
-                              const torch::Tensor& surface) {
-  return (1 - CosineSimilarity(prior, rendered_unit)).mean() + (1 - CosineSimilarity(prior, surface)).mean();
+                              const torch::Tensor& surface, double surface_weight) {
+  torch::Tensor loss = (1 - CosineSimilarity(prior, rendered_unit)).mean();
+  if (surface_weight != 0) loss = loss + surface_weight * (1 - CosineSimilarity(prior, surface)).mean();
+  return loss;
 }
 
 torch::Tensor NormalConsistencyLoss(const torch::Tensor& rendered_unit, const torch::Tensor& surface) {

@@ -32,9 +32,10 @@ torch::Tensor NormalizeRenderedNormal(const torch::Tensor& normal_sum);
 
 // PyTorch's F.cosine_similarity along the last dim: a.b / max(|a| |b|, eps), eps = 1e-8.
 torch::Tensor CosineSimilarity(const torch::Tensor& a, const torch::Tensor& b);
-// mean(1 - cos(prior, rendered)) + mean(1 - cos(prior, surface)); no masking, as the reference.
+// mean(1 - cos(prior, rendered)) + surface_weight x mean(1 - cos(prior, surface)); no masking, as
+// the reference (surface_weight 1).
 torch::Tensor NormalPriorLoss(const torch::Tensor& prior, const torch::Tensor& rendered_unit,
-                              const torch::Tensor& surface);
+                              const torch::Tensor& surface, double surface_weight = 1.0);
 // mean(1 - <rendered_unit, surface>) (2DGS normal consistency).
 torch::Tensor NormalConsistencyLoss(const torch::Tensor& rendered_unit, const torch::Tensor& surface);
 

@@ -83,6 +83,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("loss.depth_scales", l.depth_scales);
   v("loss.normal_prior", l.normal_prior);
   v("loss.lambda_normal_prior", l.lambda_normal_prior);
+  v("loss.normal_prior_surface_weight", l.normal_prior_surface_weight);
   v("loss.normal_prior_ramp_until", l.normal_prior_ramp_until);
   v("loss.normal_consistency", l.normal_consistency);
   v("loss.lambda_normal_consistency", l.lambda_normal_consistency);

@@ -49,6 +49,8 @@ struct LossOptions {
   double lambda_depth = 0.25, depth_from = 500.0 / 40000, depth_grad_alpha = 0.5;
   int depth_scales = 4;
   bool normal_prior = true;
+  // Weight of the prior's term on depth-derived normals relative to its term on rendered normals.
+  double normal_prior_surface_weight = 1.0;
   double lambda_normal_prior = 0.1;
   // Reference quirk (§9.7): lambda ramps down linearly from 0.1 to 0 until this point, then jumps
   // back to 0.1. Set normal_prior_ramp_until = 0 for a constant weight.

@@ -5,6 +5,14 @@
 // surfel count exploded (32k -> 776k by iteration 200, 0.85 it/s). Opacity resets are off: with
 // the scaled schedule (reset every 300, prune 60 later) the reset surfels could not recover above
 // the 0.05 prune threshold in time and the model collapsed (94k surfels at it 300 -> 30 at it 400).
+// fast: the normal prior acts on rendered normals only (loss.normal_prior_surface_weight 0). On
+// the depth-derived normals it pulls every plain surface of the synth room towards the camera: the
+// smoothest expected-depth map makes the front of each surfel layer opaque. Median rendered/GT
+// depth on the 8 test views at iteration 500 (wall, floor, ceiling, other): 0.900/0.927/0.871/0.971
+// with the term, 0.946/0.947/0.910/0.981 without it, 0.959/0.953/0.925/0.988 with no normal prior
+// at all; exact (noise-free) priors with the term: 0.909/0.933/0.888/0.977, so prior noise is not
+// the cause. The reference's 40k iterations have time to undo it; 3000 do not. Normal consistency
+// still ties the depth normals to the rendered ones.
 #include <map>
 
 #include "atlasgs/train/train_options.h"
@@ -18,6 +26,7 @@ const char* const kPresets = R"json({
   "fast": {
     "iterations": 3000,
     "anchor": {"voxel_size": 0.02},
+    "loss": {"normal_prior_surface_weight": 0.0},
     "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
     "log_every": 25
   },

@@ -155,7 +155,7 @@ StepReport Trainer::Step() {
           ScaleShiftInvariantDepthLoss(maps.depth, frame.depth, mask, l.depth_grad_alpha, l.depth_scales));
     }
     if (l.normal_prior && frame.HasNormal())
-      add("normal_prior", l.NormalPriorWeight(progress), NormalPriorLoss(frame.normal, maps.normal, maps.surface_normal));
+      add("normal_prior", l.NormalPriorWeight(progress), NormalPriorLoss(frame.normal, maps.normal, maps.surface_normal, l.normal_prior_surface_weight));
     if (l.normal_consistency && it > options_.At(l.normal_consistency_from))
       add("normal_consistency", l.lambda_normal_consistency, NormalConsistencyLoss(maps.normal, maps.surface_normal));
     if (l.distortion && it > options_.At(l.distortion_from))
