@@ -23,13 +23,9 @@ void MeshExtractionOptions::Validate() const {
 MeshExtractionResult ExtractMeshFromRun(const std::filesystem::path& run_dir, const MeshExtractionOptions& options,
                                         const MeshProgressCallback& progress) {
   options.Validate();
-  const TrainRunOptions run = LoadRunConfig(run_dir);
-  DatasetOptions dopt;
-  dopt.resolution = run.train.resolution;
-  dopt.load_priors = false;
-  const Dataset ds = LoadDataset(run.scene, dopt);
-  Trainer trainer(run.train, ds);
-  trainer.LoadCheckpoint(LatestCheckpoint(run_dir));
+  const TrainedRun run = OpenTrainedRun(run_dir, /*load_priors=*/false);
+  const Dataset& ds = *run.dataset;
+  const Trainer& trainer = *run.trainer;
   const std::vector<int>& views = trainer.train_views();
   ATLASGS_CHECK(!views.empty(), run_dir.string(), ": the run has no training views");
 

@@ -160,12 +160,9 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
   int images = 0;
 
   // --- views: image metrics and side-by-side maps --------------------------------------------
-  DatasetOptions dopt;
-  dopt.resolution = run.train.resolution;
-  dopt.load_priors = false;
-  const Dataset ds = LoadDataset(scene, dopt);
-  Trainer trainer(run.train, ds);
-  trainer.LoadCheckpoint(LatestCheckpoint(run_dir));
+  const TrainedRun opened = OpenTrainedRun(run_dir, /*load_priors=*/false, scene);
+  const Dataset& ds = *opened.dataset;
+  const Trainer& trainer = *opened.trainer;
   summary.split = trainer.test_views().empty() ? "train" : "test";
   const std::vector<int>& split_views = summary.split == "test" ? trainer.test_views() : trainer.train_views();
   const std::vector<int> metric_idx = Spread(int(split_views.size()), options.max_metric_views > 0 ? options.max_metric_views : int(split_views.size()));

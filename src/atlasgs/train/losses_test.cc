@@ -4,33 +4,12 @@
 
 #include <functional>
 
+#include "atlasgs/util/gradient_check.h"
+
 namespace atlasgs {
 namespace {
 
 const auto kD = torch::TensorOptions().dtype(torch::kFloat64);
-
-// Central finite differences of a scalar function, compared with autograd; returns max relative error.
-double GradientError(const std::function<torch::Tensor(const torch::Tensor&)>& fn, torch::Tensor x,
-                     double eps = 1e-6) {
-  x = x.detach().clone().requires_grad_(true);
-  fn(x).backward();
-  const torch::Tensor analytic = x.grad().clone();
-  torch::Tensor numeric = torch::zeros_like(x);
-  torch::NoGradGuard g;
-  auto flat = x.view(-1);
-  auto num = numeric.view(-1);
-  for (int64_t i = 0; i < flat.size(0); ++i) {
-    const double v = flat[i].item<double>();
-    flat[i] = v + eps;
-    const double fp = fn(x).item<double>();
-    flat[i] = v - eps;
-    const double fm = fn(x).item<double>();
-    flat[i] = v;
-    num[i] = (fp - fm) / (2 * eps);
-  }
-  const double scale = std::max(numeric.abs().max().item<double>(), 1e-8);
-  return (analytic - numeric).abs().max().item<double>() / scale;
-}
 
 TEST(Losses, SsimMatchesDirectWindowedFormula) {
   torch::manual_seed(0);
@@ -130,7 +109,7 @@ TEST(Losses, NormalAndSemanticTermsMatchDirectFormulas) {
   torch::Tensor surf = torch::randn({5, 4, 3}, kD);
   surf[0][0] = torch::zeros({3}, kD);  // border-like zero normal: cosine 0
   const torch::Tensor ru = NormalizeRenderedNormal(rend);
-  double expect = 0;
+  double expect = 0, expect_rendered = 0, expect_surface = 0;
   for (int y = 0; y < 5; ++y)
     for (int x = 0; x < 4; ++x) {
       auto cos = [&](const torch::Tensor& a, const torch::Tensor& b) {
@@ -138,8 +117,13 @@ TEST(Losses, NormalAndSemanticTermsMatchDirectFormulas) {
         return (a[y][x] * b[y][x]).sum().item<double>() / std::max(na * nb, 1e-8);
       };
       expect += (1 - cos(prior, ru)) + (1 - cos(prior, surf));
+      expect_rendered += 1 - cos(prior, ru);
+      expect_surface += 1 - cos(prior, surf);
     }
   EXPECT_NEAR(NormalPriorLoss(prior, ru, surf).item<double>(), expect / 20, 1e-12);
+  EXPECT_NEAR(NormalPriorLoss(prior, ru, surf, 0.25).item<double>(), (expect_rendered + 0.25 * expect_surface) / 20,
+              1e-12);
+  EXPECT_NEAR(NormalPriorLoss(prior, ru, surf, 0.0).item<double>(), expect_rendered / 20, 1e-12);
   EXPECT_NEAR(NormalConsistencyLoss(ru, surf).item<double>(), (1 - (ru * surf).sum(-1)).mean().item<double>(), 1e-14);
   EXPECT_LT(GradientError([&](const torch::Tensor& x) { return NormalPriorLoss(prior, NormalizeRenderedNormal(x), surf); },
                           rend),

@@ -17,12 +17,10 @@ namespace fs = std::filesystem;
 
 RenderViewsReport RenderViews(const fs::path& run_dir, const std::string& split, const fs::path& out_dir) {
   ATLASGS_CHECK(split == "train" || split == "test", "--split must be train or test, got '", split, "'");
-  const TrainRunOptions run = LoadRunConfig(run_dir);
-  DatasetOptions dopt;
-  dopt.resolution = run.train.resolution;
-  const Dataset ds = LoadDataset(run.scene, dopt);
-  Trainer trainer(run.train, ds);
-  trainer.LoadCheckpoint(LatestCheckpoint(run_dir));
+  const TrainedRun opened = OpenTrainedRun(run_dir);
+  const TrainRunOptions& run = opened.config;
+  const Dataset& ds = *opened.dataset;
+  const Trainer& trainer = *opened.trainer;
   const std::vector<int>& views = split == "train" ? trainer.train_views() : trainer.test_views();
   ATLASGS_CHECK(!views.empty(), run_dir.string(), ": no ", split, " views (train with --set eval=true to hold out every ",
                 run.train.llffhold, "th view)");

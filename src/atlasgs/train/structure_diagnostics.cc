@@ -14,12 +14,10 @@ namespace fs = std::filesystem;
 
 nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiagnosticsOptions& opt) {
   ATLASGS_CHECK(opt.split == "train" || opt.split == "test", "split must be train or test, got '", opt.split, "'");
-  const TrainRunOptions run = LoadRunConfig(run_dir);
-  DatasetOptions dopt;
-  dopt.resolution = run.train.resolution;
-  const Dataset ds = LoadDataset(run.scene, dopt);
-  Trainer trainer(run.train, ds);
-  trainer.LoadCheckpoint(LatestCheckpoint(run_dir));
+  const TrainedRun opened = OpenTrainedRun(run_dir);
+  const TrainRunOptions& run = opened.config;
+  const Dataset& ds = *opened.dataset;
+  const Trainer& trainer = *opened.trainer;
   torch::NoGradGuard no_grad;
 
   nlohmann::json j = {{"run", run_dir.string()}, {"iteration", trainer.iteration()}, {"model", run.train.model}};

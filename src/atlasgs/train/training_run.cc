@@ -53,6 +53,21 @@ fs::path LatestCheckpoint(const fs::path& run_dir) {
   return path;
 }
 
+TrainedRun OpenTrainedRun(const fs::path& run_dir, bool load_priors, const fs::path& scene) {
+  TrainedRun run;
+  run.config = LoadRunConfig(run_dir);
+  if (!scene.empty()) run.config.scene = scene;
+  ATLASGS_CHECK(fs::exists(run.config.scene), run.config.scene.string(), ": scene folder of run ", run_dir.string(),
+                " not found");
+  DatasetOptions dopt;
+  dopt.resolution = run.config.train.resolution;
+  dopt.load_priors = load_priors;
+  run.dataset = std::make_unique<Dataset>(LoadDataset(run.config.scene, dopt));
+  run.trainer = std::make_unique<Trainer>(run.config.train, *run.dataset);
+  run.trainer->LoadCheckpoint(LatestCheckpoint(run_dir));
+  return run;
+}
+
 TrainRunOptions LoadRunConfig(const fs::path& run_dir) {
   const fs::path path = run_dir / "config.json";
   std::ifstream in(path);

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <filesystem>
 #include <functional>
+#include <memory>
 
 #include "atlasgs/train/trainer.h"
 
@@ -37,5 +38,17 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
 // The options a run folder was trained with (config.json).
 TrainRunOptions LoadRunConfig(const std::filesystem::path& run_dir);
 std::filesystem::path LatestCheckpoint(const std::filesystem::path& run_dir);
+
+// A trained run opened for inference (render, mesh, report, diagnostics): its config, its dataset
+// at the run's resolution, and a trainer restored from the latest checkpoint.
+struct TrainedRun {
+  TrainRunOptions config;
+  std::unique_ptr<Dataset> dataset;  // heap-allocated: the trainer keeps a reference to it
+  std::unique_ptr<Trainer> trainer;
+};
+// `scene` overrides the scene folder recorded in config.json (empty: the recorded one);
+// load_priors = false reads images and cameras only.
+TrainedRun OpenTrainedRun(const std::filesystem::path& run_dir, bool load_priors = true,
+                          const std::filesystem::path& scene = {});
 
 }  // namespace atlasgs
