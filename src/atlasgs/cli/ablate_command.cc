@@ -30,9 +30,17 @@ CommandRunner Setup(CLI::App& app) {
     AblationOptions o = a->options;
     o.gt_mesh = a->gt;
     std::string current;
-    const AblationResult r = RunAblation(a->scene, a->out_dir, o, [&](const std::string& row, const StepReport& s) {
-      std::cout << "[" << row << "] it " << s.iteration << " loss " << s.loss << " psnr " << s.psnr << "\n" << std::flush;
-    });
+    const AblationResult r = RunAblation(
+        a->scene, a->out_dir, o,
+        [&](const std::string& row, const StepReport& s) {
+          std::cout << "[" << row << "] it " << s.iteration << " loss " << s.loss << " psnr " << s.psnr << "\n"
+                    << std::flush;
+        },
+        InterruptFlagOnSignals());
+    if (r.interrupted) {
+      std::cout << "interrupted: the row in training has a checkpoint; run the same command again to resume\n";
+      return 130;
+    }
     std::ifstream md(r.markdown);
     std::cout << md.rdbuf() << "wrote " << r.markdown.string() << " and " << r.json.string() << "\n";
     return 0;

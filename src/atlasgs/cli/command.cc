@@ -1,6 +1,7 @@
 #include "atlasgs/cli/command.h"
 
 #include <algorithm>
+#include <csignal>
 #include <map>
 
 namespace atlasgs {
@@ -9,7 +10,15 @@ std::map<std::string, CommandSetup>& Registry() {
   static std::map<std::string, CommandSetup> registry;  // sorted: stable --help order
   return registry;
 }
+std::atomic<bool> g_interrupted{false};
+void OnInterrupt(int) { g_interrupted = true; }
 }  // namespace
+
+const std::atomic<bool>* InterruptFlagOnSignals() {
+  std::signal(SIGINT, OnInterrupt);
+  std::signal(SIGTERM, OnInterrupt);
+  return &g_interrupted;
+}
 
 CommandRegistration::CommandRegistration(const char* name, CommandSetup setup) { Registry()[name] = setup; }
 

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <atomic>
 #include <functional>
 #include <string>
 
@@ -16,6 +17,10 @@ using CommandSetup = CommandRunner (*)(CLI::App& app);
 struct CommandRegistration {
   CommandRegistration(const char* name, CommandSetup setup);
 };
+
+// A flag that Ctrl-C (SIGINT) and SIGTERM set from now on, for long commands that stop cleanly
+// with a checkpoint (train, ablate).
+const std::atomic<bool>* InterruptFlagOnSignals();
 
 // Registers every command with `app`; returns (subcommand, runner) pairs in registration order.
 std::vector<std::pair<CLI::App*, CommandRunner>> SetupCommands(CLI::App& app);

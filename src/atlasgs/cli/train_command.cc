@@ -1,7 +1,6 @@
 // `atlasgs train <scene> -o <run>`: optimise a model on a dataset, with progress and checkpoints.
 #include <unistd.h>
 
-#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -12,9 +11,6 @@
 
 namespace atlasgs {
 namespace {
-
-std::atomic<bool> g_stop{false};
-void OnInterrupt(int) { g_stop = true; }
 
 struct TrainArgs {
   std::string scene, run_dir, preset = "fast", model, config;
@@ -59,8 +55,7 @@ CommandRunner Setup(CLI::App& app) {
     for (const auto& s : a->settings) ApplySetting(run.train, s);
     if (run.resume && run.scene.empty()) run.scene = LoadRunConfig(run.run_dir).scene;
 
-    std::signal(SIGINT, OnInterrupt);
-    std::signal(SIGTERM, OnInterrupt);
+    const std::atomic<bool>* stop = InterruptFlagOnSignals();
     const bool tty = isatty(STDOUT_FILENO);
     const int total = run.train.iterations;
     auto progress = [&](const StepReport& r, double ips, double eta) {
@@ -71,7 +66,7 @@ CommandRunner Setup(CLI::App& app) {
       if (tty) std::cout << "\r" << line << "\033[K" << std::flush;
       else std::cout << line << "\n" << std::flush;
     };
-    const TrainRunResult res = RunTraining(run, &g_stop, progress);
+    const TrainRunResult res = RunTraining(run, stop, progress);
     if (tty) std::cout << "\n";
     std::cout << (res.stopped_early ? "stopped" : "finished") << " at iteration " << res.final_iteration << " after "
               << FormatDuration(res.seconds) << "; checkpoint in " << (std::filesystem::path(a->run_dir) / "checkpoints")

@@ -97,7 +97,8 @@ std::string AblationMarkdown(const std::vector<nlohmann::json>& records) {
 }
 
 AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const AblationOptions& options,
-                           const std::function<void(const std::string&, const StepReport&)>& progress) {
+                           const std::function<void(const std::string&, const StepReport&)>& progress,
+                           const std::atomic<bool>* stop) {
   options.Validate();
   ATLASGS_CHECK(fs::exists(scene), scene.string(), ": scene folder not found");
   std::vector<AblationRow> rows;
@@ -140,9 +141,13 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
       run.train = row_options[i];
       run.resume = fs::exists(dir / "checkpoints" / "latest");
       auto t0 = std::chrono::steady_clock::now();
-      const TrainRunResult tr = RunTraining(run, nullptr, [&](const StepReport& s, double, double) {
+      const TrainRunResult tr = RunTraining(run, stop, [&](const StepReport& s, double, double) {
         if (progress) progress(row.name, s);
       });
+      if (tr.stopped_early) {
+        result.interrupted = true;
+        return result;
+      }
       const double train_s = Since(t0);
       t0 = std::chrono::steady_clock::now();
       const MeshExtractionResult mr = ExtractMeshFromRun(dir, options.mesh);

@@ -10,6 +10,7 @@
 // Resumable: a row with row.json is skipped; a row whose training was interrupted resumes it.
 #pragma once
 
+#include <atomic>
 #include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -49,16 +50,19 @@ struct AblationRowResult {
 struct AblationResult {
   std::vector<AblationRowResult> rows;
   std::filesystem::path markdown, json;
+  bool interrupted = false;  // `stop` was set: the row in training stopped at a checkpoint, no tables written
 };
 
 // The protocol that suits a scene: `replica` for the synth room (and by default), `matrixcity` for
 // the synth street (outdoor, vertex-based, no culling).
 std::string ProtocolForScene(const std::filesystem::path& scene);
 
-// `progress` gets every logged training step of the row being trained.
+// `progress` gets every logged training step of the row being trained; when `stop` becomes true
+// the row in training writes a checkpoint and RunAblation returns with `interrupted` set.
 AblationResult RunAblation(const std::filesystem::path& scene, const std::filesystem::path& out_dir,
                            const AblationOptions& options,
-                           const std::function<void(const std::string& row, const StepReport&)>& progress = {});
+                           const std::function<void(const std::string& row, const StepReport&)>& progress = {},
+                           const std::atomic<bool>* stop = nullptr);
 
 // ablation.md content from row records (as RunAblation writes them).
 std::string AblationMarkdown(const std::vector<nlohmann::json>& records);
