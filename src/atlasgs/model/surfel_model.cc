@@ -3,7 +3,6 @@
 #include <open3d/geometry/KDTreeFlann.h>
 #include <open3d/geometry/PointCloud.h>
 
-#include "atlasgs/model/frustum.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/serialize.h"
 
@@ -112,16 +111,6 @@ void SurfelModel::SetLearningRates(const SurfelLearningRates& lr) {
 
 DecodedSurfels SurfelModel::Decode(const Eigen::Vector3d& center) const {
   return Decode(torch::arange(NumSurfels(), torch::kInt64), center);
-}
-
-DecodedSurfels SurfelModel::DecodeForView(const Camera& camera, double near_plane) const {
-  torch::NoGradGuard no_grad;
-  // The rasterizer's footprint is at most the opacity-aware cutoff sqrt(2 ln(255 o)) <= 3.33 sigma,
-  // plus the low-pass filter's ~1-2 px.
-  const torch::Tensor reach = 3.5 * torch::exp(params_.Param("scaling")).amax(1);
-  const torch::Tensor ids = SpheresInFrustum(params_.Param("xyz"), reach, camera, near_plane, /*margin_px=*/3);
-  torch::AutoGradMode grad(true);
-  return Decode(ids, camera.Center());
 }
 
 DecodedSurfels SurfelModel::Decode(const torch::Tensor& ids, const Eigen::Vector3d& center) const {

@@ -43,10 +43,6 @@ class SurfelModel {
 
   // Every surfel, colours for a viewer at `camera_center`; slot_ids index the surfels.
   DecodedSurfels Decode(const Eigen::Vector3d& camera_center) const;
-  // Only the surfels whose 3.5-sigma sphere can reach the camera's image (frustum culling). The
-  // image is unchanged; the growth statistic no longer counts, as "seen", surfels that touch only
-  // the rasterizer's tile padding beyond the image border (2DGS counts them with zero gradient).
-  DecodedSurfels DecodeForView(const Camera& camera, double near_plane = 0.2) const;
   // The surfels `ids` (int64); slot_ids = ids.
   DecodedSurfels Decode(const torch::Tensor& ids, const Eigen::Vector3d& camera_center) const;
 

@@ -2,10 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <random>
-
-#include "atlasgs/raster/render.h"
-
 namespace atlasgs {
 namespace {
 
@@ -21,35 +17,6 @@ TEST(SurfelModel, InitialisationAndDecodeFollow2dgs) {
   EXPECT_NEAR(d.scales[0][0].item<float>(), 0.1f * std::sqrt((1 + 1 + 2) / 3.0f), 1e-5);  // 3-NN: 0.1, 0.1, 0.1414
   EXPECT_LT((d.quats.norm(2, 1) - 1).abs().max().item<float>(), 1e-6);
   EXPECT_NEAR(d.semantics[3].sum().item<float>(), 1.f, 1e-6);
-}
-
-// Culling must not change the image: every surfel the rasterizer would draw survives it.
-TEST(SurfelModel, FrustumCulledDecodeRendersTheSameImage) {
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-6, 6);
-  std::vector<Eigen::Vector3d> xyz;
-  for (int i = 0; i < 4000; ++i) xyz.emplace_back(u(rng), u(rng), u(rng));
-  SurfelModel m;
-  m.InitFromPoints(xyz, std::vector<Eigen::Vector3f>(xyz.size(), Eigen::Vector3f(0.3f, 0.6f, 0.9f)));
-  {
-    torch::NoGradGuard g;
-    m.params().Param("opacity").fill_(2.0);  // opaque: widest opacity-aware footprint
-    m.params().Param("rotation").copy_(torch::randn({4000, 4}));
-  }
-  Camera camera{{80, 60, 60, 60, 40, 30}, Rigid3()};
-  const DecodedSurfels all = m.Decode(camera.Center());
-  const DecodedSurfels culled = m.DecodeForView(camera);
-  ASSERT_LT(culled.size(), all.size() / 2);
-  ASSERT_GT(culled.size(), 100);
-  auto render = [&](const DecodedSurfels& d) {
-    return RenderSurfels({d.means, d.scales, d.quats, d.opacities, d.colors, d.semantics}, camera);
-  };
-  const RenderOutput a = render(all), b = render(culled);
-  // The rasterizer also flags surfels that touch only the padding of its last tile row/column.
-  EXPECT_LE((b.radii > 0).sum().item<int64_t>(), (a.radii > 0).sum().item<int64_t>());
-  EXPECT_LT((a.color - b.color).abs().max().item<float>(), 1e-6);
-  EXPECT_LT((a.depth_sum - b.depth_sum).abs().max().item<float>(), 1e-5);
-  EXPECT_LT((a.alpha - b.alpha).abs().max().item<float>(), 1e-6);
 }
 
 TEST(SurfelModel, ShDegreeOneMatchesBasis) {

@@ -104,7 +104,10 @@ class SurfelDriver : public ModelDriver {
     const int every = std::max(1, o_.At(o_.surfel_schedule.sh_degree_interval));
     model_.SetActiveShDegree((it - 1) / every);
   }
-  DecodedSurfels DecodeForView(const Camera& camera) const override { return model_.DecodeForView(camera); }
+  // Every surfel: the rasterizer skips the ones the camera cannot see. (Frustum culling before
+  // decoding was tried and withdrawn: on random test scenes the culled render sometimes differed
+  // from the full one, see the issue notes.)
+  DecodedSurfels DecodeForView(const Camera& camera) const override { return model_.Decode(camera.Center()); }
   DecodedSurfels DecodeAll() const override { return model_.Decode(Eigen::Vector3d::Zero()); }
   void Accumulate(int it, const DecodedSurfels& surfels, const RenderOutput& out) override {
     if (it < o_.At(o_.surfel_schedule.densify_until))
