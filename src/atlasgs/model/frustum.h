@@ -1,5 +1,5 @@
-// Conservative view-frustum culling of bounding spheres, shared by the anchor model (anchors and
-// the reach of their offsets) and the explicit-surfel baseline (surfel centre and 3-sigma extent).
+// Conservative view-frustum culling of bounding spheres: the anchor model's visibility test (each
+// anchor with the reach of its offsets and surfel scales).
 #pragma once
 
 #include <torch/torch.h>

@@ -110,27 +110,24 @@ void SurfelModel::SetLearningRates(const SurfelLearningRates& lr) {
 }
 
 DecodedSurfels SurfelModel::Decode(const Eigen::Vector3d& center) const {
-  return Decode(torch::arange(NumSurfels(), torch::kInt64), center);
-}
-
-DecodedSurfels SurfelModel::Decode(const torch::Tensor& ids, const Eigen::Vector3d& center) const {
   DecodedSurfels d;
-  auto take = [&](const char* name) { return params_.Param(name).index_select(0, ids); };
-  const torch::Tensor xyz = take("xyz");
+  const torch::Tensor xyz = params_.Param("xyz");
+  const int64_t n = xyz.size(0);
   const torch::Tensor c = torch::tensor({static_cast<float>(center.x()), static_cast<float>(center.y()),
                                          static_cast<float>(center.z())});
   const torch::Tensor dirs = torch::nn::functional::normalize(
       xyz - c, torch::nn::functional::NormalizeFuncOptions().dim(1));
-  const torch::Tensor sh = torch::cat({take("features_dc"), take("features_rest")}, 1);
+  const torch::Tensor sh = torch::cat({params_.Param("features_dc"), params_.Param("features_rest")}, 1);
   d.means = xyz;
-  d.scales = torch::exp(take("scaling"));
-  d.quats = torch::nn::functional::normalize(take("rotation"), torch::nn::functional::NormalizeFuncOptions().dim(1));
-  d.opacities = torch::sigmoid(take("opacity")).squeeze(1);
+  d.scales = torch::exp(params_.Param("scaling"));
+  d.quats = torch::nn::functional::normalize(params_.Param("rotation"),
+                                             torch::nn::functional::NormalizeFuncOptions().dim(1));
+  d.opacities = torch::sigmoid(params_.Param("opacity")).squeeze(1);
   d.colors = EvaluateSh(active_sh_degree_, sh, dirs);
-  d.semantics = torch::softmax(take("semantic"), -1);
-  d.anchor_ids = ids;
-  d.slot_ids = ids;
-  d.visible_anchors = ids;
+  d.semantics = torch::softmax(params_.Param("semantic"), -1);
+  d.anchor_ids = torch::arange(n);
+  d.slot_ids = d.anchor_ids;
+  d.visible_anchors = d.anchor_ids;
   return d;
 }
 
@@ -141,16 +138,14 @@ void SurfelModel::ResetStats() {
   max_radii_ = torch::zeros({n}, torch::kFloat64);
 }
 
-void SurfelModel::AccumulateStats(const torch::Tensor& ids, const torch::Tensor& radii, const torch::Tensor& g2d) {
+void SurfelModel::AccumulateStats(const torch::Tensor& radii, const torch::Tensor& g2d) {
   torch::NoGradGuard g;
   const torch::Tensor vis = radii > 0;
-  const torch::Tensor seen = ids.masked_select(vis);
-  max_radii_.index_copy_(
-      0, seen, torch::maximum(max_radii_.index_select(0, seen), radii.masked_select(vis).to(torch::kFloat64)));
+  max_radii_ = torch::where(vis, torch::maximum(max_radii_, radii.to(torch::kFloat64)), max_radii_);
   if (!g2d.defined()) return;
   const torch::Tensor norms = g2d.slice(1, 0, 2).norm(2, 1).to(torch::kFloat64);
-  grad_accum_.index_add_(0, seen, norms.masked_select(vis));
-  grad_denom_.index_add_(0, seen, torch::ones({seen.size(0)}, torch::kFloat64));
+  grad_accum_ += torch::where(vis, norms, torch::zeros_like(norms));
+  grad_denom_ += vis.to(torch::kFloat64);
 }
 
 void SurfelModel::AppendSurfels(const std::map<std::string, torch::Tensor>& rows) {

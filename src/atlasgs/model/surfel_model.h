@@ -41,14 +41,11 @@ class SurfelModel {
   void SetActiveShDegree(int degree) { active_sh_degree_ = std::min(degree, options_.max_sh_degree); }
   int active_sh_degree() const { return active_sh_degree_; }
 
-  // Every surfel, colours for a viewer at `camera_center`; slot_ids index the surfels.
+  // Every surfel (the rasterizer culls what the camera cannot see); slot_ids index the surfels.
   DecodedSurfels Decode(const Eigen::Vector3d& camera_center) const;
-  // The surfels `ids` (int64); slot_ids = ids.
-  DecodedSurfels Decode(const torch::Tensor& ids, const Eigen::Vector3d& camera_center) const;
 
   void ResetStats();
-  // Visibility, max screen radius and |g2D| of the surfels `ids` rendered in one view.
-  void AccumulateStats(const torch::Tensor& ids, const torch::Tensor& radii, const torch::Tensor& means2d_grad);
+  void AccumulateStats(const torch::Tensor& radii, const torch::Tensor& means2d_grad);
   // 2DGS densify_and_prune: clone small / split large high-gradient surfels, prune transparent ones
   // (and, when prune_big, huge ones). Returns (cloned, split, pruned).
   std::array<int64_t, 3> DensifyAndPrune(double extent, bool prune_big);

@@ -43,7 +43,7 @@ TEST(SurfelModel, CloneSmallSplitLargePruneTransparent) {
   // Surfels 0 and 1 get a high mean gradient, 2 a low one.
   const torch::Tensor radii = torch::tensor({5, 5, 5, 5}, torch::kInt32);
   const torch::Tensor g = torch::tensor({{3e-4, 0.0}, {0.0, 4e-4}, {1e-5, 0.0}, {0.0, 0.0}});
-  m.AccumulateStats(torch::arange(4, torch::kInt64), radii, g);
+  m.AccumulateStats(radii, g);
   const auto counts = m.DensifyAndPrune(/*extent=*/1.0, /*prune_big=*/false);
   EXPECT_EQ(counts[0], 1);  // cloned
   EXPECT_EQ(counts[1], 1);  // split into 2, parent removed

@@ -109,9 +109,8 @@ class SurfelDriver : public ModelDriver {
   // from the full one, see the issue notes.)
   DecodedSurfels DecodeForView(const Camera& camera) const override { return model_.Decode(camera.Center()); }
   DecodedSurfels DecodeAll() const override { return model_.Decode(Eigen::Vector3d::Zero()); }
-  void Accumulate(int it, const DecodedSurfels& surfels, const RenderOutput& out) override {
-    if (it < o_.At(o_.surfel_schedule.densify_until))
-      model_.AccumulateStats(surfels.slot_ids, out.radii, out.means2d.grad());
+  void Accumulate(int it, const DecodedSurfels&, const RenderOutput& out) override {
+    if (it < o_.At(o_.surfel_schedule.densify_until)) model_.AccumulateStats(out.radii, out.means2d.grad());
   }
   bool Densify(int it, std::mt19937_64&) override {
     const auto& s = o_.surfel_schedule;
