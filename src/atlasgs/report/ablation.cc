@@ -190,8 +190,22 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
                    {"metrics", metrics}};
       WriteJsonAtomic(record_path, rr.record);
     }
-    records.push_back(rr.record);
     result.rows.push_back(rr);
+  }
+  // The table holds every row finished in this folder, also those of earlier invocations (a later
+  // `--rows 2dgs` adds its row to the table instead of replacing it), in the canonical order.
+  for (const auto& d : DefaultAblationRows()) {
+    const fs::path record_path = out_dir / d.name / "row.json";
+    if (!fs::exists(record_path)) continue;
+    std::ifstream in(record_path);
+    const nlohmann::json record = nlohmann::json::parse(in, nullptr, false);
+    ATLASGS_CHECK(!record.is_discarded(), record_path.string(), ": malformed (delete the row folder to redo it)");
+    if (record.value("preset", std::string()) != options.preset) {
+      LogWarning("ablation row ", d.name, " in ", out_dir.string(), " was trained with preset ",
+                 record.value("preset", std::string("?")), ", not ", options.preset, ": left out of the table");
+      continue;
+    }
+    records.push_back(record);
   }
   result.markdown = out_dir / "ablation.md";
   result.json = out_dir / "ablation.json";

@@ -90,6 +90,13 @@ TEST(Ablation, TwoRowsProduceTablesAndResume) {
   ASSERT_EQ(again.rows.size(), 2u);
   EXPECT_TRUE(again.rows[0].skipped && again.rows[1].skipped);
   EXPECT_EQ(Slurp(again.json), Slurp(r.json));
+  // A later invocation for one row keeps the other finished rows in the table.
+  AblationOptions only_full = o;
+  only_full.rows = {"full"};
+  const AblationResult one = RunAblation(scene, dir / "out", only_full);
+  ASSERT_EQ(one.rows.size(), 1u);
+  EXPECT_EQ(Slurp(one.json), Slurp(r.json));
+  EXPECT_EQ(Slurp(one.markdown), Slurp(r.markdown));
 }
 
 }  // namespace

@@ -42,15 +42,6 @@ std::vector<int> Spread(int n, int count) {
   return out;
 }
 
-ImageU8 GrayToRgb(const ImageU8& img) {
-  if (img.channels == 3) return img;
-  ImageU8 out{img.width, img.height, 3, {}};
-  out.pixels.resize(size_t(img.width) * img.height * 3);
-  for (size_t i = 0; i < size_t(img.width) * img.height; ++i)
-    for (int c = 0; c < 3; ++c) out.pixels[3 * i + c] = img.pixels[i * img.channels + std::min(c, img.channels - 1)];
-  return out;
-}
-
 struct LogCurves {
   std::vector<double> it, loss, psnr;
   std::map<std::string, std::vector<double>> terms;  // NaN where a term was not logged

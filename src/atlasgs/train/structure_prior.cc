@@ -98,7 +98,7 @@ bool StructurePrior::WallDirectionsActive(int it) const {
 
 void StructurePrior::Prepare(int it) {
   const double progress = static_cast<double>(it) / options_.iterations;
-  params_.SetLr(kParam, Enabled() ? options_.structure.Lr().At(progress) : 0.0);
+  params_.SetLr(kParam, Enabled() && options_.structure.learnable ? options_.structure.Lr().At(progress) : 0.0);
 }
 
 void StructurePrior::ClusterWalls(const DecodedSurfels& all) {
@@ -244,6 +244,8 @@ std::vector<std::string> StructurePrior::Describe() const {
        StrCat(", from it ", std::max(start, options_.At(o.l2d_from)) + 1));
   line("structure re-fit", o.refit, "off (structure.refit=false)",
        StrCat(" at it ", RefitIteration(), o.update_full ? " (normal and offsets)" : " (offsets; normal kept)"));
+  line("structure planes learnable", o.learnable, "off (structure.learnable=false: fixed at the estimate)",
+       StrCat(", lr ", o.lr.init, " -> ", o.lr.final, " from it ", start + 1));
   line("structure wall directions", o.wall_directions, "off (structure.wall_directions=false)",
        StrCat(", clustered from it ", RefitIteration(), " every ", std::max(1, options_.At(o.wall_directions_interval)),
               " its"));

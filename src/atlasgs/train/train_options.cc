@@ -94,6 +94,10 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("loss.semantic", l.semantic);
   v("loss.lambda_semantic", l.lambda_semantic);
   v("loss.semantic_from", l.semantic_from);
+  v("loss.sfm_depth", l.sfm_depth);
+  v("loss.lambda_sfm_depth", l.lambda_sfm_depth);
+  v("loss.sfm_depth_from", l.sfm_depth_from);
+  v("loss.sfm_depth_min_points", l.sfm_depth_min_points);
   StructureOptions& st = o.structure;
   v("structure.enabled", st.enabled);
   v("structure.l3d", st.l3d);
@@ -105,6 +109,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("structure.l2d_from", st.l2d_from);
   v("structure.refit", st.refit);
   v("structure.update_full", st.update_full);
+  v("structure.learnable", st.learnable);
   v("structure.min_opacity_3d", st.min_opacity_3d);
   v("structure.min_opacity_refit", st.min_opacity_refit);
   v("structure.min_floor_surfels", st.min_floor_surfels);
@@ -185,6 +190,9 @@ void TrainOptions::Validate() const {
   ATLASGS_CHECK(log_every > 0, "log_every must be > 0");
   ATLASGS_CHECK(At(growth_schedule.interval) >= 1, "growth.interval x iterations must be >= 1 iteration");
   for (double c : checkpoints) ATLASGS_CHECK(c > 0 && c <= 1, "checkpoints are fractions in (0, 1], got ", c);
+  ATLASGS_CHECK(loss.lambda_sfm_depth >= 0 && loss.sfm_depth_from >= 0 && loss.sfm_depth_from <= 1,
+                "loss.lambda_sfm_depth must be >= 0 and loss.sfm_depth_from a fraction in [0, 1]");
+  ATLASGS_CHECK(loss.sfm_depth_min_points >= 3, "loss.sfm_depth_min_points must be >= 3");
   init_filter.Validate();
   anchor.Validate();
   growth.Validate();

@@ -61,6 +61,12 @@ struct LossOptions {
   double lambda_distortion = 100, distortion_from = 3000.0 / 40000;
   bool semantic = true;
   double lambda_semantic = 1.0, semantic_from = 0;
+  // Beyond the reference (sfm_depth.h): the depth prior made metric by a robust per-image affine fit
+  // to the SfM points, as an absolute relative-L1 target. Frames with fewer than
+  // sfm_depth_min_points usable points are not anchored.
+  bool sfm_depth = false;
+  double lambda_sfm_depth = 0.2, sfm_depth_from = 0;
+  int sfm_depth_min_points = 20;
 
   double NormalPriorWeight(double progress) const;
 };
@@ -92,6 +98,7 @@ struct StructureOptions {
   double l2d_from = 20000.0 / 40000;      // loss_structure_2D_begin
   bool refit = true;                      // update_structure_prior at it == start
   bool update_full = false;               // the re-fit also replaces the normal
+  bool learnable = true;                  // false: the planes stay at the SfM estimate (or the re-fit)
   double min_opacity_3d = 0.05;           // L_3D uses surfels with radii > 0 and opacity above this
   double min_opacity_refit = 0.2;
   int min_floor_surfels = 30, min_ceiling_surfels = 20;

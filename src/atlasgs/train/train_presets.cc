@@ -13,6 +13,11 @@
 // at all; exact (noise-free) priors with the term: 0.909/0.933/0.888/0.977, so prior noise is not
 // the cause. The reference's 40k iterations have time to undo it; 3000 do not. Normal consistency
 // still ties the depth normals to the rendered ones.
+// fast: loss.sfm_depth on (not in the reference; sfm_depth.h). The scale-invariant depth loss
+// leaves plain walls free to drift along the rays; the SfM-anchored target holds them. Synth room,
+// 320x240, eval split, 3000 iterations: median rendered/GT depth on the test views at it 500
+// 0.989/0.980/0.980/0.998 (0.946/0.947/0.910/0.981 without); mesh (replica protocol) F 77.9 %,
+// Acc 2.73 cm, Comp 7.30 cm, where the same run without it had F 30.2 %, Acc 7.92, Comp 11.88.
 #include <map>
 
 #include "atlasgs/train/train_options.h"
@@ -26,7 +31,7 @@ const char* const kPresets = R"json({
   "fast": {
     "iterations": 3000,
     "anchor": {"voxel_size": 0.02},
-    "loss": {"normal_prior_surface_weight": 0.0},
+    "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true},
     "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
     "log_every": 25
   },

@@ -1,10 +1,12 @@
 #include "atlasgs/train/trainer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <sstream>
 
 #include "atlasgs/scene/point_filter.h"
 #include "atlasgs/train/losses.h"
+#include "atlasgs/train/sfm_depth.h"
 #include "atlasgs/train/view_render.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/serialize.h"
@@ -52,6 +54,30 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
   driver_ = MakeModelDriver(options_, camera_extent_);
   structure_ = std::make_unique<StructurePrior>(options_, dataset_);
   rng_.seed(options_.seed);
+  if (options_.loss.sfm_depth) AnchorDepthPriors();
+}
+
+void Trainer::AnchorDepthPriors() {
+  anchored_depth_.assign(dataset_.frames.size(), torch::Tensor());
+  int anchored = 0, with_depth = 0;
+  std::vector<double> inlier_rms;
+  for (int v : train_views_) {
+    const Frame& f = dataset_.frames[v];
+    if (!f.HasDepth()) continue;
+    ++with_depth;
+    const DepthAlignment a = FitDepthPriorToPoints(f, v, dataset_.points, options_.loss.sfm_depth_min_points);
+    if (!a.ok) {
+      LogDebug("sfm depth: frame ", f.name, " not anchored (", a.points, " points, ", a.inliers, " inliers, scale ",
+               a.scale, ")");
+      continue;
+    }
+    ++anchored;
+    anchored_depth_[v] = torch::where(f.depth > 0, a.scale * f.depth + a.shift, torch::zeros_like(f.depth));
+    inlier_rms.push_back(a.rms);
+  }
+  std::sort(inlier_rms.begin(), inlier_rms.end());
+  anchored_depth_summary_ = StrCat(anchored, "/", with_depth, " training frames anchored to the SfM points",
+                                   inlier_rms.empty() ? "" : StrCat(", median inlier RMS ", inlier_rms[inlier_rms.size() / 2]));
 }
 
 void Trainer::Initialize() {
@@ -96,6 +122,8 @@ std::vector<std::string> Trainer::DescribeLossTerms() const {
   term("normal consistency", l.normal_consistency, n, StrCat(", from it ", options_.At(l.normal_consistency_from)));
   term("distortion", l.distortion, n, StrCat(", from it ", options_.At(l.distortion_from)));
   term("semantics", l.semantic, dataset_.NumWithSemantics(), "");
+  term("sfm-anchored depth", l.sfm_depth, dataset_.NumWithDepth(),
+       StrCat(", from it ", options_.At(l.sfm_depth_from), ": ", anchored_depth_summary_));
   for (const auto& line : structure_->Describe()) lines.push_back(line);
   return lines;
 }
@@ -153,6 +181,12 @@ StepReport Trainer::Step() {
       if (frame.mask.defined()) mask = mask & (frame.mask > 0);
       add("depth", l.lambda_depth,
           ScaleShiftInvariantDepthLoss(maps.depth, frame.depth, mask, l.depth_grad_alpha, l.depth_scales));
+    }
+    if (l.sfm_depth && it > options_.At(l.sfm_depth_from) && anchored_depth_[view].defined()) {
+      const torch::Tensor& target = anchored_depth_[view];
+      torch::Tensor mask = target > 0;
+      if (frame.mask.defined()) mask = mask & (frame.mask > 0);
+      add("sfm_depth", l.lambda_sfm_depth, AnchoredDepthLoss(maps.depth, target, mask));
     }
     if (l.normal_prior && frame.HasNormal())
       add("normal_prior", l.NormalPriorWeight(progress), NormalPriorLoss(frame.normal, maps.normal, maps.surface_normal, l.normal_prior_surface_weight));

@@ -42,6 +42,10 @@ class Trainer {
   // Fresh model from the dataset's point cloud.
   void Initialize();
   const std::vector<int>& train_views() const { return train_views_; }
+  // Metric depth target of a frame (loss.sfm_depth); undefined when the frame is not anchored.
+  torch::Tensor anchored_depth(int frame) const {
+    return frame < static_cast<int>(anchored_depth_.size()) ? anchored_depth_[frame] : torch::Tensor();
+  }
   const std::vector<int>& test_views() const { return test_views_; }
   int iteration() const { return iteration_; }
   bool Done() const { return iteration_ >= options_.iterations; }
@@ -64,12 +68,15 @@ class Trainer {
 
  private:
   int NextView();
+  void AnchorDepthPriors();  // fills anchored_depth_ (loss.sfm_depth)
 
   TrainOptions options_;
   const Dataset& dataset_;
   std::unique_ptr<ModelDriver> driver_;
   std::unique_ptr<StructurePrior> structure_;
   std::vector<int> train_views_, test_views_, view_stack_;
+  std::vector<torch::Tensor> anchored_depth_;  // per frame, metric depth target (loss.sfm_depth); may be undefined
+  std::string anchored_depth_summary_;
   std::mt19937_64 rng_;
   int iteration_ = 0;
   double camera_extent_ = 1;

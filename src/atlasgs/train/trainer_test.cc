@@ -8,6 +8,7 @@
 #include "atlasgs/train/training_run.h"
 #include "atlasgs/train/view_render.h"
 #include "atlasgs/train/train_options.h"
+#include "atlasgs/util/error.h"
 #include "atlasgs/util/npy.h"
 #include "atlasgs/util/testing.h"
 
@@ -186,6 +187,50 @@ TEST(Trainer, StructureTermsFollowTheScheduleAndTheAblationSwitches) {
     auto seen = TermIterations(t);
     EXPECT_EQ(seen.count("l3d") + seen.count("l2d"), 0u);
   }
+  // Fixed planes: with the losses on and no re-fit, the structure stays at the dataset's estimate.
+  TrainOptions fixed = o;
+  ApplySetting(fixed, "structure.learnable=false");
+  ApplySetting(fixed, "structure.refit=false");
+  {
+    Trainer t(fixed, ds);
+    t.Initialize();
+    EXPECT_TRUE(Mentions(t.DescribeLossTerms(), "structure planes learnable: off (structure.learnable=false"));
+    const auto before = t.structure().Raw();
+    auto seen = TermIterations(t);
+    EXPECT_FALSE(seen["l3d"].empty());
+    EXPECT_EQ(t.structure().Raw(), before);
+  }
+}
+
+TEST(Trainer, SfmAnchoredDepthTargetsAreMetric) {
+  const Dataset ds = LoadDataset(SmallRoom());
+  TrainOptions o = PresetOptions("test");
+  o.iterations = 20;
+  ApplySetting(o, "loss.sfm_depth=true");
+  Trainer t(o, ds);
+  t.Initialize();
+  const int n = static_cast<int>(t.train_views().size());
+  EXPECT_TRUE(Mentions(t.DescribeLossTerms(), StrCat("sfm-anchored depth: on, from it 0: ", n, "/", n)))
+      << t.DescribeLossTerms().back();
+  // The prior carries a per-image scale of up to +-20 % and a shift of up to +-0.2 m; anchored, it
+  // is within the simulated 5 % low-frequency distortion (+1 % pixel noise) of the true depth.
+  double anchored_error = 0, raw_error = 0;
+  for (int v : t.train_views()) {
+    const Frame& f = ds.frames[v];
+    const torch::Tensor target = t.anchored_depth(v);
+    ASSERT_TRUE(target.defined()) << f.name;
+    const NpyArray gt_arr = ReadNpy(ds.root / "gt" / "depth" / (f.stem + ".npy"));
+    std::vector<float> gt_v = gt_arr.ToFloat();
+    const torch::Tensor gt = torch::from_blob(gt_v.data(), {gt_arr.shape[0], gt_arr.shape[1]}).clone();
+    const torch::Tensor valid = (gt > 0) & (target > 0);
+    const torch::Tensor rel = (target / gt - 1).abs().masked_select(valid);
+    EXPECT_LT(rel.median().item<double>(), 0.03) << f.name;
+    anchored_error += rel.median().item<double>() / n;
+    raw_error += (f.depth / gt - 1).abs().masked_select(valid).median().item<double>() / n;
+  }
+  EXPECT_LT(anchored_error, 0.5 * raw_error);
+  auto seen = TermIterations(t);
+  EXPECT_EQ(seen["sfm_depth"].size(), 20u);
 }
 
 TEST(Trainer, StructureLossesReachTheModelAndTheStructure) {
