@@ -1,15 +1,20 @@
 // `atlasgs mesh <run> -o mesh.ply`: TSDF mesh of a trained run (atlasgs-reference.md §7).
+// `atlasgs mesh --depth-dir D --scene S -o mesh.ply`: the same fusion of given depth maps (e.g. a
+// synth scene's gt/depth: the best these views can give under the evaluation protocol).
 #include <cstdio>
 #include <iostream>
 
 #include "atlasgs/cli/command.h"
 #include "atlasgs/mesh/extract_mesh.h"
+#include "atlasgs/util/error.h"
 
 namespace atlasgs {
 namespace {
 
 struct MeshArgs {
-  std::string run_dir, output, raw_output;
+  std::string run_dir, output, raw_output, depth_dir, scene;
+  bool eval = false;
+  int llffhold = 8;
   MeshExtractionOptions options;
   bool no_post = false, no_color = false;
   int progress_every = 10;
@@ -18,7 +23,11 @@ struct MeshArgs {
 CommandRunner Setup(CLI::App& app) {
   auto a = std::make_shared<MeshArgs>();
   auto* cmd = app.add_subcommand("mesh", "Extract a mesh from a trained run (TSDF fusion of rendered depth)");
-  cmd->add_option("run", a->run_dir, "Run folder written by `atlasgs train`")->required();
+  cmd->add_option("run", a->run_dir, "Run folder written by `atlasgs train`");
+  cmd->add_option("--depth-dir", a->depth_dir, "Fuse these depth maps (<stem>.npy) instead of a run's renders");
+  cmd->add_option("--scene", a->scene, "With --depth-dir: the dataset whose cameras the maps belong to");
+  cmd->add_flag("--eval", a->eval, "With --depth-dir: hold out every --llffhold-th view, as `train --set eval=true`");
+  cmd->add_option("--llffhold", a->llffhold, "With --eval: the hold-out stride")->capture_default_str();
   cmd->add_option("-o,--output", a->output, "Output mesh PLY (after cluster filtering)")->required();
   cmd->add_option("--raw", a->raw_output, "Also write the unfiltered fused mesh here (the reference's fuse.ply)");
   cmd->add_option("--voxel", a->options.tsdf.voxel_size, "TSDF voxel size in metres")->capture_default_str();
@@ -37,12 +46,20 @@ CommandRunner Setup(CLI::App& app) {
     a->options.post_process = !a->no_post;
     a->options.tsdf.use_color = !a->no_color;
     const int every = std::max(1, a->progress_every);
-    const MeshExtractionResult r = ExtractMeshFromRun(a->run_dir, a->options, [every](int done, int total) {
+    const bool from_depth = !a->depth_dir.empty();
+    ATLASGS_CHECK(from_depth != !a->run_dir.empty(), "mesh: give either a run folder or --depth-dir with --scene");
+    ATLASGS_CHECK(!from_depth || !a->scene.empty(), "mesh: --depth-dir needs --scene (the dataset of the maps)");
+    ATLASGS_CHECK(a->llffhold >= 2, "mesh: --llffhold must be >= 2");
+    const MeshProgressCallback progress = [every](int done, int total) {
       if (done % every == 0 || done == total) std::cout << "fused " << done << "/" << total << " views" << std::endl;
-    });
+    };
+    const MeshExtractionResult r =
+        from_depth ? ExtractMeshFromDepthMaps(a->scene, a->depth_dir, a->eval, a->llffhold, a->options, progress)
+                   : ExtractMeshFromRun(a->run_dir, a->options, progress);
     if (!a->raw_output.empty()) WriteMeshPly(a->raw_output, r.fused);
     WriteMeshPly(a->output, r.mesh);
-    std::printf("iteration %d, %d views, voxel %.4g m, truncation %.4g m, depth cut %.4g m\n", r.iteration, r.views,
+    if (!from_depth) std::printf("iteration %d, ", r.iteration);
+    std::printf("%d views, voxel %.4g m, truncation %.4g m, depth cut %.4g m\n", r.views,
                 a->options.tsdf.voxel_size, a->options.tsdf.Truncation(), a->options.tsdf.depth_cut);
     std::printf("fused: %zu vertices, %zu triangles\n", r.fused.vertices.size(), r.fused.triangles.size());
     if (a->options.post_process)

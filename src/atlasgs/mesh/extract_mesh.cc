@@ -7,12 +7,24 @@
 #include "atlasgs/train/training_run.h"
 #include "atlasgs/train/view_render.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/npy.h"
 
 namespace atlasgs {
 namespace {
 double Since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
+
+// Marching cubes, then the reference's cluster filtering (unless post_process is off).
+void ExtractAndFilter(const TsdfFusion& fusion, const MeshExtractionOptions& options, MeshExtractionResult* result) {
+  auto t0 = std::chrono::steady_clock::now();
+  result->fused = fusion.Extract();
+  result->fuse_seconds += Since(t0);
+  t0 = std::chrono::steady_clock::now();
+  result->mesh = options.post_process ? FilterClusters(result->fused, options.clusters, &result->clusters) : result->fused;
+  result->post_seconds = Since(t0);
+}
+
 }  // namespace
 
 void MeshExtractionOptions::Validate() const {
@@ -47,16 +59,40 @@ MeshExtractionResult ExtractMeshFromRun(const std::filesystem::path& run_dir, co
     ++result.views;
     if (progress) progress(int(i + 1), int(views.size()));
   }
-  auto t0 = std::chrono::steady_clock::now();
-  result.fused = fusion.Extract();
-  result.fuse_seconds += Since(t0);
-  t0 = std::chrono::steady_clock::now();
-  if (options.post_process) {
-    result.mesh = FilterClusters(result.fused, options.clusters, &result.clusters);
-  } else {
-    result.mesh = result.fused;
+  ExtractAndFilter(fusion, options, &result);
+  return result;
+}
+
+MeshExtractionResult ExtractMeshFromDepthMaps(const std::filesystem::path& scene, const std::filesystem::path& depth_dir,
+                                              bool eval, int llffhold, const MeshExtractionOptions& options,
+                                              const MeshProgressCallback& progress) {
+  options.Validate();
+  ATLASGS_CHECK(std::filesystem::is_directory(depth_dir), depth_dir.string(), ": depth folder not found");
+  DatasetOptions dopt;
+  dopt.load_images = false;
+  dopt.load_priors = false;
+  const Dataset ds = LoadDataset(scene, dopt);
+  std::vector<int> views, held_out;
+  SplitViews(static_cast<int>(ds.frames.size()), eval, llffhold, &views, &held_out);
+  ATLASGS_CHECK(!views.empty(), scene.string(), ": no training views");
+  MeshExtractionResult result;
+  TsdfFusion fusion(options.tsdf);
+  for (size_t i = 0; i < views.size(); ++i) {
+    const Frame& f = ds.frames[views[i]];
+    const std::filesystem::path path = depth_dir / (f.stem + ".npy");
+    ATLASGS_CHECK(std::filesystem::exists(path), path.string(), ": no depth map for frame ", f.name);
+    const NpyArray npy = ReadNpy(path);
+    const Intrinsics& k = f.camera.intrinsics;
+    ATLASGS_CHECK(npy.shape == (std::vector<int64_t>{k.height, k.width}), path.string(), ": expected a ", k.height,
+                  " x ", k.width, " depth map (the frame's intrinsics)");
+    const std::vector<float> depth = npy.ToFloat();
+    auto t0 = std::chrono::steady_clock::now();
+    fusion.Integrate(f.camera, depth.data(), nullptr);
+    result.fuse_seconds += Since(t0);
+    ++result.views;
+    if (progress) progress(int(i + 1), int(views.size()));
   }
-  result.post_seconds = Since(t0);
+  ExtractAndFilter(fusion, options, &result);
   return result;
 }
 

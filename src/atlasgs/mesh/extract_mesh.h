@@ -33,4 +33,12 @@ using MeshProgressCallback = std::function<void(int done, int total)>;
 MeshExtractionResult ExtractMeshFromRun(const std::filesystem::path& run_dir, const MeshExtractionOptions& options,
                                         const MeshProgressCallback& progress = {});
 
+// Fuses given depth maps, <depth_dir>/<frame stem>.npy (z in scene units, [H, W] at the frame's
+// intrinsics, 0 = no depth), at the training views of a dataset (every llffhold-th view held out
+// when `eval`), with the same fusion and post-processing. With the GT depth of a synth scene this is
+// the best mesh those views and this fusion can give: an upper bound for a protocol's numbers.
+MeshExtractionResult ExtractMeshFromDepthMaps(const std::filesystem::path& scene, const std::filesystem::path& depth_dir,
+                                              bool eval, int llffhold, const MeshExtractionOptions& options,
+                                              const MeshProgressCallback& progress = {});
+
 }  // namespace atlasgs

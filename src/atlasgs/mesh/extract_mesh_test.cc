@@ -5,6 +5,7 @@
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/train/train_options.h"
 #include "atlasgs/train/training_run.h"
+#include "atlasgs/util/error.h"
 #include "atlasgs/util/testing.h"
 
 namespace atlasgs {
@@ -52,6 +53,41 @@ TEST(ExtractMesh, FusesEveryTrainingViewOfARun) {
   for (const auto& v : r.mesh.vertices)
     inside += ((v.array() > lo.array() - 0.3).all() && (v.array() < hi.array() + 0.3).all());
   EXPECT_GT(double(inside) / r.mesh.vertices.size(), 0.95);
+}
+
+// GT depth of the training views fused as a run's renders would be: the held-out views are left
+// out, the surface stays inside the room, and a missing or mis-sized map is a clear error.
+TEST(ExtractMesh, FusesGivenDepthMapsAtTheTrainingViews) {
+  const auto dir = MakeTestDir();
+  SynthOptions so;
+  so.num_views = 9;
+  so.width = 64;
+  so.height = 48;
+  so.seed = 5;
+  so.sfm_candidates_per_view = 100;
+  GenerateDataset(so, dir / "scene");
+  MeshExtractionOptions o;
+  o.tsdf.voxel_size = 0.03;
+  o.tsdf.use_color = false;
+  const MeshExtractionResult all = ExtractMeshFromDepthMaps(dir / "scene", dir / "scene/gt/depth", false, 8, o);
+  EXPECT_EQ(all.views, 9);
+  const MeshExtractionResult train = ExtractMeshFromDepthMaps(dir / "scene", dir / "scene/gt/depth", true, 8, o);
+  EXPECT_EQ(train.views, 7);  // views 0 and 8 held out
+  ASSERT_GT(train.mesh.triangles.size(), 1000u);
+  const TriangleMesh gt = ReadMeshPly(dir / "scene/gt/mesh.ply");
+  Eigen::Vector3d lo = gt.vertices[0], hi = gt.vertices[0];
+  for (const auto& v : gt.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  for (const auto& v : train.mesh.vertices)
+    ASSERT_TRUE((v.array() > lo.array() - 0.05).all() && (v.array() < hi.array() + 0.05).all()) << v.transpose();
+
+  std::filesystem::remove(dir / "scene/gt/depth/000003.npy");
+  try {
+    ExtractMeshFromDepthMaps(dir / "scene", dir / "scene/gt/depth", true, 8, o);
+    ADD_FAILURE() << "a missing depth map must be an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("000003.npy: no depth map for frame 000003.png"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace
