@@ -73,7 +73,14 @@ StructureRefit RefitStructure(const torch::Tensor& means, const torch::Tensor& o
   r.structure.has_ceiling = false;
   r.structure.ceiling_offset = 0;
   const double side = n.dot(center) >= d_f ? 1.0 : -1.0;
-  if (r.ceiling_surfels >= opt.min_ceiling_surfels) {
+  if (!current.has_ceiling && r.ceiling_surfels > 0 &&
+      r.ceiling_surfels < opt.min_new_ceiling_fraction * r.floor_surfels) {
+    // Outdoors, a few sky or facade surfels labelled "ceiling" must not create a ceiling plane (on
+    // the synth street 43 of them, against 5387 floor surfels, made one 27 cm above the road).
+    r.warnings.push_back(StrCat("structure re-fit: ", r.ceiling_surfels, " ceiling-labelled surfels (< ",
+                                opt.min_new_ceiling_fraction, " x the ", r.floor_surfels,
+                                " floor surfels) ignored: no ceiling (outdoor mode)"));
+  } else if (r.ceiling_surfels >= opt.min_ceiling_surfels) {
     std::vector<double> h;
     for (const auto& p : ceiling) h.push_back(n.dot(p));
     std::vector<double> sorted = h;
@@ -83,11 +90,12 @@ StructureRefit RefitStructure(const torch::Tensor& means, const torch::Tensor& o
     for (double v : h)
       if (std::abs(v - med) < opt.ceiling_inlier_band) sum += v, ++r.ceiling_inliers;
     const double d_c = sum / std::max<int64_t>(r.ceiling_inliers, 1);
-    if (r.ceiling_inliers > 0 && side * (d_c - d_f) > 0) {
+    // The cameras are between floor and ceiling.
+    if (r.ceiling_inliers > 0 && side * (d_c - n.dot(center)) > 0) {
       r.structure.ceiling_offset = d_c;
       r.structure.has_ceiling = true;
     } else {
-      r.warnings.push_back("structure re-fit: the ceiling surfels lie on the far side of the floor: no ceiling");
+      r.warnings.push_back("structure re-fit: the ceiling surfels do not lie beyond the cameras from the floor: no ceiling");
     }
   } else if (current.has_ceiling) {
     r.warnings.push_back(StrCat("structure re-fit: only ", r.ceiling_surfels, " ceiling surfels: no ceiling (outdoor mode)"));

@@ -28,6 +28,10 @@ struct StructureRefitOptions {
   double min_opacity = 0.2;
   int min_floor_surfels = 30;      // fewer -> keep the current structure
   int min_ceiling_surfels = 20;    // fewer -> no ceiling
+  // Where the current structure has no ceiling (outdoor mode, or too few SfM ceiling points), the
+  // re-fit creates one only from at least this fraction of the floor surfel count. A ceiling must
+  // also lie beyond the cameras' centroid from the floor.
+  double min_new_ceiling_fraction = 0.1;
   double ceiling_inlier_band = 0.05;
   bool update_full = false;        // replace the normal too (reference: office1, scene0580_00)
   void Validate() const;

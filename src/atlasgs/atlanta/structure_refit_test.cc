@@ -126,6 +126,29 @@ TEST(StructureRefit, NoFloorKeepsCurrentAndNoCeilingIsOutdoorMode) {
   EXPECT_NEAR(b.structure.floor_offset, -0.1 * n.dot(current.gravity_normal), 0.02);
   EXPECT_FALSE(b.structure.has_ceiling);
   EXPECT_EQ(b.structure.ceiling_offset, 0.0);
+  // Outdoor mode: a few ceiling-labelled surfels (30 against 800 floor ones) make no ceiling.
+  AtlantaStructure outdoor = current;
+  outdoor.has_ceiling = false;
+  outdoor.ceiling_offset = 0;
+  const Room sky = MakeRoom(n, 0, 2.5, 800, 30, 6);
+  const StructureRefit c = RefitStructure(sky.means, sky.opacities, sky.semantics, outdoor,
+                                          Eigen::Vector3d(0, 0, 1.5), opt);
+  ASSERT_TRUE(c.refitted);
+  EXPECT_FALSE(c.structure.has_ceiling);
+  EXPECT_EQ(c.structure.ceiling_offset, 0.0);
+  ASSERT_FALSE(c.warnings.empty());
+  EXPECT_NE(c.warnings.back().find("ignored"), std::string::npos) << c.warnings.back();
+  // Indoors, a "ceiling" between the floor and the cameras is no ceiling.
+  const Room room = MakeRoom(n, 0, 2.5, 800, 400, 5);
+  const StructureRefit d = RefitStructure(room.means, room.opacities, room.semantics, current,
+                                          Eigen::Vector3d(0, 0, 2.8), opt);
+  ASSERT_TRUE(d.refitted);
+  EXPECT_FALSE(d.structure.has_ceiling);
+  const StructureRefit ok = RefitStructure(room.means, room.opacities, room.semantics, current,
+                                           Eigen::Vector3d(0, 0, 1.5), opt);
+  ASSERT_TRUE(ok.refitted);
+  EXPECT_TRUE(ok.structure.has_ceiling);
+  EXPECT_NEAR(ok.structure.ceiling_offset, 2.5, 0.02);
 }
 
 }  // namespace
