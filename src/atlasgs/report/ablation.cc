@@ -76,6 +76,14 @@ std::string ProtocolForScene(const fs::path& scene) {
   return "replica";
 }
 
+// A finished row's record (row.json).
+nlohmann::json ReadRowRecord(const fs::path& path) {
+  std::ifstream in(path);
+  nlohmann::json record = nlohmann::json::parse(in, nullptr, false);
+  ATLASGS_CHECK(!record.is_discarded(), path.string(), ": malformed (delete the row folder to redo it)");
+  return record;
+}
+
 std::string AblationMarkdown(const std::vector<nlohmann::json>& records) {
   std::ostringstream md;
   md << "| row | settings | iterations | CD [cm] | F-score [%] | Acc [cm] | Comp [cm] | Prec [%] | Recall [%] | NC [%] "
@@ -128,9 +136,7 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
     AblationRowResult rr;
     rr.name = row.name;
     if (fs::exists(record_path)) {
-      std::ifstream in(record_path);
-      rr.record = nlohmann::json::parse(in, nullptr, false);
-      ATLASGS_CHECK(!rr.record.is_discarded(), record_path.string(), ": malformed (delete the row folder to redo it)");
+      rr.record = ReadRowRecord(record_path);
       rr.skipped = true;
       LogInfo("ablation row ", row.name, ": already done (", record_path.string(), ")");
     } else {
@@ -197,9 +203,7 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
   for (const auto& d : DefaultAblationRows()) {
     const fs::path record_path = out_dir / d.name / "row.json";
     if (!fs::exists(record_path)) continue;
-    std::ifstream in(record_path);
-    const nlohmann::json record = nlohmann::json::parse(in, nullptr, false);
-    ATLASGS_CHECK(!record.is_discarded(), record_path.string(), ": malformed (delete the row folder to redo it)");
+    const nlohmann::json record = ReadRowRecord(record_path);
     if (record.value("preset", std::string()) != options.preset) {
       LogWarning("ablation row ", d.name, " in ", out_dir.string(), " was trained with preset ",
                  record.value("preset", std::string("?")), ", not ", options.preset, ": left out of the table");

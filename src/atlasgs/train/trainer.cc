@@ -176,18 +176,17 @@ StepReport Trainer::Step() {
       rep.terms[name] = weight * value.item<double>();
     };
     if (l.rgb) add("rgb", 1.0, RgbLoss(maps.color, frame.image, l.lambda_dssim));
-    if (l.depth && frame.HasDepth() && it > options_.At(l.depth_from)) {
-      torch::Tensor mask = frame.depth > 0;
-      if (frame.mask.defined()) mask = mask & (frame.mask > 0);
-      add("depth", l.lambda_depth,
-          ScaleShiftInvariantDepthLoss(maps.depth, frame.depth, mask, l.depth_grad_alpha, l.depth_scales));
-    }
-    if (l.sfm_depth && it > options_.At(l.sfm_depth_from) && anchored_depth_[view].defined()) {
-      const torch::Tensor& target = anchored_depth_[view];
+    // Pixels where a depth target is positive and the frame's mask (if any) keeps them.
+    auto depth_mask = [&](const torch::Tensor& target) {
       torch::Tensor mask = target > 0;
       if (frame.mask.defined()) mask = mask & (frame.mask > 0);
-      add("sfm_depth", l.lambda_sfm_depth, AnchoredDepthLoss(maps.depth, target, mask));
-    }
+      return mask;
+    };
+    if (l.depth && frame.HasDepth() && it > options_.At(l.depth_from))
+      add("depth", l.lambda_depth,
+          ScaleShiftInvariantDepthLoss(maps.depth, frame.depth, depth_mask(frame.depth), l.depth_grad_alpha, l.depth_scales));
+    if (l.sfm_depth && it > options_.At(l.sfm_depth_from) && anchored_depth_[view].defined())
+      add("sfm_depth", l.lambda_sfm_depth, AnchoredDepthLoss(maps.depth, anchored_depth_[view], depth_mask(anchored_depth_[view])));
     if (l.normal_prior && frame.HasNormal())
       add("normal_prior", l.NormalPriorWeight(progress), NormalPriorLoss(frame.normal, maps.normal, maps.surface_normal, l.normal_prior_surface_weight));
     if (l.normal_consistency && it > options_.At(l.normal_consistency_from))

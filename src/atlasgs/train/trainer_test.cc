@@ -31,6 +31,13 @@ fs::path SmallRoom() {
   return d;
 }
 
+// The synth scene's exact depth of a frame, [H, W].
+torch::Tensor GtDepth(const Dataset& ds, const Frame& f) {
+  const NpyArray arr = ReadNpy(ds.root / "gt" / "depth" / (f.stem + ".npy"));
+  std::vector<float> v = arr.ToFloat();
+  return torch::from_blob(v.data(), {arr.shape[0], arr.shape[1]}).clone();
+}
+
 struct Quality {
   double psnr = 0, depth_error = 0;
 };
@@ -44,9 +51,7 @@ Quality Evaluate(const Trainer& trainer, const Dataset& ds) {
     const Frame& f = ds.frames[v];
     const ViewMaps m = RenderView(trainer.model().DecodeForView(f.camera), f.camera, trainer.raster_settings());
     q.psnr += Psnr(m.color, f.image) / trainer.train_views().size();
-    const NpyArray gt_arr = ReadNpy(ds.root / "gt" / "depth" / (f.stem + ".npy"));
-    std::vector<float> gt_v = gt_arr.ToFloat();
-    const torch::Tensor gt = torch::from_blob(gt_v.data(), {gt_arr.shape[0], gt_arr.shape[1]}).clone();
+    const torch::Tensor gt = GtDepth(ds, f);
     const torch::Tensor valid = gt > 0;
     err_sum += (m.depth - gt).abs().masked_select(valid).sum().item<double>();
     err_n += valid.sum().item<double>();
@@ -219,9 +224,7 @@ TEST(Trainer, SfmAnchoredDepthTargetsAreMetric) {
     const Frame& f = ds.frames[v];
     const torch::Tensor target = t.anchored_depth(v);
     ASSERT_TRUE(target.defined()) << f.name;
-    const NpyArray gt_arr = ReadNpy(ds.root / "gt" / "depth" / (f.stem + ".npy"));
-    std::vector<float> gt_v = gt_arr.ToFloat();
-    const torch::Tensor gt = torch::from_blob(gt_v.data(), {gt_arr.shape[0], gt_arr.shape[1]}).clone();
+    const torch::Tensor gt = GtDepth(ds, f);
     const torch::Tensor valid = (gt > 0) & (target > 0);
     const torch::Tensor rel = (target / gt - 1).abs().masked_select(valid);
     EXPECT_LT(rel.median().item<double>(), 0.03) << f.name;
