@@ -13,6 +13,8 @@ void StructureRefitOptions::Validate() const {
   ATLASGS_CHECK(min_floor_surfels >= 3, "structure refit: min_floor_surfels must be >= 3");
   ATLASGS_CHECK(min_ceiling_surfels >= 1, "structure refit: min_ceiling_surfels must be >= 1");
   ATLASGS_CHECK(ceiling_inlier_band > 0, "structure refit: ceiling_inlier_band must be > 0");
+  ATLASGS_CHECK(min_floor_inlier_fraction >= 0 && min_floor_inlier_fraction <= 1,
+                "structure refit: min_floor_inlier_fraction must be in [0, 1]");
 }
 
 namespace {
@@ -57,22 +59,30 @@ StructureRefit RefitStructure(const torch::Tensor& means, const torch::Tensor& o
 
   const Eigen::Vector3d n = opt.update_full ? n_fit : current.gravity_normal.normalized();
   double d_f = d_fit;
-  r.floor_inliers = 0;
-  if (!opt.update_full) {
+  r.floor_inliers = fit.inliers;
+  if (fit.inliers < opt.min_floor_inlier_fraction * r.floor_surfels) {
+    r.floor_kept = true;
+    r.warnings.push_back(StrCat("structure re-fit: only ", fit.inliers, " of ", r.floor_surfels,
+                                " floor surfels fit one plane (< ", opt.min_floor_inlier_fraction,
+                                "): keeping the current floor"));
+    d_f = current.floor_offset;
+  } else if (!opt.update_full) {
     double sum = 0;
+    r.floor_inliers = 0;
     for (const auto& p : floor)
       if (std::abs(n_fit.dot(p) - d_fit) < opt.ransac.threshold) sum += n.dot(p), ++r.floor_inliers;
     d_f = sum / std::max<int64_t>(r.floor_inliers, 1);
-  } else {
-    r.floor_inliers = fit.inliers;
   }
-  r.structure.gravity_normal = n;
-  r.structure.floor_offset = d_f;
+  if (!r.floor_kept) {
+    r.structure.gravity_normal = n;
+    r.structure.floor_offset = d_f;
+  }
 
   // Ceiling: median of n . x, then the mean within a band around it; on the cameras' side.
   r.structure.has_ceiling = false;
   r.structure.ceiling_offset = 0;
-  const double side = n.dot(center) >= d_f ? 1.0 : -1.0;
+  const Eigen::Vector3d n_c = r.structure.gravity_normal.normalized();
+  const double side = n_c.dot(center) >= d_f ? 1.0 : -1.0;
   if (!current.has_ceiling && r.ceiling_surfels > 0 &&
       r.ceiling_surfels < opt.min_new_ceiling_fraction * r.floor_surfels) {
     // Outdoors, a few sky or facade surfels labelled "ceiling" must not create a ceiling plane (on
@@ -82,7 +92,7 @@ StructureRefit RefitStructure(const torch::Tensor& means, const torch::Tensor& o
                                 " floor surfels) ignored: no ceiling (outdoor mode)"));
   } else if (r.ceiling_surfels >= opt.min_ceiling_surfels) {
     std::vector<double> h;
-    for (const auto& p : ceiling) h.push_back(n.dot(p));
+    for (const auto& p : ceiling) h.push_back(n_c.dot(p));
     std::vector<double> sorted = h;
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
     const double med = sorted[sorted.size() / 2];
@@ -91,7 +101,7 @@ StructureRefit RefitStructure(const torch::Tensor& means, const torch::Tensor& o
       if (std::abs(v - med) < opt.ceiling_inlier_band) sum += v, ++r.ceiling_inliers;
     const double d_c = sum / std::max<int64_t>(r.ceiling_inliers, 1);
     // The cameras are between floor and ceiling.
-    if (r.ceiling_inliers > 0 && side * (d_c - n.dot(center)) > 0) {
+    if (r.ceiling_inliers > 0 && side * (d_c - n_c.dot(center)) > 0) {
       r.structure.ceiling_offset = d_c;
       r.structure.has_ceiling = true;
     } else {

@@ -33,6 +33,11 @@ struct StructureRefitOptions {
   // also lie beyond the cameras' centroid from the floor.
   double min_new_ceiling_fraction = 0.1;
   double ceiling_inlier_band = 0.05;
+  // A floor fit whose RANSAC inliers are fewer than this fraction of the floor surfels is not trusted:
+  // the floor (normal and offset) stays as it is, and only the ceiling is re-fitted. The reference
+  // re-fits regardless. Indoors the fraction is ~0.6 (synth room: 7177 of 11623); on the synth street
+  // 536 of 5387 scattered road surfels (0.10) moved d_f 30 cm away from a good SfM estimate.
+  double min_floor_inlier_fraction = 0.3;
   bool update_full = false;        // replace the normal too (reference: office1, scene0580_00)
   void Validate() const;
 };
@@ -40,6 +45,7 @@ struct StructureRefitOptions {
 struct StructureRefit {
   AtlantaStructure structure;      // the result (= current when !refitted)
   bool refitted = false;
+  bool floor_kept = false;         // the floor fit was too weak (min_floor_inlier_fraction)
   Eigen::Vector3d fitted_normal = Eigen::Vector3d::Zero();  // RANSAC normal, sign-aligned
   int64_t surfels = 0, floor_surfels = 0, floor_inliers = 0, ceiling_surfels = 0, ceiling_inliers = 0;
   std::vector<std::string> warnings;

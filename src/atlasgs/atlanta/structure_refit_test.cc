@@ -151,5 +151,39 @@ TEST(StructureRefit, NoFloorKeepsCurrentAndNoCeilingIsOutdoorMode) {
   EXPECT_NEAR(ok.structure.ceiling_offset, 2.5, 0.02);
 }
 
+// A street whose road surfels are scattered over a 1 m slab, with 10 % of them on a plane 30 cm above
+// the true road (the synth street's re-fit: 536 of 5387): the floor fit is not trusted and the
+// current floor stays; with the guard off, the weak plane would replace it.
+TEST(StructureRefit, WeakFloorFitKeepsTheCurrentFloor) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> uni(-10, 10), slab(-0.5, 0.5);
+  std::vector<float> m, o, s;
+  for (int i = 0; i < 2000; ++i) {
+    const double z = i < 200 ? 0.3 : slab(rng);
+    m.insert(m.end(), {float(uni(rng)), float(uni(rng)), float(z)});
+    o.push_back(0.9f);
+    s.insert(s.end(), {0.1f, 0.7f, 0.1f, 0.1f});  // floor
+  }
+  const int64_t k = int64_t(o.size());
+  const torch::Tensor means = torch::tensor(m).view({k, 3}), op = torch::tensor(o), sem = torch::tensor(s).view({k, 4});
+  AtlantaStructure current;
+  current.gravity_normal = Eigen::Vector3d::UnitZ();
+  current.floor_offset = 0.0;
+  current.has_ceiling = false;
+  StructureRefitOptions opt;
+  opt.ransac.iterations = 20;
+  const StructureRefit r = RefitStructure(means, op, sem, current, Eigen::Vector3d(0, 0, 1.7), opt);
+  EXPECT_TRUE(r.floor_kept);
+  EXPECT_EQ(r.structure.floor_offset, 0.0);
+  EXPECT_EQ(r.structure.gravity_normal, current.gravity_normal);
+  EXPECT_LT(r.floor_inliers, 0.3 * 2000);
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_NE(r.warnings.front().find("keeping the current floor"), std::string::npos) << r.warnings.front();
+  opt.min_floor_inlier_fraction = 0;
+  const StructureRefit weak = RefitStructure(means, op, sem, current, Eigen::Vector3d(0, 0, 1.7), opt);
+  EXPECT_FALSE(weak.floor_kept);
+  EXPECT_NEAR(weak.structure.floor_offset, 0.3, 0.03);
+}
+
 }  // namespace
 }  // namespace atlasgs

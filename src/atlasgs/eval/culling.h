@@ -29,6 +29,9 @@ class MeshDepthRenderer {
   explicit MeshDepthRenderer(const TriangleMesh& mesh);
   ~MeshDepthRenderer();
   void Render(const Camera& camera, std::vector<float>* depth) const;
+  // z-depth of the first hit along the ray through image point (x, y) (pixel units, pixel centres at
+  // +0.5); 0 if nothing is hit. Thread-safe.
+  double DepthAt(const Camera& camera, double x, double y) const;
 
  private:
   struct Impl;
@@ -41,5 +44,23 @@ class MeshDepthRenderer {
 TsdfOptions RefuseTsdfOptions();
 TriangleMesh RefuseCull(const TriangleMesh& mesh, const std::vector<Camera>& cameras, const TsdfOptions& options,
                         const std::function<void(int done, int total)>& progress = {});
+
+// Visibility culling of a GT mesh (not in the reference; docs/evaluation.md "street"): keeps the part of
+// `mesh` that at least one camera sees, unoccluded (by `mesh` itself) and nearer than `depth_cut`, which
+// should be the prediction's fusion depth cut. A GT whose surfaces no camera could have seen would
+// otherwise count against completeness and recall (on the synth street the ground plane spans ~200 m
+// around cameras that fuse up to 10 m). Triangles are bisected along their longest edge until no edge
+// exceeds `max_edge` (only where some camera frustum reaches), so the crop follows the visible region to
+// within about that length. A triangle is kept when its centroid or one of its corners is seen.
+struct VisibilityOptions {
+  double depth_cut = 10.0;             // metres of z-depth (atlasgs mesh's default, the reference's depth_trunc)
+  double max_edge = 0.1;               // metres
+  double depth_tolerance = 0.02;       // occlusion slack: a point at z is seen where the mesh renders >= z - slack
+  double relative_tolerance = 0.01;    //   with slack = depth_tolerance + relative_tolerance * z
+  void Validate() const;
+};
+TriangleMesh CullToVisible(const TriangleMesh& mesh, const std::vector<Camera>& cameras,
+                           const VisibilityOptions& options,
+                           const std::function<void(int done, int total)>& progress = {});
 
 }  // namespace atlasgs

@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "atlasgs/eval/test_meshes.h"
+#include "atlasgs/util/error.h"
 
 namespace atlasgs {
 namespace {
@@ -101,6 +103,54 @@ TEST(CropToOrientedBox, KeepsInsideScaledGtBox) {
   EXPECT_EQ(culled.vertices.size(), gt.vertices.size() + inside.vertices.size());
   // x1.01 reaches x = 4.02 only: the inside wall goes too.
   EXPECT_EQ(CropToOrientedBox(pred, gt, 1.01).triangles.size(), gt.triangles.size());
+}
+
+double Area(const TriangleMesh& m) {
+  double a = 0;
+  for (const auto& t : m.triangles)
+    a += 0.5 * (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
+  return a;
+}
+
+// A 10 m wall of two triangles at z = 2 is cut to the camera's footprint on it (2.667 x 2 m) to within
+// about one split length; a square hidden behind it and one behind the camera disappear.
+TEST(CullToVisible, CutsLargeTrianglesToTheFootprintAndDropsHiddenOnes) {
+  const TriangleMesh wall = Square(10, 0, 0, 2, 1);
+  const TriangleMesh hidden = Square(0.5, 0.2, 0.1, 3, 1);
+  const TriangleMesh behind = Square(0.5, 0, 0, -2, 1);
+  VisibilityOptions o;
+  o.max_edge = 0.05;
+  const TriangleMesh culled = CullToVisible(Append(Append(wall, hidden), behind), {ForwardCamera()}, o);
+  ASSERT_FALSE(culled.triangles.empty());
+  for (const auto& v : culled.vertices) {
+    ASSERT_NEAR(v.z(), 2.0, 1e-12) << "hidden or behind geometry survived";
+    EXPECT_LT(std::abs(v.x()), 4.0 / 3 + 2 * o.max_edge);
+    EXPECT_LT(std::abs(v.y()), 1.0 + 2 * o.max_edge);
+  }
+  const double footprint = (8.0 / 3) * 2.0, perimeter = 2 * (8.0 / 3 + 2.0);
+  EXPECT_GT(Area(culled), footprint);
+  EXPECT_LT(Area(culled), footprint + perimeter * o.max_edge);
+  // Unoccluded, the hidden square is kept whole.
+  EXPECT_NEAR(Area(CullToVisible(hidden, {ForwardCamera()}, o)), 0.25, 1e-9);
+}
+
+// A floor 0.5 m below the camera, 100 m long, seen from z = 1 (where it enters the view) to the depth cut.
+TEST(CullToVisible, StopsAtTheDepthCut) {
+  const Eigen::Matrix3d to_xz = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, 1, 0, 1, 0).finished();  // (a,b,c) -> (a,c,b)
+  const TriangleMesh floor = Transformed(Plane(1, 100.0, 0.5), to_xz, {-50, 0, -50});
+  VisibilityOptions o;
+  o.depth_cut = 6.0;
+  o.max_edge = 0.1;
+  const TriangleMesh culled = CullToVisible(floor, {ForwardCamera()}, o);
+  ASSERT_FALSE(culled.triangles.empty());
+  double min_z = 1e9, max_z = -1e9;
+  for (const auto& v : culled.vertices) {
+    ASSERT_NEAR(v.y(), 0.5, 1e-12);
+    min_z = std::min(min_z, v.z()), max_z = std::max(max_z, v.z());
+  }
+  EXPECT_NEAR(min_z, 1.0, 2 * o.max_edge);
+  EXPECT_NEAR(max_z, 6.0, 2 * o.max_edge);
+  EXPECT_THROW(CullToVisible(floor, {}, o), Error);
 }
 
 }  // namespace

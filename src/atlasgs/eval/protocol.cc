@@ -14,10 +14,11 @@ void ProtocolSpec::Validate() const {
   ATLASGS_CHECK(obb_crop_scale >= 0, "protocol ", name, ": OBB crop scale must be >= 0");
   ATLASGS_CHECK(downsample_voxel >= 0, "protocol ", name, ": downsample voxel must be >= 0");
   if (refuse_cull) refuse.Validate();
+  if (gt_visible_cull) visibility.Validate();
   metrics.Validate();
 }
 
-std::vector<std::string> ProtocolNames() { return {"replica", "scannet", "scannetpp", "matrixcity"}; }
+std::vector<std::string> ProtocolNames() { return {"replica", "scannet", "scannetpp", "matrixcity", "street"}; }
 
 ProtocolSpec GetProtocol(const std::string& name) {
   ProtocolSpec p;
@@ -31,8 +32,11 @@ ProtocolSpec GetProtocol(const std::string& name) {
     p.downsample_voxel = 0.02;
   } else if (name == "matrixcity") {
     p.downsample_voxel = 0.02;
+  } else if (name == "street") {
+    p.gt_visible_cull = true;
+    p.surface_samples = 200000;
   } else {
-    ATLASGS_CHECK(false, "unknown evaluation protocol '", name, "' (replica, scannet, scannetpp, matrixcity)");
+    ATLASGS_CHECK(false, "unknown evaluation protocol '", name, "' (replica, scannet, scannetpp, matrixcity, street)");
   }
   return p;
 }
@@ -59,8 +63,8 @@ EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const 
   r.gt_triangles = gt.triangles.size();
   TriangleMesh culled = pred;
   if (protocol.obb_crop_scale > 0) culled = CropToOrientedBox(culled, gt, protocol.obb_crop_scale);
-  ATLASGS_CHECK(!(protocol.frustum_cull || protocol.refuse_cull) || !cameras.empty(), "protocol ", protocol.name,
-                " culls with the scene's training poses: pass --scene <dataset>");
+  ATLASGS_CHECK(!(protocol.frustum_cull || protocol.refuse_cull || protocol.gt_visible_cull) || !cameras.empty(),
+                "protocol ", protocol.name, " culls with the scene's training poses: pass --scene <dataset>");
   if (protocol.frustum_cull) {
     culled = FrustumCull(culled, cameras);
     r.cull_cameras = int(cameras.size());
@@ -73,18 +77,27 @@ EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const 
   r.culled_triangles = culled.triangles.size();
   ATLASGS_CHECK(!culled.triangles.empty(), "protocol ", protocol.name,
                 ": nothing of the prediction is left after culling (is it in the GT's frame?)");
+  TriangleMesh gt_eval;
+  if (protocol.gt_visible_cull) {
+    gt_eval = CullToVisible(gt, cameras, protocol.visibility);
+    r.cull_cameras = int(cameras.size());
+    r.gt_visible_triangles = gt_eval.triangles.size();
+    ATLASGS_CHECK(!gt_eval.triangles.empty(), "protocol ", protocol.name,
+                  ": no camera sees any of the GT within ", protocol.visibility.depth_cut, " m");
+  }
+  const TriangleMesh& gt_used = protocol.gt_visible_cull ? gt_eval : gt;
   if (protocol.surface_samples == 0) {
     // Vertex-based protocols assume dense meshes (scanned GT, marching cubes); a coarse GT (e.g. a
     // synthetic mesh of large triangles) makes them meaningless.
     double edge = 0;
-    for (const auto& f : gt.triangles) edge += (gt.vertices[f[0]] - gt.vertices[f[1]]).norm();
-    edge /= gt.triangles.size();
+    for (const auto& f : gt_used.triangles) edge += (gt_used.vertices[f[0]] - gt_used.vertices[f[1]]).norm();
+    edge /= gt_used.triangles.size();
     if (edge > protocol.metrics.threshold)
       LogWarning("protocol ", protocol.name, " uses mesh vertices, but the GT's mean edge is ", edge,
                  " m: its vertices do not sample the surface; use surface samples (--samples 200000)");
   }
   const SurfacePoints pp = ToPoints(culled, protocol, protocol.seed);
-  const SurfacePoints gp = ToPoints(gt, protocol, protocol.seed + 1);
+  const SurfacePoints gp = ToPoints(gt_used, protocol, protocol.seed + 1);
   r.metrics = ComputeMetrics(pp, gp, protocol.metrics);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
@@ -117,6 +130,10 @@ nlohmann::json ToJson(const EvalReport& r) {
         {"refuse_voxel", r.protocol.refuse.voxel_size},
         {"refuse_sdf_trunc", r.protocol.refuse.Truncation()},
         {"refuse_depth_cut", r.protocol.refuse.depth_cut},
+        {"gt_visible_cull", r.protocol.gt_visible_cull},
+        {"gt_visible_triangles", r.gt_visible_triangles},
+        {"visible_depth_cut", r.protocol.visibility.depth_cut},
+        {"visible_max_edge", r.protocol.visibility.max_edge},
         {"surface_samples", r.protocol.surface_samples},
         {"downsample_voxel", r.protocol.downsample_voxel},
         {"seed", r.protocol.seed}}},

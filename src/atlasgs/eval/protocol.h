@@ -5,6 +5,9 @@
 //               intrinsics (voxel 0.01, trunc 0.03, depth cut 5.0); mesh vertices of both meshes,
 //   scannetpp   voxel-downsampled at 0.02 (ScanNet++ is the same with the H/W swap fixed)
 //   matrixcity  mesh vertices downsampled at 0.02, no culling
+//   street      (ours, for synthetic or GT meshes far larger than what the cameras see) the GT is cut to
+//               what the scene's cameras see within the fusion depth cut (CullToVisible); no culling of
+//               the prediction; 200 000 surface samples each; normal consistency as replica
 // All with threshold 0.05. For the vertex protocols, normal consistency (not in the reference) uses
 // area-weighted vertex normals averaged by the downsampling.
 #pragma once
@@ -15,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "atlasgs/eval/culling.h"
 #include "atlasgs/eval/mesh_metrics.h"
 #include "atlasgs/mesh/tsdf_fusion.h"
 #include "atlasgs/scene/camera.h"
@@ -26,6 +30,8 @@ struct ProtocolSpec {
   double obb_crop_scale = 0;     // > 0: crop the prediction to the GT OBB with extents x this
   bool frustum_cull = false;     // MonoSDF's cull_mesh.py step (off in every protocol; --frustum-cull)
   bool refuse_cull = false;      // re-fusion culling from the scene's cameras
+  bool gt_visible_cull = false;  // cut the GT to what the scene's cameras see (street; --visible-gt)
+  VisibilityOptions visibility;  // its settings
   TsdfOptions refuse;            // its TSDF (RefuseTsdfOptions())
   size_t surface_samples = 0;    // > 0: sample this many points on each surface; 0: mesh vertices
   double downsample_voxel = 0;   // > 0: voxel-downsample both point sets
@@ -35,7 +41,7 @@ struct ProtocolSpec {
   void Validate() const;
 };
 
-// "replica" | "scannet" | "scannetpp" | "matrixcity"; throws for anything else.
+// "replica" | "scannet" | "scannetpp" | "matrixcity" | "street"; throws for anything else.
 ProtocolSpec GetProtocol(const std::string& name);
 std::vector<std::string> ProtocolNames();
 
@@ -45,6 +51,7 @@ struct EvalReport {
   size_t pred_vertices = 0, pred_triangles = 0;                // input prediction
   size_t culled_vertices = 0, culled_triangles = 0;            // prediction after culling
   size_t gt_vertices = 0, gt_triangles = 0;
+  size_t gt_visible_triangles = 0;                             // GT after visibility culling (if on)
   int cull_cameras = 0;
   double seconds = 0;
 };

@@ -71,7 +71,7 @@ std::string ProtocolForScene(const fs::path& scene) {
   if (fs::exists(info)) {
     std::ifstream in(info);
     const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-    if (!j.is_discarded() && j.value("scene", "") == "street") return "matrixcity";
+    if (!j.is_discarded() && j.value("scene", "") == "street") return "street";
   }
   return "replica";
 }
@@ -165,7 +165,7 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
       if (has_gt) {
         t0 = std::chrono::steady_clock::now();
         std::vector<Camera> cameras;
-        if (protocol.refuse_cull || protocol.frustum_cull) {
+        if (protocol.refuse_cull || protocol.frustum_cull || protocol.gt_visible_cull) {
           DatasetOptions dopt;
           dopt.load_images = false;
           dopt.load_priors = false;

@@ -35,7 +35,7 @@ struct AblationOptions {
   std::vector<std::string> settings;  // --set for every row
   std::vector<std::string> rows;      // row names to run, in this order (empty: all default rows)
   MeshExtractionOptions mesh;
-  std::string protocol;               // empty: from <scene>/gt/scene.json (room -> replica, street -> matrixcity)
+  std::string protocol;               // empty: from <scene>/gt/scene.json (room -> replica, street -> street)
   std::filesystem::path gt_mesh;      // empty: <scene>/gt/mesh.ply (no GT: rows are trained and meshed only)
   int64_t samples = -1;               // >= 0 overrides the protocol's surface samples
   void Validate() const;
@@ -53,8 +53,9 @@ struct AblationResult {
   bool interrupted = false;  // `stop` was set: the row in training stopped at a checkpoint, no tables written
 };
 
-// The protocol that suits a scene: `replica` for the synth room (and by default), `matrixcity` for
-// the synth street (outdoor, vertex-based, no culling).
+// The protocol that suits a scene: `replica` for the synth room (and by default), `street` for the
+// synth street (GT cut to what the cameras see: its ground plane spans ~200 m; matrixcity's vertex
+// sampling needs a dense scanned GT, which the street's 102 large triangles are not).
 std::string ProtocolForScene(const std::filesystem::path& scene);
 
 // `progress` gets every logged training step of the row being trained; when `stop` becomes true

@@ -23,7 +23,7 @@ TEST(Ablation, ProtocolFromScene) {
   const fs::path dir = MakeTestDir();
   fs::create_directories(dir / "street/gt");
   std::ofstream(dir / "street/gt/scene.json") << R"({"scene": "street"})";
-  EXPECT_EQ(ProtocolForScene(dir / "street"), "matrixcity");
+  EXPECT_EQ(ProtocolForScene(dir / "street"), "street");
   fs::create_directories(dir / "room/gt");
   std::ofstream(dir / "room/gt/scene.json") << R"({"scene": "room"})";
   EXPECT_EQ(ProtocolForScene(dir / "room"), "replica");

@@ -130,6 +130,7 @@ std::string StructurePrior::Update(int it, const ModelDriver& model) {
     r.min_opacity = o.min_opacity_refit;
     r.min_floor_surfels = o.min_floor_surfels;
     r.min_ceiling_surfels = o.min_ceiling_surfels;
+    r.min_floor_inlier_fraction = o.min_floor_inlier_fraction;
     r.update_full = o.update_full;
     r.ransac.seed = options_.seed;
     const StructureRefit fit =
@@ -151,7 +152,7 @@ std::string StructurePrior::Update(int it, const ModelDriver& model) {
       }
       const double change = std::acos(std::clamp(std::abs(fit.fitted_normal.dot(Current().gravity_normal)), 0.0, 1.0));
       line = StrCat("structure re-fit at iteration ", it, " from ", fit.floor_surfels, " floor surfels (",
-                    fit.floor_inliers, " inliers), ", fit.ceiling_surfels, " ceiling surfels: ",
+                    fit.floor_inliers, " inliers", fit.floor_kept ? ", too few: floor kept" : "", "), ", fit.ceiling_surfels, " ceiling surfels: ",
                     atlasgs::Describe(Current()), "; fitted normal ", change * 180 / M_PI, " deg from it",
                     o.update_full ? "" : " (normal kept: structure.update_full=false)");
     } else {
@@ -180,7 +181,11 @@ std::map<std::string, torch::Tensor> StructurePrior::Losses(int it, const Decode
       torch::NoGradGuard g;
       select = (maps.raw.radii > 0) & (s.opacities.detach().reshape({-1}) > o.min_opacity_3d);
     }
-    if (l3d) out["l3d"] = o.lambda * Structure3dLoss(s.means, s.quats, s.semantics, select, st, has_ceiling_).Total();
+    // The reference lets L3D's probability weights train the semantic MLP, which can lower the loss
+    // by relabelling a surfel instead of moving it (synth room: floor/ceiling-labelled surfels fall
+    // 20-30x with L3D); detach_probability stops that gradient.
+    const torch::Tensor sem = o.detach_probability ? s.semantics.detach() : s.semantics;
+    if (l3d) out["l3d"] = o.lambda * Structure3dLoss(s.means, s.quats, sem, select, st, has_ceiling_).Total();
     if (walls) {
       torch::Tensor idx;
       {

@@ -114,6 +114,8 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("structure.min_opacity_refit", st.min_opacity_refit);
   v("structure.min_floor_surfels", st.min_floor_surfels);
   v("structure.min_ceiling_surfels", st.min_ceiling_surfels);
+  v("structure.min_floor_inlier_fraction", st.min_floor_inlier_fraction);
+  v("structure.detach_probability", st.detach_probability);
   v("structure.lr.init", st.lr.init);
   v("structure.lr.final", st.lr.final);
   v("structure.wall_directions", st.wall_directions);
@@ -170,6 +172,8 @@ void StructureOptions::Validate() const {
                 "structure: opacity thresholds must be in [0, 1)");
   ATLASGS_CHECK(min_floor_surfels >= 3 && min_ceiling_surfels >= 1, "structure: min_floor_surfels must be >= 3, "
                 "min_ceiling_surfels >= 1");
+  ATLASGS_CHECK(min_floor_inlier_fraction >= 0 && min_floor_inlier_fraction <= 1,
+                "structure.min_floor_inlier_fraction must be in [0, 1], got ", min_floor_inlier_fraction);
   ATLASGS_CHECK(lr.init > 0 && lr.final > 0, "structure.lr.init and structure.lr.final must be > 0");
   ATLASGS_CHECK(wall_directions_interval > 0 && wall_directions_interval <= 1,
                 "structure.wall_directions_interval is a fraction in (0, 1]");

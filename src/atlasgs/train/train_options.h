@@ -102,6 +102,11 @@ struct StructureOptions {
   double min_opacity_3d = 0.05;           // L_3D uses surfels with radii > 0 and opacity above this
   double min_opacity_refit = 0.2;
   int min_floor_surfels = 30, min_ceiling_surfels = 20;
+  // The re-fit keeps the current floor when fewer of the floor surfels than this fraction fit one
+  // plane (not in the reference, which re-fits regardless; 0 reproduces it).
+  double min_floor_inlier_fraction = 0.3;
+  // L3D's per-surfel probability weights without gradient into the semantics (the reference: false).
+  bool detach_probability = false;
   LrSchedule lr{0.005, 0.001};            // log-linear from `start` to the end (lr.start is ignored)
   // "True Atlanta" (beyond the reference, off by default): cluster the horizontal wall normals into
   // a few directions at the re-fit and every wall_directions_interval, and pull wall surfel normals

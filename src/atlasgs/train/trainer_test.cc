@@ -264,6 +264,35 @@ TEST(Trainer, StructureLossesReachTheModelAndTheStructure) {
   }
 }
 
+// L3D's probability weights train the semantic MLP as in the reference, and not with
+// structure.detach_probability; the geometry gets L3D's gradient either way.
+TEST(Trainer, DetachedL3dProbabilityLeavesTheSemanticsAlone) {
+  const Dataset ds = LoadDataset(SmallRoom());
+  for (const bool detach : {false, true}) {
+    TrainOptions o = PresetOptions("test");
+    ApplySetting(o, "structure.l2d=false");
+    ApplySetting(o, std::string("structure.detach_probability=") + (detach ? "true" : "false"));
+    Trainer t(o, ds);
+    t.Initialize();
+    const Frame& f = ds.frames[t.train_views()[0]];
+    const DecodedSurfels s = t.model().DecodeForView(f.camera);
+    const ViewMaps maps = RenderView(s, f.camera, t.raster_settings());
+    const auto terms = t.structure().Losses(t.options().iterations, s, maps, f.camera);
+    ASSERT_EQ(terms.size(), 1u);
+    terms.at("l3d").backward();
+    const torch::Tensor& offset = t.model().params().Param("offset").grad();
+    ASSERT_TRUE(offset.defined());
+    EXPECT_GT(offset.abs().sum().item<double>(), 0) << detach;
+    const torch::Tensor& sem = t.model().params().Param("mlp_sem.w2").grad();
+    const double sem_grad = sem.defined() ? sem.abs().sum().item<double>() : 0.0;
+    if (detach) {
+      EXPECT_EQ(sem_grad, 0.0);
+    } else {
+      EXPECT_GT(sem_grad, 0.0);
+    }
+  }
+}
+
 TEST(Trainer, StructureOutdoorSceneHasNoCeilingAndTrains) {
   const fs::path d = MakeTestDir() / "street";
   SynthOptions so;
