@@ -27,6 +27,7 @@ TEST(Protocol, SettingsAreTheReferences) {
     EXPECT_DOUBLE_EQ(s.downsample_voxel, 0.02);
     EXPECT_EQ(s.surface_samples, 0u);
   }
+  EXPECT_FALSE(replica.gt_visible_cull);
   const ProtocolSpec city = GetProtocol("matrixcity");
   EXPECT_FALSE(city.refuse_cull);
   EXPECT_DOUBLE_EQ(city.obb_crop_scale, 0.0);
@@ -85,6 +86,32 @@ TEST(Protocol, OptionalFrustumCullRemovesUnseenPrediction) {
   EXPECT_EQ(culled.culled_triangles, wall.triangles.size());
   EXPECT_DOUBLE_EQ(culled.metrics.precision, 1.0);
   EXPECT_NEAR(culled.metrics.accuracy, 0.0, 1e-12);
+}
+
+// A 200 m ground of two triangles under one camera 2 m above it looking straight down (footprint
+// 3.2 x 2.4 m); the prediction is a 4 x 3 m patch of the ground around the footprint. Against the
+// whole GT, recall is the patch's share of the ground (0.03 %); the street protocol keeps only the
+// footprint (to within one 0.1 m split), which the patch covers, and the patch outside it counts
+// against precision.
+TEST(Protocol, StreetCutsTheGtToWhatTheCamerasSee) {
+  const TriangleMesh ground = Transformed(Plane(1, 200.0, 0.0), Eigen::Matrix3d::Identity(), {-100, -100, 0});
+  const TriangleMesh patch = Transformed(Plane(80, 1.0, 0.0), Eigen::Vector3d(4, 3, 1).asDiagonal(), {-2, -1.5, 0});
+  Camera c;
+  c.intrinsics = {64, 48, 40, 40, 32, 24};
+  c.cam_from_world.rotation << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  c.cam_from_world.translation = Eigen::Vector3d(0, 0, 2);
+  ProtocolSpec p = GetProtocol("street");
+  EXPECT_TRUE(p.gt_visible_cull);
+  EXPECT_EQ(p.surface_samples, 200000u);
+  EXPECT_THROW(EvaluateMesh(patch, ground, p), std::exception);  // needs the cameras
+  const EvalReport r = EvaluateMesh(patch, ground, p, {c});
+  EXPECT_GT(r.gt_visible_triangles, 0u);
+  EXPECT_GT(r.metrics.recall, 0.999);
+  const double footprint = 3.2 * 2.4, band = 2 * (3.2 + 2.4) * 0.1;
+  EXPECT_GT(r.metrics.precision, footprint / 12.0);
+  EXPECT_LT(r.metrics.precision, (footprint + band) / 12.0 + 0.01);
+  p.gt_visible_cull = false;
+  EXPECT_LT(EvaluateMesh(patch, ground, p).metrics.recall, 0.001);
 }
 
 TEST(Protocol, RefusionProtocolsNeedCameras) {

@@ -181,9 +181,9 @@ std::map<std::string, torch::Tensor> StructurePrior::Losses(int it, const Decode
       torch::NoGradGuard g;
       select = (maps.raw.radii > 0) & (s.opacities.detach().reshape({-1}) > o.min_opacity_3d);
     }
-    // The reference lets L3D's probability weights train the semantic MLP, which can lower the loss
-    // by relabelling a surfel instead of moving it (synth room: floor/ceiling-labelled surfels fall
-    // 20-30x with L3D); detach_probability stops that gradient.
+    // The reference lets L3D's probability weights train the semantic MLP, so a surfel can lower the
+    // loss by changing its label instead of its position (synth room: floor/ceiling-labelled surfels
+    // fall 20-30x). detach_probability stops that; measured worse (see train_options.h).
     const torch::Tensor sem = o.detach_probability ? s.semantics.detach() : s.semantics;
     if (l3d) out["l3d"] = o.lambda * Structure3dLoss(s.means, s.quats, sem, select, st, has_ceiling_).Total();
     if (walls) {

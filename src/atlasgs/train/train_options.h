@@ -106,6 +106,10 @@ struct StructureOptions {
   // plane (not in the reference, which re-fits regardless; 0 reproduces it).
   double min_floor_inlier_fraction = 0.3;
   // L3D's per-surfel probability weights without gradient into the semantics (the reference: false).
+  // Measured on the synth room (fast preset): the floor/ceiling-labelled surfels no longer collapse
+  // (13.9k/8.9k instead of ~1k), but the mislabelled ones among them drag the learnable planes (d_f
+  // +27 cm, d_c -74 cm, gravity 4.8 deg off) and F drops 78.0 -> 77.1 %: the reference's gradient
+  // into the labels also cleans them. Kept as an ablation switch, off.
   bool detach_probability = false;
   LrSchedule lr{0.005, 0.001};            // log-linear from `start` to the end (lr.start is ignored)
   // "True Atlanta" (beyond the reference, off by default): cluster the horizontal wall normals into
