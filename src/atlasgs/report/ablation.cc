@@ -127,6 +127,23 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
   if (!has_gt) LogWarning(gt_path.string(), " not found: ablation rows are trained and meshed, not evaluated");
   fs::create_directories(out_dir);
 
+  std::vector<Camera> cameras;  // for the protocols that cull with the scene's poses
+  if (has_gt && (protocol.refuse_cull || protocol.frustum_cull || protocol.gt_visible_cull)) {
+    DatasetOptions dopt;
+    dopt.load_images = false;
+    dopt.load_priors = false;
+    for (const Frame& f : LoadDataset(scene, dopt).frames) cameras.push_back(f.camera);
+  }
+  auto evaluate = [&](const fs::path& dir, const TriangleMesh& mesh, const std::string& row) {
+    const EvalReport er = EvaluateMesh(mesh, ReadMeshPly(gt_path), protocol, cameras);
+    nlohmann::json metrics = ToJson(er);
+    metrics["mesh"] = (dir / "mesh.ply").string();
+    metrics["gt"] = gt_path.string();
+    WriteJsonAtomic(dir / "metrics.json", metrics);
+    LogInfo("ablation row ", row, ":\n", FormatTable(er));
+    return metrics;
+  };
+
   AblationResult result;
   std::vector<nlohmann::json> records;
   for (size_t i = 0; i < rows.size(); ++i) {
@@ -139,6 +156,22 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
       rr.record = ReadRowRecord(record_path);
       rr.skipped = true;
       LogInfo("ablation row ", row.name, ": already done (", record_path.string(), ")");
+      // A row evaluated under another protocol (or sample count) is evaluated again from its mesh,
+      // so that one table never mixes protocols.
+      const nlohmann::json& old = rr.record["metrics"];
+      const bool evaluated_alike =
+          old.is_object() && rr.record["protocol"].is_string() && rr.record["protocol"] == protocol.name &&
+          old.value("settings", nlohmann::json::object()).value("surface_samples", size_t(0)) == protocol.surface_samples;
+      if (has_gt && !evaluated_alike && fs::exists(dir / "mesh.ply")) {
+        LogInfo("ablation row ", row.name, ": evaluated differently before; evaluating its mesh with ", protocol.name);
+        const auto t0 = std::chrono::steady_clock::now();
+        rr.record["metrics"] = evaluate(dir, ReadMeshPly(dir / "mesh.ply"), row.name);
+        rr.record["protocol"] = protocol.name;
+        rr.record["eval_seconds"] = Since(t0);
+        rr.record["total_seconds"] = rr.record.value("train_seconds", 0.0) + rr.record.value("mesh_seconds", 0.0) +
+                                     rr.record["eval_seconds"].get<double>();
+        WriteJsonAtomic(record_path, rr.record);
+      }
     } else {
       LogInfo("ablation row ", row.name, " (", row.description, "): training in ", dir.string());
       TrainRunOptions run;
@@ -164,20 +197,8 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
       double eval_s = 0;
       if (has_gt) {
         t0 = std::chrono::steady_clock::now();
-        std::vector<Camera> cameras;
-        if (protocol.refuse_cull || protocol.frustum_cull || protocol.gt_visible_cull) {
-          DatasetOptions dopt;
-          dopt.load_images = false;
-          dopt.load_priors = false;
-          for (const Frame& f : LoadDataset(scene, dopt).frames) cameras.push_back(f.camera);
-        }
-        const EvalReport er = EvaluateMesh(mr.mesh, ReadMeshPly(gt_path), protocol, cameras);
-        metrics = ToJson(er);
-        metrics["mesh"] = (dir / "mesh.ply").string();
-        metrics["gt"] = gt_path.string();
-        WriteJsonAtomic(dir / "metrics.json", metrics);
+        metrics = evaluate(dir, mr.mesh, row.name);
         eval_s = Since(t0);
-        LogInfo("ablation row ", row.name, ":\n", FormatTable(er));
       }
       rr.record = {{"row", row.name},
                    {"description", row.description},
@@ -207,6 +228,12 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
     if (record.value("preset", std::string()) != options.preset) {
       LogWarning("ablation row ", d.name, " in ", out_dir.string(), " was trained with preset ",
                  record.value("preset", std::string("?")), ", not ", options.preset, ": left out of the table");
+      continue;
+    }
+    if (has_gt && record["protocol"] != protocol.name) {
+      LogWarning("ablation row ", d.name, " in ", out_dir.string(), " was evaluated with ",
+                 record["protocol"].dump(), ", not ", protocol.name, ": left out of the table (pass --rows ",
+                 d.name, " to evaluate it again)");
       continue;
     }
     records.push_back(record);

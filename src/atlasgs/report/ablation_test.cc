@@ -97,6 +97,20 @@ TEST(Ablation, TwoRowsProduceTablesAndResume) {
   ASSERT_EQ(one.rows.size(), 1u);
   EXPECT_EQ(Slurp(one.json), Slurp(r.json));
   EXPECT_EQ(Slurp(one.markdown), Slurp(r.markdown));
+  // Another protocol: the finished row is evaluated again from its mesh, without training; a row of
+  // the folder not asked for keeps its old protocol and stays out of the table.
+  AblationOptions city = only_full;
+  city.protocol = "matrixcity";
+  int city_steps = 0;
+  const AblationResult re = RunAblation(scene, dir / "out", city, [&](const std::string&, const StepReport&) { ++city_steps; });
+  EXPECT_EQ(city_steps, 0);
+  ASSERT_EQ(re.rows.size(), 1u);
+  EXPECT_EQ(re.rows[0].record["protocol"], "matrixcity");
+  EXPECT_EQ(nlohmann::json::parse(Slurp(dir / "out" / "full" / "metrics.json"))["protocol"], "matrixcity");
+  const nlohmann::json jc = nlohmann::json::parse(Slurp(re.json));
+  ASSERT_EQ(jc["rows"].size(), 1u);
+  EXPECT_EQ(jc["rows"][0]["row"], "full");
+  EXPECT_EQ(nlohmann::json::parse(Slurp(dir / "out" / "2dgs" / "row.json"))["protocol"], "replica");
 }
 
 }  // namespace
