@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/train/losses.h"
@@ -236,6 +238,14 @@ TEST(Trainer, SfmAnchoredDepthTargetsAreMetric) {
   EXPECT_EQ(seen["sfm_depth"].size(), 20u);
 }
 
+// The structure loss terms on the first training view at the last iteration (when every term is on).
+std::map<std::string, torch::Tensor> LastIterationStructureTerms(Trainer& t, const Dataset& ds) {
+  const Frame& f = ds.frames[t.train_views()[0]];
+  const DecodedSurfels s = t.model().DecodeForView(f.camera);
+  const ViewMaps maps = RenderView(s, f.camera, t.raster_settings());
+  return t.structure().Losses(t.options().iterations, s, maps, f.camera);
+}
+
 TEST(Trainer, StructureLossesReachTheModelAndTheStructure) {
   const Dataset ds = LoadDataset(SmallRoom());
   for (const std::string model : {"atlasgs", "2dgs"}) {
@@ -244,10 +254,7 @@ TEST(Trainer, StructureLossesReachTheModelAndTheStructure) {
     ApplySetting(o, "structure.wall_directions=true");
     Trainer t(o, ds);
     t.Initialize();
-    const Frame& f = ds.frames[t.train_views()[0]];
-    const DecodedSurfels s = t.model().DecodeForView(f.camera);
-    const ViewMaps maps = RenderView(s, f.camera, t.raster_settings());
-    const auto terms = t.structure().Losses(t.options().iterations, s, maps, f.camera);
+    const auto terms = LastIterationStructureTerms(t, ds);
     ASSERT_EQ(terms.count("l3d") + terms.count("l2d"), 2u) << model;
     (terms.at("l3d") + terms.at("l2d")).backward();
     const torch::Tensor& g = t.structure().params().Param("structure").grad();
@@ -274,10 +281,7 @@ TEST(Trainer, DetachedL3dProbabilityLeavesTheSemanticsAlone) {
     ApplySetting(o, std::string("structure.detach_probability=") + (detach ? "true" : "false"));
     Trainer t(o, ds);
     t.Initialize();
-    const Frame& f = ds.frames[t.train_views()[0]];
-    const DecodedSurfels s = t.model().DecodeForView(f.camera);
-    const ViewMaps maps = RenderView(s, f.camera, t.raster_settings());
-    const auto terms = t.structure().Losses(t.options().iterations, s, maps, f.camera);
+    const auto terms = LastIterationStructureTerms(t, ds);
     ASSERT_EQ(terms.size(), 1u);
     terms.at("l3d").backward();
     const torch::Tensor& offset = t.model().params().Param("offset").grad();
