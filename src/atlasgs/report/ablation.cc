@@ -84,6 +84,16 @@ nlohmann::json ReadRowRecord(const fs::path& path) {
   return record;
 }
 
+// Whether a row record's metrics come from `protocol` with its sample count: otherwise the row must
+// be evaluated again (or left out of the table), so that one table never mixes protocols.
+bool EvaluatedWith(const nlohmann::json& record, const ProtocolSpec& protocol) {
+  const auto metrics = record.find("metrics");
+  const auto name = record.find("protocol");
+  if (metrics == record.end() || !metrics->is_object() || name == record.end() || *name != protocol.name) return false;
+  return metrics->value("settings", nlohmann::json::object()).value("surface_samples", size_t(0)) ==
+         protocol.surface_samples;
+}
+
 std::string AblationMarkdown(const std::vector<nlohmann::json>& records) {
   std::ostringstream md;
   md << "| row | settings | iterations | CD [cm] | F-score [%] | Acc [cm] | Comp [cm] | Prec [%] | Recall [%] | NC [%] "
@@ -134,8 +144,9 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
     dopt.load_priors = false;
     for (const Frame& f : LoadDataset(scene, dopt).frames) cameras.push_back(f.camera);
   }
+  const TriangleMesh gt = has_gt ? ReadMeshPly(gt_path) : TriangleMesh{};
   auto evaluate = [&](const fs::path& dir, const TriangleMesh& mesh, const std::string& row) {
-    const EvalReport er = EvaluateMesh(mesh, ReadMeshPly(gt_path), protocol, cameras);
+    const EvalReport er = EvaluateMesh(mesh, gt, protocol, cameras);
     nlohmann::json metrics = ToJson(er);
     metrics["mesh"] = (dir / "mesh.ply").string();
     metrics["gt"] = gt_path.string();
@@ -156,13 +167,7 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
       rr.record = ReadRowRecord(record_path);
       rr.skipped = true;
       LogInfo("ablation row ", row.name, ": already done (", record_path.string(), ")");
-      // A row evaluated under another protocol (or sample count) is evaluated again from its mesh,
-      // so that one table never mixes protocols.
-      const nlohmann::json& old = rr.record["metrics"];
-      const bool evaluated_alike =
-          old.is_object() && rr.record["protocol"].is_string() && rr.record["protocol"] == protocol.name &&
-          old.value("settings", nlohmann::json::object()).value("surface_samples", size_t(0)) == protocol.surface_samples;
-      if (has_gt && !evaluated_alike && fs::exists(dir / "mesh.ply")) {
+      if (has_gt && !EvaluatedWith(rr.record, protocol) && fs::exists(dir / "mesh.ply")) {
         LogInfo("ablation row ", row.name, ": evaluated differently before; evaluating its mesh with ", protocol.name);
         const auto t0 = std::chrono::steady_clock::now();
         rr.record["metrics"] = evaluate(dir, ReadMeshPly(dir / "mesh.ply"), row.name);
@@ -230,10 +235,10 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
                  record.value("preset", std::string("?")), ", not ", options.preset, ": left out of the table");
       continue;
     }
-    if (has_gt && record["protocol"] != protocol.name) {
+    if (has_gt && !EvaluatedWith(record, protocol)) {
       LogWarning("ablation row ", d.name, " in ", out_dir.string(), " was evaluated with ",
-                 record["protocol"].dump(), ", not ", protocol.name, ": left out of the table (pass --rows ",
-                 d.name, " to evaluate it again)");
+                 record.value("protocol", nlohmann::json()).dump(), ", not as ", protocol.name,
+                 " now: left out of the table (pass --rows ", d.name, " to evaluate it again)");
       continue;
     }
     records.push_back(record);
