@@ -27,7 +27,8 @@ CommandRunner Setup(CLI::App& app) {
     options.scene = ParseSynthSceneType(args->scene);
     options.prior_noise = ParsePriorNoiseLevel(args->prior_noise);
     const SynthSummary s = GenerateDataset(options, args->out);
-    std::cout << "synth: " << s.num_views << " views, " << s.num_faces << " triangles, " << s.sfm.points
+    std::cout << "synth: " << s.num_views << " views, " << s.num_faces << " triangles (GT: observable "
+              << s.gt_area << " of " << s.rendered_area << " m^2, " << s.num_gt_faces << " triangles), " << s.sfm.points
               << " SfM points; views " << s.views_seconds << " s (ray casting " << s.render_seconds
               << " s summed over views), SfM " << s.sfm_seconds << " s, total " << s.total_seconds << " s\n";
     return 0;

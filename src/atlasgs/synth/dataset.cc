@@ -10,6 +10,7 @@
 
 #include "atlasgs/synth/geometry.h"
 #include "atlasgs/synth/mesh_io.h"
+#include "atlasgs/synth/observable.h"
 #include "atlasgs/synth/noise.h"
 #include "atlasgs/synth/priors.h"
 #include "atlasgs/synth/raycaster.h"
@@ -132,9 +133,15 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
   WritePointsPly(out_dir / "sparse" / "points3D.ply", model);
 
   // Ground truth.
-  WriteSynthMeshPly(out_dir / "gt" / "mesh.ply", scene);
-  WriteNpy(out_dir / "gt" / "mesh_labels.npy",
-           NpyArray::FromUint8({static_cast<int64_t>(scene.face_labels.size())}, scene.face_labels.data()));
+  // Ground truth: the observable surface (synth/observable.h), not the rendered one with its faces
+  // hidden under and behind solids.
+  const SynthScene observable = ObservableSurface(scene);
+  summary.num_gt_faces = observable.NumFaces();
+  summary.rendered_area = SurfaceArea(scene);
+  summary.gt_area = SurfaceArea(observable);
+  WriteSynthMeshPly(out_dir / "gt" / "mesh.ply", observable);
+  WriteNpy(out_dir / "gt" / "mesh_labels.npy", NpyArray::FromUint8({static_cast<int64_t>(observable.face_labels.size())},
+                                                                   observable.face_labels.data()));
   {
     std::ostringstream s;
     s << std::setprecision(17) << scene.up_in_world.x() << ' ' << scene.up_in_world.y() << ' '
@@ -169,6 +176,9 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
       {"prior_noise", ToString(options.prior_noise)},
       {"prior_noise_amplitudes", NoiseJson(noise)},
       {"num_triangles", scene.NumFaces()},
+      {"gt_num_triangles", summary.num_gt_faces},
+      {"gt_area", summary.gt_area},
+      {"rendered_area", summary.rendered_area},
       {"num_walls", scene.num_walls},
       {"num_pieces", scene.num_pieces},
       {"label_fractions",

@@ -5,8 +5,9 @@
 //   <out>/depths/<stem>.npy         float32 (H, W) depth prior (0 = invalid)
 //   <out>/normals/<stem>.png        normal prior, rgb = round(255 (1 - n) / 2), n camera-facing
 //   <out>/semantics/<stem>.npz      probabilities (H, W, 4) float32, confidence (H, W) float32
-//   <out>/gt/mesh.ply               triangles, metres, vertex colours = albedo (Open3D)
-//   <out>/gt/mesh_labels.npy        uint8 (F,) per-face label (0 wall, 1 floor, 2 ceiling, 3 other)
+//   <out>/gt/mesh.ply               the observable surface (synth/observable.h): triangles, metres,
+//                                   vertex colours = albedo (Open3D)
+//   <out>/gt/mesh_labels.npy        uint8 (F,) per-face label of gt/mesh.ply (0 wall, 1 floor, 2 ceiling, 3 other)
 //   <out>/gt/depth/<stem>.npy       float32 (H, W) z-depth of the pixel-centre ray, 0 = nothing
 //   <out>/gt/normal/<stem>.npy      float32 (H, W, 3) camera-frame normal facing the camera, 0 = nothing
 //   <out>/gt/semantic/<stem>.png    uint8 labels 0..3, 255 = nothing
@@ -26,7 +27,9 @@ namespace atlasgs {
 
 struct SynthSummary {
   int num_views = 0;
-  int num_faces = 0;
+  int num_faces = 0;             // rendered triangles
+  int num_gt_faces = 0;          // of gt/mesh.ply
+  double gt_area = 0, rendered_area = 0;  // m^2
   SfmStats sfm;
   std::array<double, 5> label_fractions{};  // wall, floor, ceiling, other, nothing (over all GT pixels)
   // Wall-clock seconds of the phases (views are processed in parallel, so the per-view phases are

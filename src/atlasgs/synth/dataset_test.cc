@@ -13,6 +13,8 @@
 #include <fstream>
 
 #include "atlasgs/scene/colmap_io.h"
+#include "atlasgs/synth/geometry.h"
+#include "atlasgs/synth/observable.h"
 #include "atlasgs/util/image_io.h"
 #include "atlasgs/util/npy.h"
 #include "atlasgs/util/testing.h"
@@ -54,8 +56,10 @@ struct Dataset {
   fs::path dir;
   SynthOptions options;
   SynthSummary summary;
-  open3d::geometry::TriangleMesh mesh;
-  std::vector<uint8_t> face_labels;
+  open3d::geometry::TriangleMesh mesh;    // gt/mesh.ply: the observable surface
+  std::vector<uint8_t> face_labels;       // gt/mesh_labels.npy
+  open3d::geometry::TriangleMesh rendered;  // the triangles the renderer casts rays against
+  std::vector<uint8_t> rendered_labels;
   std::vector<Frame> frames;
 };
 
@@ -78,6 +82,10 @@ const Dataset& Generate(SynthSceneType type) {
   const NpyArray labels = ReadNpy(d.dir / "gt/mesh_labels.npy");
   EXPECT_EQ(labels.dtype, "u1");
   d.face_labels = labels.bytes;
+  const SynthScene scene = BuildScene(type, d.options.seed, d.options.tilt_gravity);
+  d.rendered.vertices_ = scene.vertices;
+  d.rendered.triangles_ = scene.triangles;
+  d.rendered_labels = scene.face_labels;
   std::ifstream in(d.dir / "gt/cameras.json");
   const nlohmann::json j = nlohmann::json::parse(in);
   for (const auto& f : j.at("frames")) {
@@ -155,7 +163,10 @@ TEST_P(SynthDatasetTest, LayoutIsComplete) {
 TEST_P(SynthDatasetTest, GtDepthBackProjectsOntoTheMeshAndNormalsMatchFaces) {
   const Dataset& d = Generate(GetParam());
   ASSERT_EQ(d.face_labels.size(), d.mesh.triangles_.size());
-  double worst = 0, worst_angle = 0;
+  ASSERT_GT(d.mesh.triangles_.size(), 0u);
+  // Every seen point is on the rendered triangles (exactly) and near the observable GT mesh: a camera
+  // can look a little into a slot narrower than the clearance (synth/observable.h), not further.
+  double worst = 0, worst_angle = 0, worst_observable = 0;
   int checked = 0, label_mismatch = 0;
   std::vector<int> faces;
   for (const Frame& f : d.frames) {
@@ -176,21 +187,25 @@ TEST_P(SynthDatasetTest, GtDepthBackProjectsOntoTheMeshAndNormalsMatchFaces) {
         const double z = depth[p];
         const Vec3 x_cam((x + 0.5 - f.k.cx) / f.k.fx * z, (y + 0.5 - f.k.cy) / f.k.fy * z, z);
         const Vec3 x_world = world_from_cam * x_cam;
-        const double dist = NearestFaces(d.mesh, x_world, 1e-4, &faces);
+        if (x % 8 == 0 && y % 8 == 0) {
+          std::vector<int> unused;
+          worst_observable = std::max(worst_observable, NearestFaces(d.mesh, x_world, 0, &unused));
+        }
+        const double dist = NearestFaces(d.rendered, x_world, 1e-4, &faces);
         worst = std::max(worst, dist);
         // The GT normal is the normal of one of the touching faces (camera frame, facing the camera).
         const Vec3 n_gt(normal[3 * p], normal[3 * p + 1], normal[3 * p + 2]);
         double best_angle = 180;
         bool label_ok = false;
         for (int fi : faces) {
-          const auto& t = d.mesh.triangles_[fi];
-          Vec3 n = (d.mesh.vertices_[t[1]] - d.mesh.vertices_[t[0]])
-                       .cross(d.mesh.vertices_[t[2]] - d.mesh.vertices_[t[0]])
+          const auto& t = d.rendered.triangles_[fi];
+          Vec3 n = (d.rendered.vertices_[t[1]] - d.rendered.vertices_[t[0]])
+                       .cross(d.rendered.vertices_[t[2]] - d.rendered.vertices_[t[0]])
                        .normalized();
           n = f.cam_from_world.rotation * n;
           if (n.dot(x_cam) > 0) n = -n;
           best_angle = std::min(best_angle, std::acos(std::clamp(n.dot(n_gt.normalized()), -1.0, 1.0)) * 180 / M_PI);
-          label_ok |= d.face_labels[fi] == label;
+          label_ok |= d.rendered_labels[fi] == label;
         }
         EXPECT_NEAR(n_gt.norm(), 1.0, 1e-5);
         worst_angle = std::max(worst_angle, best_angle);
@@ -199,7 +214,8 @@ TEST_P(SynthDatasetTest, GtDepthBackProjectsOntoTheMeshAndNormalsMatchFaces) {
       }
   }
   EXPECT_GT(checked, 1000);
-  EXPECT_LE(worst, 1e-3) << "back-projected GT depth must land on gt/mesh.ply";
+  EXPECT_LE(worst, 1e-3) << "back-projected GT depth must land on the rendered mesh";
+  EXPECT_LT(worst_observable, ObservableOptions().clearance) << "and near gt/mesh.ply";
   EXPECT_LT(worst, 1e-4);  // in fact float32 depth rounding only
   EXPECT_LT(worst_angle, 0.05);
   EXPECT_EQ(label_mismatch, 0);

@@ -63,6 +63,7 @@ class MeshBuilder {
     const Vec3 ua(a.x(), a.y(), 0), vb(b.x(), b.y(), 0);
     AddPolygon(top, up, top_label, top_material, part, ua, vb);
     if (z0 > 1e-9) AddPolygon(bottom, -up, side_label, material, part, ua, vb);
+    scene_->solids.push_back({c, hx, hy, yaw, z0, z1});
   }
 
  private:
@@ -151,6 +152,13 @@ void PlaceInWorld(SynthScene* scene, std::mt19937_64& rng, bool tilt) {
 }
 
 }  // namespace
+
+bool SolidBox::Contains(const Vec3& p) const {
+  const Vec2 d = p.head<2>() - c;
+  const double u = d.x() * std::cos(yaw) + d.y() * std::sin(yaw);
+  const double v = -d.x() * std::sin(yaw) + d.y() * std::cos(yaw);
+  return std::abs(u) < hx && std::abs(v) < hy && p.z() > z0 && p.z() < z1;
+}
 
 std::vector<double> PolygonInteriorAnglesDeg(const std::vector<Vec2>& polygon) {
   std::vector<double> out;

@@ -36,6 +36,15 @@ struct SynthLight {
   bool directional = false;
 };
 
+// A solid box of the scene (furniture piece, building), in the local frame: footprint centred at `c`
+// with half sizes hx along (cos yaw, sin yaw) and hy along the perpendicular, from z0 to z1.
+struct SolidBox {
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  double hx = 0, hy = 0, yaw = 0, z0 = 0, z1 = 0;
+  // Strictly inside (local frame).
+  bool Contains(const Eigen::Vector3d& p_local) const;
+};
+
 struct SynthScene {
   SynthSceneType type = SynthSceneType::kRoom;
   // Mesh (world frame). Planar patches have their own vertices (no sharing across creases).
@@ -63,6 +72,10 @@ struct SynthScene {
   std::vector<Eigen::Vector2d> floor_polygon;  // room: CCW, convex; street: plaza outline
   int num_walls = 0;                           // room: wall i has face_parts == i
   int num_pieces = 0;                          // furniture pieces / buildings
+  // Every box added to the mesh, as a solid (local frame). With the room's enclosure (outside the
+  // floor polygon, below the floor, above the ceiling) and the street's ground (below z = 0) they tell
+  // which space is not free (synth/observable.h).
+  std::vector<SolidBox> solids;
 
   int NumFaces() const { return static_cast<int>(triangles.size()); }
 };
