@@ -84,14 +84,17 @@ nlohmann::json ReadRowRecord(const fs::path& path) {
   return record;
 }
 
-// Whether a row record's metrics come from `protocol` with its sample count: otherwise the row must
-// be evaluated again (or left out of the table), so that one table never mixes protocols.
-bool EvaluatedWith(const nlohmann::json& record, const ProtocolSpec& protocol) {
+// Whether a row record's metrics come from `protocol` with its sample count, against this GT mesh
+// (told by its vertex and triangle counts): otherwise the row must be evaluated again (or left out of
+// the table), so that one table never mixes protocols or GT meshes.
+bool EvaluatedWith(const nlohmann::json& record, const ProtocolSpec& protocol, const TriangleMesh& gt) {
   const auto metrics = record.find("metrics");
   const auto name = record.find("protocol");
   if (metrics == record.end() || !metrics->is_object() || name == record.end() || *name != protocol.name) return false;
   return metrics->value("settings", nlohmann::json::object()).value("surface_samples", size_t(0)) ==
-         protocol.surface_samples;
+             protocol.surface_samples &&
+         metrics->value("gt_vertices", size_t(0)) == gt.vertices.size() &&
+         metrics->value("gt_triangles", size_t(0)) == gt.triangles.size();
 }
 
 std::string AblationMarkdown(const std::vector<nlohmann::json>& records) {
@@ -167,8 +170,9 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
       rr.record = ReadRowRecord(record_path);
       rr.skipped = true;
       LogInfo("ablation row ", row.name, ": already done (", record_path.string(), ")");
-      if (has_gt && !EvaluatedWith(rr.record, protocol) && fs::exists(dir / "mesh.ply")) {
-        LogInfo("ablation row ", row.name, ": evaluated differently before; evaluating its mesh with ", protocol.name);
+      if (has_gt && !EvaluatedWith(rr.record, protocol, gt) && fs::exists(dir / "mesh.ply")) {
+        LogInfo("ablation row ", row.name, ": evaluated differently before (protocol, samples or GT mesh); evaluating its mesh with ",
+                protocol.name);
         const auto t0 = std::chrono::steady_clock::now();
         rr.record["metrics"] = evaluate(dir, ReadMeshPly(dir / "mesh.ply"), row.name);
         rr.record["protocol"] = protocol.name;
@@ -235,9 +239,9 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
                  record.value("preset", std::string("?")), ", not ", options.preset, ": left out of the table");
       continue;
     }
-    if (has_gt && !EvaluatedWith(record, protocol)) {
+    if (has_gt && !EvaluatedWith(record, protocol, gt)) {
       LogWarning("ablation row ", d.name, " in ", out_dir.string(), " was evaluated with ",
-                 record.value("protocol", nlohmann::json()).dump(), ", not as ", protocol.name,
+                 record.value("protocol", nlohmann::json()).dump(), " (or another GT mesh), not as ", protocol.name,
                  " now: left out of the table (pass --rows ", d.name, " to evaluate it again)");
       continue;
     }

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "atlasgs/report/test_util.h"
+#include "atlasgs/scene/ply_io.h"
 #include "atlasgs/util/testing.h"
 
 namespace atlasgs {
@@ -111,6 +112,21 @@ TEST(Ablation, TwoRowsProduceTablesAndResume) {
   ASSERT_EQ(jc["rows"].size(), 1u);
   EXPECT_EQ(jc["rows"][0]["row"], "full");
   EXPECT_EQ(nlohmann::json::parse(Slurp(dir / "out" / "2dgs" / "row.json"))["protocol"], "replica");
+  // Another GT mesh under the same protocol (e.g. a regenerated scene): evaluated again as well.
+  TriangleMesh gt = ReadMeshPly(scene / "gt" / "mesh.ply");
+  ASSERT_GT(gt.triangles.size(), 1u);
+  gt.triangles.pop_back();
+  WriteMeshPly(dir / "gt_changed.ply", gt);
+  AblationOptions changed = city;
+  changed.gt_mesh = dir / "gt_changed.ply";
+  int changed_steps = 0;
+  const AblationResult rg =
+      RunAblation(scene, dir / "out", changed, [&](const std::string&, const StepReport&) { ++changed_steps; });
+  EXPECT_EQ(changed_steps, 0);
+  ASSERT_EQ(rg.rows.size(), 1u);
+  EXPECT_EQ(rg.rows[0].record["metrics"]["gt_triangles"], gt.triangles.size());
+  const AblationResult same = RunAblation(scene, dir / "out", changed);
+  EXPECT_EQ(Slurp(same.json), Slurp(rg.json)) << "the same GT again: nothing is re-evaluated";
 }
 
 }  // namespace
