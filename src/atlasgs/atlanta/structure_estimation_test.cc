@@ -64,7 +64,9 @@ void ExpectGravityMatchesGt(const fs::path& dir, bool expect_ceiling) {
   EXPECT_EQ(est.gravity_source, "floor RANSAC");
   EXPECT_NEAR(est.structure.floor_offset, gt.floor_offset, 0.05);
   EXPECT_EQ(est.structure.has_ceiling, expect_ceiling);
-  if (expect_ceiling) EXPECT_NEAR(est.structure.ceiling_offset, gt.ceiling_offset, 0.05);
+  if (expect_ceiling) {
+    EXPECT_NEAR(est.structure.ceiling_offset, gt.ceiling_offset, 0.05);
+  }
 }
 
 TEST(StructureEstimation, GravityOnSynthRoomWithinOneDegree) {

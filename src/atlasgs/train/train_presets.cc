@@ -18,6 +18,14 @@
 // 320x240, eval split, 3000 iterations: median rendered/GT depth on the test views at it 500
 // 0.989/0.980/0.980/0.998 (0.946/0.947/0.910/0.981 without); mesh (replica protocol) F 77.9 %,
 // Acc 2.73 cm, Comp 7.30 cm, where the same run without it had F 30.2 %, Acc 7.92, Comp 11.88.
+// fast: loss.lambda_sfm_depth 1.0, not 0.2. The scale-invariant loss is an MSE in metres of prior
+// depth, so its pull grows with the square of the scene's size while the relative L1 of the anchored
+// term does not: on the synth street at 0.2 the road of every ground-level view ended a nearly
+// constant ~3 m short (median rendered/GT road depth 0.64-0.76 on the 5 ground-level test views at
+// it 525; the scale-invariant loss does not see a shift that the road's pixels share). At 1.0:
+// 0.92-0.99 at it 525 (facades 0.99-1.00). With the distortion loss off instead: 0.52-0.62, so it is
+// not the cause. Synth room (1 thread, observable GT, replica): F 92.4 %, Acc 1.96 cm at 1.0,
+// against 89.1 %, Acc 2.38 cm at 0.2.
 #include <map>
 
 #include "atlasgs/train/train_options.h"
@@ -31,7 +39,7 @@ const char* const kPresets = R"json({
   "fast": {
     "iterations": 3000,
     "anchor": {"voxel_size": 0.02},
-    "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true},
+    "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0},
     "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
     "log_every": 25
   },
