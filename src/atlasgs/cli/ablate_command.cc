@@ -25,9 +25,12 @@ CommandRunner Setup(CLI::App& app) {
   cmd->add_option("--protocol", a->options.protocol, "Evaluation protocol (default: from the scene)");
   cmd->add_option("--gt", a->gt, "GT mesh (default: <scene>/gt/mesh.ply)");
   cmd->add_option("--samples", a->options.samples, "Surface samples per mesh for the metrics (default: the protocol's)");
-  cmd->add_option("--voxel", a->options.mesh.tsdf.voxel_size, "TSDF voxel size in metres")->capture_default_str();
+  a->options.mesh.tsdf.voxel_size = 0;
+  cmd->add_option("--voxel", a->options.mesh.tsdf.voxel_size, "TSDF voxel size in metres (0: each row's anchor voxel)")
+      ->capture_default_str();
   return [a] {
     AblationOptions o = a->options;
+    o.mesh.voxel_from_run = o.mesh.tsdf.voxel_size <= 0;
     o.gt_mesh = a->gt;
     std::string current;
     const AblationResult r = RunAblation(

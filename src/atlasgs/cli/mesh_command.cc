@@ -30,7 +30,10 @@ CommandRunner Setup(CLI::App& app) {
   cmd->add_option("--llffhold", a->llffhold, "With --eval: the hold-out stride")->capture_default_str();
   cmd->add_option("-o,--output", a->output, "Output mesh PLY (after cluster filtering)")->required();
   cmd->add_option("--raw", a->raw_output, "Also write the unfiltered fused mesh here (the reference's fuse.ply)");
-  cmd->add_option("--voxel", a->options.tsdf.voxel_size, "TSDF voxel size in metres")->capture_default_str();
+  a->options.tsdf.voxel_size = 0;
+  cmd->add_option("--voxel", a->options.tsdf.voxel_size,
+                  "TSDF voxel size in metres (0: the run's anchor voxel, as the reference; with --depth-dir: 0.01)")
+      ->capture_default_str();
   cmd->add_option("--sdf-trunc", a->options.tsdf.sdf_trunc, "Truncation in metres (< 0: --trunc-voxels voxels)")
       ->capture_default_str();
   cmd->add_option("--trunc-voxels", a->options.tsdf.truncation_voxels, "Truncation in voxels")->capture_default_str();
@@ -44,6 +47,8 @@ CommandRunner Setup(CLI::App& app) {
   cmd->add_option("--progress-every", a->progress_every, "Print progress every N views")->capture_default_str();
   return [a] {
     a->options.post_process = !a->no_post;
+    a->options.voxel_from_run = a->options.tsdf.voxel_size <= 0 && a->depth_dir.empty();
+    if (a->options.tsdf.voxel_size <= 0 && !a->depth_dir.empty()) a->options.tsdf.voxel_size = 0.01;
     a->options.tsdf.use_color = !a->no_color;
     const int every = std::max(1, a->progress_every);
     const bool from_depth = !a->depth_dir.empty();
@@ -59,8 +64,8 @@ CommandRunner Setup(CLI::App& app) {
     if (!a->raw_output.empty()) WriteMeshPly(a->raw_output, r.fused);
     WriteMeshPly(a->output, r.mesh);
     if (!from_depth) std::printf("iteration %d, ", r.iteration);
-    std::printf("%d views, voxel %.4g m, truncation %.4g m, depth cut %.4g m\n", r.views,
-                a->options.tsdf.voxel_size, a->options.tsdf.Truncation(), a->options.tsdf.depth_cut);
+    std::printf("%d views, voxel %.4g m, truncation %.4g m, depth cut %.4g m\n", r.views, r.tsdf.voxel_size,
+                r.tsdf.Truncation(), r.tsdf.depth_cut);
     std::printf("fused: %zu vertices, %zu triangles\n", r.fused.vertices.size(), r.fused.triangles.size());
     if (a->options.post_process)
       std::printf("clusters: %zu, kept %zu (>= %zu triangles) -> %zu vertices, %zu triangles\n", r.clusters.clusters,

@@ -1,5 +1,6 @@
 #include "atlasgs/mesh/extract_mesh.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "atlasgs/scene/dataset_readers.h"
@@ -28,21 +29,28 @@ void ExtractAndFilter(const TsdfFusion& fusion, const MeshExtractionOptions& opt
 }  // namespace
 
 void MeshExtractionOptions::Validate() const {
-  tsdf.Validate();
+  // A voxel taken from the run is checked once it is known (ExtractMeshFromRun).
+  TsdfOptions t = tsdf;
+  if (voxel_from_run) t.voxel_size = std::min(t.Truncation() > 0 ? t.Truncation() : 1.0, 0.01);
+  t.Validate();
   clusters.Validate();
 }
 
-MeshExtractionResult ExtractMeshFromRun(const std::filesystem::path& run_dir, const MeshExtractionOptions& options,
+MeshExtractionResult ExtractMeshFromRun(const std::filesystem::path& run_dir, const MeshExtractionOptions& given,
                                         const MeshProgressCallback& progress) {
-  options.Validate();
   const TrainedRun run = OpenTrainedRun(run_dir, /*load_priors=*/false);
   const Dataset& ds = *run.dataset;
   const Trainer& trainer = *run.trainer;
+  MeshExtractionOptions options = given;
+  if (options.voxel_from_run) options.tsdf.voxel_size = trainer.options().anchor.voxel_size;
+  options.voxel_from_run = false;
+  options.Validate();
   const std::vector<int>& views = trainer.train_views();
   ATLASGS_CHECK(!views.empty(), run_dir.string(), ": the run has no training views");
 
   MeshExtractionResult result;
   result.iteration = trainer.iteration();
+  result.tsdf = options.tsdf;
   TsdfFusion fusion(options.tsdf);
   torch::NoGradGuard no_grad;
   for (size_t i = 0; i < views.size(); ++i) {
@@ -76,6 +84,7 @@ MeshExtractionResult ExtractMeshFromDepthMaps(const std::filesystem::path& scene
   SplitViews(static_cast<int>(ds.frames.size()), eval, llffhold, &views, &held_out);
   ATLASGS_CHECK(!views.empty(), scene.string(), ": no training views");
   MeshExtractionResult result;
+  result.tsdf = options.tsdf;
   TsdfFusion fusion(options.tsdf);
   for (size_t i = 0; i < views.size(); ++i) {
     const Frame& f = ds.frames[views[i]];

@@ -13,6 +13,11 @@ namespace atlasgs {
 
 struct MeshExtractionOptions {
   TsdfOptions tsdf;                // reference: voxel 0.01 m, truncation 5 voxels, depth cut 10 m
+  // ExtractMeshFromRun: the TSDF voxel is the run's anchor voxel (anchor.voxel_size, also for a 2dgs
+  // run, whose options carry one), as the reference fuses at the model's voxel_size (0.01 m in its
+  // configs; 0.02 m in the fast preset). The truncation stays `truncation_voxels` voxels unless
+  // `sdf_trunc` is set. The CLI's default; off, `tsdf.voxel_size` is used as given.
+  bool voxel_from_run = false;
   ClusterFilterOptions clusters;   // reference: 50 clusters, never < 50 triangles
   bool post_process = true;        // false: the fused mesh as is (the reference's fuse.ply)
   void Validate() const;
@@ -24,6 +29,7 @@ struct MeshExtractionResult {
   ClusterFilterStats clusters;
   int iteration = 0;
   int views = 0;
+  TsdfOptions tsdf;  // as used (the voxel resolved from the run)
   double render_seconds = 0, fuse_seconds = 0, post_seconds = 0;
 };
 

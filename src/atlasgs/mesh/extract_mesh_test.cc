@@ -53,6 +53,18 @@ TEST(ExtractMesh, FusesEveryTrainingViewOfARun) {
   for (const auto& v : r.mesh.vertices)
     inside += ((v.array() > lo.array() - 0.3).all() && (v.array() < hi.array() + 0.3).all());
   EXPECT_GT(double(inside) / r.mesh.vertices.size(), 0.95);
+  EXPECT_EQ(r.tsdf.voxel_size, 0.03);
+
+  // The voxel from the run: the test preset's anchor voxel, truncation 5 of those voxels.
+  MeshExtractionOptions from_run;
+  from_run.voxel_from_run = true;
+  from_run.tsdf.voxel_size = 0;
+  const MeshExtractionResult rr = ExtractMeshFromRun(run.run_dir, from_run);
+  EXPECT_EQ(rr.tsdf.voxel_size, run.train.anchor.voxel_size);
+  EXPECT_NEAR(rr.tsdf.Truncation(), 5 * run.train.anchor.voxel_size, 1e-12);
+  EXPECT_NE(rr.fused.triangles.size(), r.fused.triangles.size());
+  from_run.voxel_from_run = false;
+  EXPECT_THROW(ExtractMeshFromRun(run.run_dir, from_run), Error);  // voxel 0 as given
 }
 
 // GT depth of the training views fused as a run's renders would be: the held-out views are left
