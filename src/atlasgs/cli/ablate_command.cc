@@ -5,6 +5,7 @@
 
 #include "atlasgs/cli/command.h"
 #include "atlasgs/report/ablation.h"
+#include "atlasgs/util/error.h"
 
 namespace atlasgs {
 namespace {
@@ -30,7 +31,9 @@ CommandRunner Setup(CLI::App& app) {
       ->capture_default_str();
   return [a] {
     AblationOptions o = a->options;
-    o.mesh.voxel_from_run = o.mesh.tsdf.voxel_size <= 0;
+    ATLASGS_CHECK(o.mesh.tsdf.voxel_size >= 0, "ablate: --voxel must be >= 0 (0: each row's anchor voxel), got ",
+                  o.mesh.tsdf.voxel_size);
+    o.mesh.voxel_from_run = o.mesh.tsdf.voxel_size == 0;
     o.gt_mesh = a->gt;
     std::string current;
     const AblationResult r = RunAblation(

@@ -53,6 +53,11 @@ expect_error "unknown option 'nope.key'" "$bin" ablate "$tmp/scene" -o "$tmp/abl
 "$bin" train "$tmp/scene" -o "$tmp/tiny" --preset test --set iterations=20 --set checkpoints=[1.0] >/dev/null 2>&1 \
   || { echo "FAIL: tiny train"; failures=$((failures + 1)); }
 expect_error "$tmp/tiny/mesh.ply: mesh not found" "$bin" report "$tmp/tiny" --mesh "$tmp/tiny/mesh.ply"
+expect_error "mesh: --voxel must be >= 0" "$bin" mesh "$tmp/tiny" -o "$tmp/tiny/m.ply" --voxel -1
+# The default TSDF voxel is the run's anchor voxel (0.05 m in the test preset).
+out="$("$bin" mesh "$tmp/tiny" -o "$tmp/tiny/m.ply" 2>&1)"
+echo "$out" | grep -q "views, voxel 0.05 m, truncation 0.25 m" || { echo "FAIL: mesh default voxel: $out"; failures=$((failures + 1)); }
+rm -f "$tmp/tiny/m.ply"
 out="$("$bin" export-splats "$tmp/tiny" -o "$tmp/tiny/splats.ply" 2>&1)" || { echo "FAIL: export-splats: $out"; failures=$((failures + 1)); }
 head -c 200 "$tmp/tiny/splats.ply" 2>/dev/null | grep -q "property float f_dc_0" || { echo "FAIL: splats.ply header"; failures=$((failures + 1)); }
 out="$("$bin" report "$tmp/tiny" 2>&1)" || { echo "FAIL: report: $out"; failures=$((failures + 1)); }

@@ -46,6 +46,8 @@ CommandRunner Setup(CLI::App& app) {
   cmd->add_flag("--no-color", a->no_color, "Fuse depth only (no vertex colours)");
   cmd->add_option("--progress-every", a->progress_every, "Print progress every N views")->capture_default_str();
   return [a] {
+    ATLASGS_CHECK(a->options.tsdf.voxel_size >= 0, "mesh: --voxel must be >= 0 (0: the run's anchor voxel), got ",
+                  a->options.tsdf.voxel_size);
     a->options.post_process = !a->no_post;
     a->options.voxel_from_run = a->options.tsdf.voxel_size <= 0 && a->depth_dir.empty();
     if (a->options.tsdf.voxel_size <= 0 && !a->depth_dir.empty()) a->options.tsdf.voxel_size = 0.01;

@@ -1,6 +1,5 @@
 #include "atlasgs/mesh/extract_mesh.h"
 
-#include <algorithm>
 #include <chrono>
 
 #include "atlasgs/scene/dataset_readers.h"
@@ -29,9 +28,9 @@ void ExtractAndFilter(const TsdfFusion& fusion, const MeshExtractionOptions& opt
 }  // namespace
 
 void MeshExtractionOptions::Validate() const {
-  // A voxel taken from the run is checked once it is known (ExtractMeshFromRun).
+  // A voxel taken from the run is checked once it is known (ExtractMeshFromRun); the rest now.
   TsdfOptions t = tsdf;
-  if (voxel_from_run) t.voxel_size = std::min(t.Truncation() > 0 ? t.Truncation() : 1.0, 0.01);
+  if (voxel_from_run) t.voxel_size = 1e-9;
   t.Validate();
   clusters.Validate();
 }
