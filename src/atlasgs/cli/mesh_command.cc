@@ -49,8 +49,8 @@ CommandRunner Setup(CLI::App& app) {
     ATLASGS_CHECK(a->options.tsdf.voxel_size >= 0, "mesh: --voxel must be >= 0 (0: the run's anchor voxel), got ",
                   a->options.tsdf.voxel_size);
     a->options.post_process = !a->no_post;
-    a->options.voxel_from_run = a->options.tsdf.voxel_size <= 0 && a->depth_dir.empty();
-    if (a->options.tsdf.voxel_size <= 0 && !a->depth_dir.empty()) a->options.tsdf.voxel_size = 0.01;
+    a->options.voxel_from_run = a->options.tsdf.voxel_size == 0 && a->depth_dir.empty();
+    if (a->options.tsdf.voxel_size == 0 && !a->depth_dir.empty()) a->options.tsdf.voxel_size = 0.01;
     a->options.tsdf.use_color = !a->no_color;
     const int every = std::max(1, a->progress_every);
     const bool from_depth = !a->depth_dir.empty();

@@ -153,11 +153,15 @@ void PlaceInWorld(SynthScene* scene, std::mt19937_64& rng, bool tilt) {
 
 }  // namespace
 
-bool SolidBox::Contains(const Vec3& p) const {
+Vec3 SolidBox::ToBoxFrame(const Vec3& p) const {
   const Vec2 d = p.head<2>() - c;
-  const double u = d.x() * std::cos(yaw) + d.y() * std::sin(yaw);
-  const double v = -d.x() * std::sin(yaw) + d.y() * std::cos(yaw);
-  return std::abs(u) < hx && std::abs(v) < hy && p.z() > z0 && p.z() < z1;
+  const double cy = std::cos(yaw), sy = std::sin(yaw);
+  return Vec3(d.x() * cy + d.y() * sy, -d.x() * sy + d.y() * cy, p.z());
+}
+
+bool SolidBox::Contains(const Vec3& p) const {
+  const Vec3 q = ToBoxFrame(p);
+  return std::abs(q.x()) < hx && std::abs(q.y()) < hy && q.z() > z0 && q.z() < z1;
 }
 
 std::vector<double> PolygonInteriorAnglesDeg(const std::vector<Vec2>& polygon) {

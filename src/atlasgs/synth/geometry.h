@@ -41,6 +41,8 @@ struct SynthLight {
 struct SolidBox {
   Eigen::Vector2d c = Eigen::Vector2d::Zero();
   double hx = 0, hy = 0, yaw = 0, z0 = 0, z1 = 0;
+  // (u along the box's x axis, v across it, z) of a local-frame point.
+  Eigen::Vector3d ToBoxFrame(const Eigen::Vector3d& p_local) const;
   // Strictly inside (local frame).
   bool Contains(const Eigen::Vector3d& p_local) const;
 };

@@ -35,22 +35,24 @@ std::vector<HalfSpace> Enclosure(const SynthScene& scene) {
   return out;
 }
 
-// Box-frame coordinates (u along the box's x axis, v across, z).
-Vec3 InBoxFrame(const SolidBox& b, const Vec3& p) {
-  const Vec2 d = p.head<2>() - b.c;
-  const double cy = std::cos(b.yaw), sy = std::sin(b.yaw);
-  return Vec3(d.x() * cy + d.y() * sy, -d.x() * sy + d.y() * cy, p.z());
-}
-
 // Conservative: false only if the triangle cannot meet the box's interior.
 bool MayOverlap(const SolidBox& b, const Tri& t) {
-  Vec3 lo = InBoxFrame(b, t[0]), hi = lo;
+  Vec3 lo = b.ToBoxFrame(t[0]), hi = lo;
   for (int k = 1; k < 3; ++k) {
-    const Vec3 q = InBoxFrame(b, t[k]);
+    const Vec3 q = b.ToBoxFrame(t[k]);
     lo = lo.cwiseMin(q);
     hi = hi.cwiseMax(q);
   }
   return hi.x() > -b.hx && lo.x() < b.hx && hi.y() > -b.hy && lo.y() < b.hy && hi.z() > b.z0 && lo.z() < b.z1;
+}
+
+// IsSolid with the enclosure built once.
+bool SolidAt(const SynthScene& scene, const std::vector<HalfSpace>& enclosure, const Vec3& p) {
+  for (const HalfSpace& h : enclosure)
+    if (h.Contains(p)) return true;
+  for (const SolidBox& b : scene.solids)
+    if (b.Contains(p)) return true;
+  return false;
 }
 
 class Splitter {
@@ -68,7 +70,7 @@ class Splitter {
       if (e > edge2) edge2 = e, longest = k;
     }
     if (edge2 <= o_.resolution * o_.resolution) {
-      if (!IsSolid(scene_, (q[0] + q[1] + q[2]) / 3.0)) out->push_back(t);
+      if (!SolidAt(scene_, enclosure_, (q[0] + q[1] + q[2]) / 3.0)) out->push_back(t);
       return;
     }
     switch (Classify(q)) {
@@ -115,13 +117,7 @@ void ObservableOptions::Validate() const {
   ATLASGS_CHECK(resolution > 0 && resolution < 1, "observable: resolution must be in (0, 1) m, got ", resolution);
 }
 
-bool IsSolid(const SynthScene& scene, const Vec3& p) {
-  for (const HalfSpace& h : Enclosure(scene))
-    if (h.Contains(p)) return true;
-  for (const SolidBox& b : scene.solids)
-    if (b.Contains(p)) return true;
-  return false;
-}
+bool IsSolid(const SynthScene& scene, const Vec3& p) { return SolidAt(scene, Enclosure(scene), p); }
 
 SynthScene ObservableSurface(const SynthScene& scene, const ObservableOptions& options) {
   options.Validate();
