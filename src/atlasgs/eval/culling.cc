@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <unordered_map>
+#include <utility>
 
 #include <open3d/geometry/BoundingVolume.h>
 #include <open3d/geometry/TriangleMesh.h>
@@ -51,7 +52,9 @@ struct Frustum {
 
 // Longest-edge bisection of `mesh` until no edge exceeds max_edge, skipping (dropping) every piece whose
 // bounding ball no frustum touches. Midpoints are shared between the two triangles of a split edge.
-TriangleMesh SubdivideWhereSeen(const TriangleMesh& mesh, const std::vector<Frustum>& frusta, double max_edge) {
+// `parents` receives the input face of each output triangle.
+TriangleMesh SubdivideWhereSeen(const TriangleMesh& mesh, const std::vector<Frustum>& frusta, double max_edge,
+                                std::vector<int>* parents) {
   constexpr size_t kMaxTriangles = 50'000'000;
   TriangleMesh out;
   out.vertices = mesh.vertices;
@@ -67,10 +70,14 @@ TriangleMesh SubdivideWhereSeen(const TriangleMesh& mesh, const std::vector<Frus
     }
     return it->second;
   };
-  std::vector<Eigen::Vector3i> stack(mesh.triangles.rbegin(), mesh.triangles.rend());
+  // (triangle, input face), the first face on top.
+  std::vector<std::pair<Eigen::Vector3i, int>> stack;
+  stack.reserve(mesh.triangles.size());
+  for (size_t f = mesh.triangles.size(); f-- > 0;) stack.emplace_back(mesh.triangles[f], int(f));
+  parents->clear();
   const double max2 = max_edge * max_edge;
   while (!stack.empty()) {
-    const Eigen::Vector3i t = stack.back();
+    const auto [t, parent] = stack.back();
     stack.pop_back();
     const Eigen::Vector3d& a = out.vertices[t[0]];
     const Eigen::Vector3d& b = out.vertices[t[1]];
@@ -86,6 +93,7 @@ TriangleMesh SubdivideWhereSeen(const TriangleMesh& mesh, const std::vector<Frus
     const int e = int(std::max_element(len2.begin(), len2.end()) - len2.begin());
     if (len2[e] <= max2) {
       out.triangles.push_back(t);
+      parents->push_back(parent);
       ATLASGS_CHECK(out.triangles.size() <= kMaxTriangles, "visibility culling: more than ", kMaxTriangles,
                     " triangles of at most ", max_edge, " m; use a larger maximum edge");
       continue;
@@ -93,8 +101,8 @@ TriangleMesh SubdivideWhereSeen(const TriangleMesh& mesh, const std::vector<Frus
     // Edge e runs from corner e to corner e+1; the opposite corner keeps the winding.
     const int i = t[e], j = t[(e + 1) % 3], k = t[(e + 2) % 3];
     const int m = midpoint(i, j);
-    stack.emplace_back(i, m, k);
-    stack.emplace_back(m, j, k);
+    stack.emplace_back(Eigen::Vector3i(i, m, k), parent);
+    stack.emplace_back(Eigen::Vector3i(m, j, k), parent);
   }
   return out;
 }
@@ -108,7 +116,8 @@ void VisibilityOptions::Validate() const {
 }
 
 TriangleMesh CullToVisible(const TriangleMesh& mesh, const std::vector<Camera>& cameras,
-                           const VisibilityOptions& options, const std::function<void(int, int)>& progress) {
+                           const VisibilityOptions& options, const std::function<void(int, int)>& progress,
+                           std::vector<int>* parent_faces) {
   options.Validate();
   ATLASGS_CHECK(!cameras.empty(), "visibility culling needs the scene's cameras (--scene)");
   ATLASGS_CHECK(!mesh.triangles.empty(), "visibility culling: the mesh has no triangles");
@@ -116,7 +125,9 @@ TriangleMesh CullToVisible(const TriangleMesh& mesh, const std::vector<Camera>& 
     ATLASGS_CHECK(v.allFinite(), "visibility culling: the mesh has a non-finite vertex");
   std::vector<Frustum> frusta;
   for (const Camera& c : cameras) frusta.emplace_back(c, options.depth_cut);
-  const TriangleMesh fine = SubdivideWhereSeen(mesh, frusta, options.max_edge);
+  std::vector<int> parents;
+  const TriangleMesh fine = SubdivideWhereSeen(mesh, frusta, options.max_edge, &parents);
+  if (parent_faces) parent_faces->clear();
   if (fine.triangles.empty()) return fine;
   const MeshDepthRenderer renderer(mesh);
   std::vector<char> seen(fine.triangles.size(), 0);
@@ -158,6 +169,10 @@ TriangleMesh CullToVisible(const TriangleMesh& mesh, const std::vector<Camera>& 
     }
     if (progress) progress(int(ci + 1), int(cameras.size()));
   }
+  // KeepTriangles keeps the order of the triangles it keeps.
+  if (parent_faces)
+    for (int64_t t = 0; t < n; ++t)
+      if (seen[t]) parent_faces->push_back(parents[t]);
   return KeepTriangles(fine, std::vector<bool>(seen.begin(), seen.end()));
 }
 

@@ -52,6 +52,8 @@ TriangleMesh RefuseCull(const TriangleMesh& mesh, const std::vector<Camera>& cam
 // around cameras that fuse up to 10 m). Triangles are bisected along their longest edge until no edge
 // exceeds `max_edge` (only where some camera frustum reaches), so the crop follows the visible region to
 // within about that length. A triangle is kept when its centroid or one of its corners is seen.
+// `parent_faces`, if given, receives for each output triangle the index of the input face it was cut
+// from (to carry per-face data such as labels through the cut).
 struct VisibilityOptions {
   double depth_cut = 10.0;             // metres of z-depth (atlasgs mesh's default, the reference's depth_trunc)
   double max_edge = 0.1;               // metres
@@ -61,6 +63,7 @@ struct VisibilityOptions {
 };
 TriangleMesh CullToVisible(const TriangleMesh& mesh, const std::vector<Camera>& cameras,
                            const VisibilityOptions& options,
-                           const std::function<void(int done, int total)>& progress = {});
+                           const std::function<void(int done, int total)>& progress = {},
+                           std::vector<int>* parent_faces = nullptr);
 
 }  // namespace atlasgs

@@ -134,6 +134,44 @@ TEST(CullToVisible, CutsLargeTrianglesToTheFootprintAndDropsHiddenOnes) {
   EXPECT_NEAR(Area(CullToVisible(hidden, {ForwardCamera()}, o)), 0.25, 1e-9);
 }
 
+// Every piece of the cut names the face it was cut from: its corners lie inside that face (in its
+// plane, non-negative barycentric coordinates), so a label per face can follow each piece. Asking for
+// the parents changes nothing of the cut.
+TEST(CullToVisible, ReportsTheParentFaceOfEachPiece) {
+  // The 10 m wall's two triangles (split along a diagonal through the view) and an oblique square.
+  const TriangleMesh wall = Square(10, 0, 0, 2, 1);
+  const TriangleMesh oblique = Transformed(Square(0.6, 0, 0, 0, 1),
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitY()).toRotationMatrix(), {0.3, -0.2, 1.2});
+  const TriangleMesh mesh = Append(wall, oblique);
+  VisibilityOptions o;
+  o.max_edge = 0.1;
+  std::vector<int> parents;
+  const TriangleMesh culled = CullToVisible(mesh, {ForwardCamera()}, o, {}, &parents);
+  ASSERT_EQ(parents.size(), culled.triangles.size());
+  const TriangleMesh plain = CullToVisible(mesh, {ForwardCamera()}, o);
+  EXPECT_EQ(plain.triangles, culled.triangles);
+  EXPECT_EQ(plain.vertices, culled.vertices);
+  std::vector<int> per_parent(mesh.triangles.size(), 0);
+  for (size_t t = 0; t < culled.triangles.size(); ++t) {
+    ASSERT_GE(parents[t], 0);
+    ASSERT_LT(parents[t], int(mesh.triangles.size()));
+    ++per_parent[parents[t]];
+    const Eigen::Vector3i& f = mesh.triangles[parents[t]];
+    const Eigen::Vector3d &p0 = mesh.vertices[f[0]], &p1 = mesh.vertices[f[1]], &p2 = mesh.vertices[f[2]];
+    const Eigen::Vector3d n = (p1 - p0).cross(p2 - p0);
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d& p = culled.vertices[culled.triangles[t][k]];
+      const double u = (p1 - p).cross(p2 - p).dot(n) / n.squaredNorm(), v = (p2 - p).cross(p0 - p).dot(n) / n.squaredNorm();
+      ASSERT_NEAR((p - p0).dot(n) / n.norm(), 0.0, 1e-9) << t;
+      ASSERT_GE(u, -1e-9) << t;
+      ASSERT_GE(v, -1e-9) << t;
+      ASSERT_LE(u + v, 1 + 1e-9) << t;
+    }
+  }
+  // Both wall triangles are seen, and the oblique square (in front of the wall) too.
+  for (size_t f = 0; f < mesh.triangles.size(); ++f) EXPECT_GT(per_parent[f], 0) << f;
+}
+
 // A floor 0.5 m below the camera, 100 m long, seen from z = 1 (where it enters the view) to the depth cut.
 TEST(CullToVisible, StopsAtTheDepthCut) {
   const Eigen::Matrix3d to_xz = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, 1, 0, 1, 0).finished();  // (a,b,c) -> (a,c,b)

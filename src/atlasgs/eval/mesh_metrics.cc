@@ -11,7 +11,7 @@
 
 namespace atlasgs {
 
-SurfacePoints SampleSurface(const TriangleMesh& mesh, size_t count, uint64_t seed) {
+SurfacePoints SampleSurface(const TriangleMesh& mesh, size_t count, uint64_t seed, std::vector<int>* face_ids) {
   ATLASGS_CHECK(!mesh.triangles.empty(), "cannot sample the surface of a mesh without triangles");
   const size_t nt = mesh.triangles.size();
   std::vector<double> cdf(nt);
@@ -29,6 +29,7 @@ SurfacePoints SampleSurface(const TriangleMesh& mesh, size_t count, uint64_t see
   SurfacePoints out;
   out.points.resize(count);
   out.normals.resize(count);
+  if (face_ids) face_ids->resize(count);
   // One generator, sequential: the samples depend only on the seed (not on the thread count).
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -43,6 +44,7 @@ SurfacePoints SampleSurface(const TriangleMesh& mesh, size_t count, uint64_t see
     const Eigen::Vector3d& p0 = mesh.vertices[f[0]];
     out.points[i] = p0 + a * (mesh.vertices[f[1]] - p0) + b * (mesh.vertices[f[2]] - p0);
     out.normals[i] = face_normal[t];
+    if (face_ids) (*face_ids)[i] = int(t);
   }
   return out;
 }
@@ -63,6 +65,41 @@ SurfacePoints MeshVertices(const TriangleMesh& mesh) {
   return out;
 }
 
+namespace {
+// The majority label of each voxel, in the order of `down` (the points of VoxelDownSample on the same
+// input). A second downsampling of the same points visits the voxels in the same order and averages
+// the labels one-hot (classes 0-2 in the colour, class 3 and kNoLabel in the normal channels): each
+// average is a label's count over the voxel's count, so the comparisons are exact. The points of the
+// two calls are compared, so a change of that order in Open3D fails loudly instead of mislabelling.
+std::vector<int> VoxelMajorityLabels(const SurfacePoints& points, double voxel_size,
+                                     const std::vector<Eigen::Vector3d>& down) {
+  static_assert(kNumSemanticClasses == 4, "the one-hot encoding has room for 4 classes and kNoLabel");
+  open3d::geometry::PointCloud pc;
+  pc.points_ = points.points;
+  pc.colors_.resize(points.points.size());
+  pc.normals_.resize(points.points.size());
+  for (size_t i = 0; i < points.points.size(); ++i) {
+    const int l = points.labels[i];
+    ATLASGS_CHECK(l == kNoLabel || (l >= 0 && l < kNumSemanticClasses), "voxel downsampling: label ", l,
+                  " is not a class");
+    pc.colors_[i] = Eigen::Vector3d(l == 0, l == 1, l == 2);
+    pc.normals_[i] = Eigen::Vector3d(l == 3, l == kNoLabel, 0);
+  }
+  const auto shares = pc.VoxelDownSample(voxel_size);
+  ATLASGS_CHECK(shares->points_ == down, "voxel downsampling: the labelled pass visited the voxels differently");
+  std::vector<int> labels(down.size());
+  for (size_t v = 0; v < down.size(); ++v) {
+    const Eigen::Vector3d &c = shares->colors_[v], &n = shares->normals_[v];
+    const double share[kNumSemanticClasses + 1] = {c[0], c[1], c[2], n[0], n[1]};
+    int best = 0;
+    for (int k = 1; k <= kNumSemanticClasses; ++k)
+      if (share[k] > share[best]) best = k;
+    labels[v] = best == kNumSemanticClasses ? kNoLabel : best;
+  }
+  return labels;
+}
+}  // namespace
+
 SurfacePoints VoxelDownsample(const SurfacePoints& points, double voxel_size) {
   ATLASGS_CHECK(voxel_size > 0, "voxel downsampling size must be > 0, got ", voxel_size);
   open3d::geometry::PointCloud pc;
@@ -78,6 +115,7 @@ SurfacePoints VoxelDownsample(const SurfacePoints& points, double voxel_size) {
       n = len > 0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
     }
   }
+  if (points.HasLabels()) out.labels = VoxelMajorityLabels(points, voxel_size, out.points);
   return out;
 }
 
@@ -121,12 +159,53 @@ double NormalAgreement(const SurfacePoints& q, const SurfacePoints& r, const std
   }
   return count ? sum / count : 0.0;
 }
+
+// Per-class metrics from the two nearest-neighbour queries of ComputeMetrics: a predicted point's
+// class is that of its nearest GT point.
+std::vector<ClassMetrics> PerClassMetrics(const std::vector<double>& d_pred, const std::vector<int>& nn_pred,
+                                          const std::vector<double>& d_gt, const std::vector<int>& gt_labels,
+                                          double threshold) {
+  std::vector<ClassMetrics> out(kNumSemanticClasses);
+  std::vector<double> acc(kNumSemanticClasses, 0.0), comp(kNumSemanticClasses, 0.0);
+  std::vector<size_t> close_pred(kNumSemanticClasses, 0), close_gt(kNumSemanticClasses, 0);
+  for (int l : gt_labels)
+    ATLASGS_CHECK(l == kNoLabel || (l >= 0 && l < kNumSemanticClasses), "metrics: GT label ", l, " is not a class");
+  for (size_t i = 0; i < d_pred.size(); ++i) {
+    const int l = gt_labels[nn_pred[i]];
+    if (l == kNoLabel) continue;
+    ++out[l].num_pred;
+    acc[l] += d_pred[i];
+    close_pred[l] += d_pred[i] < threshold;
+  }
+  for (size_t j = 0; j < d_gt.size(); ++j) {
+    const int l = gt_labels[j];
+    if (l == kNoLabel) continue;
+    ++out[l].num_gt;
+    comp[l] += d_gt[j];
+    close_gt[l] += d_gt[j] < threshold;
+  }
+  for (int c = 0; c < kNumSemanticClasses; ++c) {
+    ClassMetrics& m = out[c];
+    if (m.num_gt == 0) continue;  // n/a throughout (a predicted point's class is a GT point's)
+    m.recall = double(close_gt[c]) / m.num_gt;
+    m.completeness = comp[c] / m.num_gt;
+    if (m.num_pred > 0) {
+      m.precision = double(close_pred[c]) / m.num_pred;
+      m.accuracy = acc[c] / m.num_pred;
+    }
+    const double p = m.precision.value_or(0.0), r = *m.recall;
+    m.fscore = p + r > 0 ? 2 * p * r / (p + r) : 0.0;
+  }
+  return out;
+}
 }  // namespace
 
 ReconstructionMetrics ComputeMetrics(const SurfacePoints& pred, const SurfacePoints& gt, const MetricOptions& options) {
   options.Validate();
   ATLASGS_CHECK(!pred.points.empty(), "metrics: the prediction has no points (empty after culling?)");
   ATLASGS_CHECK(!gt.points.empty(), "metrics: the ground truth has no points");
+  ATLASGS_CHECK(gt.labels.empty() || gt.HasLabels(), "metrics: ", gt.labels.size(), " labels for ", gt.points.size(),
+                " GT points");
   std::vector<double> d_pred, d_gt;
   std::vector<int> nn_pred, nn_gt;
   NearestNeighbors(gt.points, pred.points, &d_pred, &nn_pred);
@@ -150,6 +229,7 @@ ReconstructionMetrics ComputeMetrics(const SurfacePoints& pred, const SurfacePoi
     m.nc_completeness = NormalAgreement(gt, pred, nn_gt);
     m.normal_consistency = 0.5 * (m.nc_accuracy + m.nc_completeness);
   }
+  if (gt.HasLabels()) m.per_class = PerClassMetrics(d_pred, nn_pred, d_gt, gt.labels, options.threshold);
   return m;
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 
 #include "atlasgs/eval/test_meshes.h"
 
@@ -117,6 +118,130 @@ TEST(MeshMetrics, VoxelDownsampleKeepsOnePointPerVoxel) {
   EXPECT_LE(d.points.size(), 121u);
   ASSERT_TRUE(d.HasNormals());
   for (const auto& n : d.normals) EXPECT_NEAR(std::abs(n.z()), 1.0, 1e-9);
+}
+
+// Labels one-hot averaged per voxel: the majority wins, the lowest class on a tie, and the points are
+// those of the unlabelled downsampling.
+TEST(MeshMetrics, VoxelDownsampleCarriesTheMajorityLabel) {
+  SurfacePoints s;
+  auto add = [&](double x, int label) {
+    s.points.emplace_back(x, 0.01, 0.01);
+    s.normals.emplace_back(0, 0, 1);
+    s.labels.push_back(label);
+  };
+  // Voxels of 0.1 m from x = -0.05 (Open3D's grid starts half a voxel below the minimum).
+  add(0.00, 0), add(0.01, 1), add(0.02, 1), add(0.03, 1);  // floor 3 : wall 1
+  add(0.20, 2), add(0.21, 0), add(0.22, 2), add(0.23, 0);  // tie: wall (0) before ceiling (2)
+  add(0.40, kNoLabel), add(0.41, kNoLabel), add(0.42, 3);  // unlabelled majority
+  add(0.60, kNoLabel), add(0.61, 3);                        // tie: the class
+  const SurfacePoints d = VoxelDownsample(s, 0.1);
+  SurfacePoints unlabelled = s;
+  unlabelled.labels.clear();
+  const SurfacePoints plain = VoxelDownsample(unlabelled, 0.1);
+  EXPECT_EQ(d.points, plain.points);
+  EXPECT_EQ(d.normals, plain.normals);
+  EXPECT_TRUE(plain.labels.empty());
+  ASSERT_EQ(d.points.size(), 4u);
+  ASSERT_TRUE(d.HasLabels());
+  std::map<int, int> label_at;  // voxel (by x) -> label; the output order is Open3D's
+  for (size_t i = 0; i < d.points.size(); ++i) label_at[int(std::floor(d.points[i].x() * 5 + 0.5))] = d.labels[i];
+  EXPECT_EQ(label_at, (std::map<int, int>{{0, 1}, {1, 0}, {2, kNoLabel}, {3, 3}}));
+}
+
+// GT: a floor (class 1) and, 1 m above, a ceiling (class 2); the prediction is the floor only. The
+// floor's recall is 1, the ceiling's 0, and no predicted point is a ceiling point (its precision n/a,
+// its F-score 0); walls and other have no GT points (n/a throughout). The totals are those of the
+// unlabelled computation, bit for bit.
+TEST(MeshMetrics, PerClassOfTwoPlanesWithOnePredicted) {
+  const TriangleMesh floor = Plane(4, 1.0, 0.0), ceiling = Plane(4, 1.0, 1.0);
+  const TriangleMesh gt_mesh = testing_meshes::Append(floor, ceiling);
+  std::vector<int> faces;
+  SurfacePoints gt = SampleSurface(gt_mesh, 40000, 1, &faces);
+  for (int f : faces) gt.labels.push_back(size_t(f) < floor.triangles.size() ? 1 : 2);
+  const SurfacePoints pred = SampleSurface(floor, 20000, 2);
+  const ReconstructionMetrics m = ComputeMetrics(pred, gt, {});
+  ASSERT_EQ(m.per_class.size(), size_t(kNumSemanticClasses));
+  const ClassMetrics &wall = m.per_class[0], &fl = m.per_class[1], &ce = m.per_class[2];
+  EXPECT_DOUBLE_EQ(*fl.recall, 1.0);
+  EXPECT_DOUBLE_EQ(*fl.precision, 1.0);
+  EXPECT_DOUBLE_EQ(*fl.fscore, 1.0);
+  EXPECT_LT(*fl.accuracy, 0.01);
+  EXPECT_EQ(fl.num_pred, 20000u);
+  EXPECT_DOUBLE_EQ(*ce.recall, 0.0);
+  EXPECT_NEAR(*ce.completeness, 1.0, 1e-3);
+  EXPECT_FALSE(ce.precision.has_value());
+  EXPECT_FALSE(ce.accuracy.has_value());
+  EXPECT_DOUBLE_EQ(*ce.fscore, 0.0);
+  EXPECT_EQ(ce.num_pred, 0u);
+  EXPECT_EQ(fl.num_gt + ce.num_gt, 40000u);
+  EXPECT_NEAR(double(ce.num_gt) / 40000, 0.5, 0.02);
+  for (const ClassMetrics* c : {&wall, &m.per_class[3]}) {
+    EXPECT_EQ(c->num_gt, 0u);
+    EXPECT_FALSE(c->recall || c->precision || c->fscore || c->accuracy || c->completeness);
+  }
+  SurfacePoints gt_plain = gt;
+  gt_plain.labels.clear();
+  const ReconstructionMetrics plain = ComputeMetrics(pred, gt_plain, {});
+  EXPECT_TRUE(plain.per_class.empty());
+  EXPECT_EQ(m.accuracy, plain.accuracy);
+  EXPECT_EQ(m.completeness, plain.completeness);
+  EXPECT_EQ(m.precision, plain.precision);
+  EXPECT_EQ(m.recall, plain.recall);
+  EXPECT_EQ(m.fscore, plain.fscore);
+  EXPECT_EQ(m.normal_consistency, plain.normal_consistency);
+  EXPECT_DOUBLE_EQ(m.recall, fl.num_gt / 40000.0);
+}
+
+// A floor predicted exactly and a wall predicted 7 cm off: the floor's precision is 1, the wall's 0,
+// and the class counts add up to the totals.
+TEST(MeshMetrics, PerClassPrecisionWithOneClassOffset) {
+  const Eigen::Matrix3d to_yz = (Eigen::Matrix3d() << 0, 0, 1, 1, 0, 0, 0, 1, 0).finished();  // (a,b,c) -> (c,a,b)
+  const TriangleMesh floor = Plane(50, 1.0, 0.0);
+  const TriangleMesh wall = testing_meshes::Transformed(Plane(50, 1.0, 0.0), to_yz, {3, 0, 0});  // x = 3
+  const TriangleMesh wall_off = testing_meshes::Transformed(Plane(50, 1.0, 0.0), to_yz, {3.07, 0, 0});
+  const TriangleMesh gt_mesh = testing_meshes::Append(floor, wall);
+  std::vector<int> face_labels(floor.triangles.size(), 1);
+  face_labels.resize(gt_mesh.triangles.size(), 0);
+  SurfacePoints gt = MeshVertices(gt_mesh);
+  gt.labels = VertexLabels(gt_mesh, face_labels);
+  const SurfacePoints pred = MeshVertices(testing_meshes::Append(floor, wall_off));
+  const ReconstructionMetrics m = ComputeMetrics(pred, gt, {});
+  ASSERT_EQ(m.per_class.size(), 4u);
+  EXPECT_DOUBLE_EQ(*m.per_class[1].precision, 1.0);
+  EXPECT_NEAR(*m.per_class[1].accuracy, 0.0, 1e-12);
+  EXPECT_DOUBLE_EQ(*m.per_class[0].precision, 0.0);
+  EXPECT_NEAR(*m.per_class[0].accuracy, 0.07, 1e-9);
+  EXPECT_NEAR(*m.per_class[0].completeness, 0.07, 1e-9);
+  EXPECT_DOUBLE_EQ(*m.per_class[0].recall, 0.0);
+  EXPECT_EQ(m.per_class[0].num_pred + m.per_class[1].num_pred, m.num_pred);
+  EXPECT_EQ(m.per_class[0].num_gt + m.per_class[1].num_gt, m.num_gt);
+  EXPECT_DOUBLE_EQ(m.precision, (m.per_class[1].num_pred * 1.0) / m.num_pred);
+  EXPECT_NEAR(m.precision, 0.5, 1e-12);
+  // Labels of another length are an error.
+  gt.labels.pop_back();
+  EXPECT_THROW(ComputeMetrics(pred, gt, {}), std::exception);
+}
+
+// The face of each sample holds it; asking for the faces changes no sample.
+TEST(MeshMetrics, SamplingReportsTheFaceOfEachSample) {
+  const TriangleMesh mesh = testing_meshes::Box({0, 0, 0}, {2, 1, 0.5});
+  std::vector<int> faces;
+  const SurfacePoints a = SampleSurface(mesh, 5000, 3, &faces), b = SampleSurface(mesh, 5000, 3);
+  EXPECT_EQ(a.points, b.points);
+  ASSERT_EQ(faces.size(), 5000u);
+  for (size_t i = 0; i < faces.size(); ++i) {
+    const Eigen::Vector3i& f = mesh.triangles[faces[i]];
+    const Eigen::Vector3d &p0 = mesh.vertices[f[0]], &p1 = mesh.vertices[f[1]], &p2 = mesh.vertices[f[2]];
+    const Eigen::Vector3d n = (p1 - p0).cross(p2 - p0);
+    const double area2 = n.norm();
+    // Barycentric coordinates from sub-triangle areas: all >= 0 and summing to 1 inside the face.
+    const Eigen::Vector3d& p = a.points[i];
+    const double u = (p1 - p).cross(p2 - p).dot(n) / (area2 * area2), v = (p2 - p).cross(p0 - p).dot(n) / (area2 * area2);
+    ASSERT_NEAR(std::abs((p - p0).dot(n)) / area2, 0.0, 1e-12) << i;
+    ASSERT_GE(u, -1e-9) << i;
+    ASSERT_GE(v, -1e-9) << i;
+    ASSERT_LE(u + v, 1 + 1e-9) << i;
+  }
 }
 
 TEST(MeshMetrics, RejectsEmptyInputsAndBadThreshold) {

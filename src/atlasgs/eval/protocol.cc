@@ -42,19 +42,32 @@ ProtocolSpec GetProtocol(const std::string& name) {
 }
 
 namespace {
-SurfacePoints ToPoints(const TriangleMesh& mesh, const ProtocolSpec& p, uint64_t seed) {
-  SurfacePoints pts = p.surface_samples > 0 ? SampleSurface(mesh, p.surface_samples, seed) : MeshVertices(mesh);
+// The points of a protocol on `mesh`, labelled when `face_labels` has one class per face.
+SurfacePoints ToPoints(const TriangleMesh& mesh, const ProtocolSpec& p, uint64_t seed,
+                       const std::vector<int>& face_labels = {}) {
+  SurfacePoints pts;
+  if (p.surface_samples > 0) {
+    std::vector<int> faces;
+    pts = SampleSurface(mesh, p.surface_samples, seed, face_labels.empty() ? nullptr : &faces);
+    for (int f : faces) pts.labels.push_back(face_labels[f]);
+  } else {
+    pts = MeshVertices(mesh);
+    if (!face_labels.empty()) pts.labels = VertexLabels(mesh, face_labels);
+  }
   if (p.downsample_voxel > 0) pts = VoxelDownsample(pts, p.downsample_voxel);
   return pts;
 }
 }  // namespace
 
 EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const ProtocolSpec& protocol,
-                        const std::vector<Camera>& cameras, const std::function<void(int, int)>& progress) {
+                        const std::vector<Camera>& cameras, const std::function<void(int, int)>& progress,
+                        const std::vector<int>& gt_face_labels) {
   protocol.Validate();
   const auto t0 = std::chrono::steady_clock::now();
   ATLASGS_CHECK(!pred.triangles.empty(), "the predicted mesh has no triangles");
   ATLASGS_CHECK(!gt.triangles.empty(), "the GT mesh has no triangles");
+  ATLASGS_CHECK(gt_face_labels.empty() || gt_face_labels.size() == gt.triangles.size(), "evaluation: ",
+                gt_face_labels.size(), " GT face labels for ", gt.triangles.size(), " GT faces");
   EvalReport r;
   r.protocol = protocol;
   r.pred_vertices = pred.vertices.size();
@@ -78,14 +91,18 @@ EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const 
   ATLASGS_CHECK(!culled.triangles.empty(), "protocol ", protocol.name,
                 ": nothing of the prediction is left after culling (is it in the GT's frame?)");
   TriangleMesh gt_eval;
+  std::vector<int> labels_eval;
   if (protocol.gt_visible_cull) {
-    gt_eval = CullToVisible(gt, cameras, protocol.visibility);
+    std::vector<int> parents;
+    gt_eval = CullToVisible(gt, cameras, protocol.visibility, {}, gt_face_labels.empty() ? nullptr : &parents);
+    for (int f : parents) labels_eval.push_back(gt_face_labels[f]);
     r.cull_cameras = int(cameras.size());
     r.gt_visible_triangles = gt_eval.triangles.size();
     ATLASGS_CHECK(!gt_eval.triangles.empty(), "protocol ", protocol.name,
                   ": no camera sees any of the GT within ", protocol.visibility.depth_cut, " m");
   }
   const TriangleMesh& gt_used = protocol.gt_visible_cull ? gt_eval : gt;
+  const std::vector<int>& labels_used = protocol.gt_visible_cull ? labels_eval : gt_face_labels;
   if (protocol.surface_samples == 0) {
     // Vertex-based protocols assume dense meshes (scanned GT, marching cubes); a coarse GT (e.g. a
     // synthetic mesh of large triangles) makes them meaningless.
@@ -97,11 +114,15 @@ EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const 
                  " m: its vertices do not sample the surface; use surface samples (--samples 200000)");
   }
   const SurfacePoints pp = ToPoints(culled, protocol, protocol.seed);
-  const SurfacePoints gp = ToPoints(gt_used, protocol, protocol.seed + 1);
+  const SurfacePoints gp = ToPoints(gt_used, protocol, protocol.seed + 1, labels_used);
   r.metrics = ComputeMetrics(pp, gp, protocol.metrics);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }
+
+namespace {
+nlohmann::json OrNull(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
+}  // namespace
 
 nlohmann::json ToJson(const EvalReport& r) {
   const ReconstructionMetrics& m = r.metrics;
@@ -145,6 +166,16 @@ nlohmann::json ToJson(const EvalReport& r) {
   } else {
     j["normal_consistency"] = nullptr;
   }
+  if (!m.per_class.empty()) {
+    nlohmann::json& pc = j["per_class"];
+    for (int c = 0; c < kNumSemanticClasses; ++c) {
+      const ClassMetrics& cm = m.per_class[c];
+      pc[kSemanticClassNames[c]] = {{"precision", OrNull(cm.precision)},   {"recall", OrNull(cm.recall)},
+                                    {"fscore", OrNull(cm.fscore)},         {"accuracy", OrNull(cm.accuracy)},
+                                    {"completeness", OrNull(cm.completeness)}, {"num_pred", cm.num_pred},
+                                    {"num_gt", cm.num_gt}};
+    }
+  }
   return j;
 }
 
@@ -161,6 +192,23 @@ std::string FormatTable(const EvalReport& r) {
   std::snprintf(buf, sizeof buf, "  %7.3f  %8.3f  %11.3f  %7.2f  %9.2f  %10.2f  %s\n", 100 * m.accuracy,
                 100 * m.completeness, 100 * m.chamfer, 100 * m.precision, 100 * m.recall, 100 * m.fscore, nc);
   s << buf;
+  if (m.per_class.empty()) return s.str();
+  s << "per class (GT face labels; a predicted point has the class of its nearest GT point):\n"
+    << "  class    Acc[cm]  Comp[cm]  Prec[%]  Recall[%]  F-score[%]  pred pts    GT pts\n";
+  auto cell = [](const std::optional<double>& v, double scale, int width, int digits) {
+    char b[32];
+    if (v) std::snprintf(b, sizeof b, "%*.*f", width, digits, scale * *v);
+    else std::snprintf(b, sizeof b, "%*s", width, "n/a");
+    return std::string(b);
+  };
+  for (int c = 0; c < kNumSemanticClasses; ++c) {
+    const ClassMetrics& cm = m.per_class[c];
+    std::snprintf(buf, sizeof buf, "  %-7s  %s  %s  %s  %s  %s  %8zu  %8zu\n", kSemanticClassNames[c],
+                  cell(cm.accuracy, 100, 7, 3).c_str(), cell(cm.completeness, 100, 8, 3).c_str(),
+                  cell(cm.precision, 100, 7, 2).c_str(), cell(cm.recall, 100, 9, 2).c_str(),
+                  cell(cm.fscore, 100, 10, 2).c_str(), cm.num_pred, cm.num_gt);
+    s << buf;
+  }
   return s.str();
 }
 

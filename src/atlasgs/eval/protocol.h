@@ -57,11 +57,17 @@ struct EvalReport {
 };
 
 // `cameras` are used only by frustum and re-fusion culling (required then). `progress` reports culling views.
+// `gt_face_labels` (one class per GT face, eval/labels.h; empty: none) adds the per-class metrics: they
+// follow the GT through every step (the visibility cut's pieces keep their face's label, samples their
+// face's, vertices VertexLabels', the downsampling the majority of a voxel). The totals do not depend
+// on them.
 EvalReport EvaluateMesh(const TriangleMesh& pred, const TriangleMesh& gt, const ProtocolSpec& protocol,
                         const std::vector<Camera>& cameras = {},
-                        const std::function<void(int done, int total)>& progress = {});
+                        const std::function<void(int done, int total)>& progress = {},
+                        const std::vector<int>& gt_face_labels = {});
 
-// metrics.json content (metres and fractions) and the human table (cm and %).
+// metrics.json content (metres and fractions; "per_class" when the GT had labels, n/a as null) and the
+// human table (cm and %; a second, per-class table when the GT had labels).
 nlohmann::json ToJson(const EvalReport& report);
 std::string FormatTable(const EvalReport& report);
 

@@ -114,6 +114,105 @@ TEST(Protocol, StreetCutsTheGtToWhatTheCamerasSee) {
   EXPECT_LT(EvaluateMesh(patch, ground, p).metrics.recall, 0.001);
 }
 
+// The metrics of a labelled GT against those of the same GT without labels: the same totals, bit for bit.
+void ExpectSameTotals(const EvalReport& labelled, const EvalReport& plain) {
+  EXPECT_FALSE(labelled.metrics.per_class.empty());
+  EXPECT_TRUE(plain.metrics.per_class.empty());
+  EXPECT_EQ(labelled.metrics.accuracy, plain.metrics.accuracy);
+  EXPECT_EQ(labelled.metrics.completeness, plain.metrics.completeness);
+  EXPECT_EQ(labelled.metrics.precision, plain.metrics.precision);
+  EXPECT_EQ(labelled.metrics.recall, plain.metrics.recall);
+  EXPECT_EQ(labelled.metrics.normal_consistency, plain.metrics.normal_consistency);
+  EXPECT_EQ(labelled.metrics.num_gt, plain.metrics.num_gt);
+  size_t pred = 0, gt = 0;
+  for (const ClassMetrics& c : labelled.metrics.per_class) pred += c.num_pred, gt += c.num_gt;
+  EXPECT_EQ(pred, labelled.metrics.num_pred);
+  EXPECT_EQ(gt, labelled.metrics.num_gt);
+}
+
+// Replica on a labelled GT of two planes (a 2 x 1 m floor, class 1, and 0.5 m above it a ceiling,
+// class 2) with the floor predicted: per class in the report, the JSON (n/a as null) and the table.
+TEST(Protocol, PerClassOfTwoPlanesWithOnePredicted) {
+  const TriangleMesh floor = Transformed(Plane(4, 1.0, 0.0), Eigen::Vector3d(2, 1, 1).asDiagonal(), {0, 0, 0});
+  const TriangleMesh gt = Append(floor, Transformed(floor, Eigen::Matrix3d::Identity(), {0, 0, 0.5}));
+  std::vector<int> labels(floor.triangles.size(), 1);
+  labels.resize(gt.triangles.size(), 2);
+  ProtocolSpec p = GetProtocol("replica");
+  p.surface_samples = 50000;
+  const EvalReport r = EvaluateMesh(floor, gt, p, {}, {}, labels);
+  ExpectSameTotals(r, EvaluateMesh(floor, gt, p));
+  EXPECT_EQ(r.culled_triangles, floor.triangles.size());
+  const auto& pc = r.metrics.per_class;
+  EXPECT_DOUBLE_EQ(*pc[1].recall, 1.0);
+  EXPECT_DOUBLE_EQ(*pc[1].precision, 1.0);
+  EXPECT_DOUBLE_EQ(*pc[2].recall, 0.0);
+  EXPECT_EQ(pc[2].num_pred, 0u);
+  EXPECT_NEAR(r.metrics.recall, 0.5, 0.01);
+  const nlohmann::json j = ToJson(r);
+  ASSERT_TRUE(j.contains("per_class"));
+  EXPECT_DOUBLE_EQ(j["per_class"]["floor"]["fscore"].get<double>(), 1.0);
+  EXPECT_TRUE(j["per_class"]["ceiling"]["precision"].is_null());
+  EXPECT_DOUBLE_EQ(j["per_class"]["ceiling"]["fscore"].get<double>(), 0.0);
+  EXPECT_TRUE(j["per_class"]["wall"]["recall"].is_null());
+  EXPECT_EQ(j["per_class"]["wall"]["num_gt"], 0);
+  EXPECT_EQ(j["per_class"]["floor"]["num_pred"], 50000);
+  const std::string table = FormatTable(r);
+  EXPECT_NE(table.find("per class"), std::string::npos) << table;
+  EXPECT_NE(table.find("  ceiling      n/a"), std::string::npos) << table;
+  EXPECT_EQ(ToJson(EvaluateMesh(floor, gt, p)).count("per_class"), 0u);
+  EXPECT_THROW(EvaluateMesh(floor, gt, p, {}, {}, std::vector<int>(3, 0)), std::exception);
+}
+
+// Street: the 200 m ground of two triangles split along the diagonal y = x, labelled 0 (x > y) and 1
+// (x < y), under the camera of StreetCutsTheGtToWhatTheCamerasSee. The cut keeps a region symmetric
+// about the origin, which the diagonal halves: each class holds half the GT points only if each piece
+// of the cut carries the label of its own triangle.
+TEST(Protocol, StreetCarriesLabelsThroughTheCut) {
+  const TriangleMesh ground = Transformed(Plane(1, 200.0, 0.0), Eigen::Matrix3d::Identity(), {-100, -100, 0});
+  ASSERT_EQ(ground.triangles.size(), 2u);
+  const TriangleMesh patch = Transformed(Plane(80, 1.0, 0.0), Eigen::Vector3d(4, 3, 1).asDiagonal(), {-2, -1.5, 0});
+  Camera c;
+  c.intrinsics = {64, 48, 40, 40, 32, 24};
+  c.cam_from_world.rotation << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  c.cam_from_world.translation = Eigen::Vector3d(0, 0, 2);
+  ProtocolSpec p = GetProtocol("street");
+  p.surface_samples = 50000;
+  const EvalReport r = EvaluateMesh(patch, ground, p, {c}, {}, {0, 1});
+  ExpectSameTotals(r, EvaluateMesh(patch, ground, p, {c}));
+  const auto& pc = r.metrics.per_class;
+  EXPECT_NEAR(double(pc[0].num_gt) / r.metrics.num_gt, 0.5, 0.01);
+  EXPECT_NEAR(double(pc[0].num_pred) / r.metrics.num_pred, 0.5, 0.01);
+  EXPECT_GT(*pc[0].recall, 0.999);
+  EXPECT_GT(*pc[1].recall, 0.999);
+  EXPECT_FALSE(pc[2].recall.has_value());
+}
+
+// Vertex protocol (matrixcity: vertices downsampled at 2 cm) on a dense labelled room whose prediction
+// lacks the ceiling: floor and walls are recalled, the ceiling only along its edges.
+TEST(Protocol, PerClassOnVerticesOfARoom) {
+  const int n = 100;
+  const TriangleMesh gt = testing_meshes::DenseBox({-1, -0.75, -0.6}, {1, 0.75, 0.6}, n);
+  // DenseBox's faces in order: x-, x+, y-, y+ (walls), z- (floor), z+ (ceiling), 2 n^2 triangles each.
+  const size_t per_face = 2 * n * n;
+  std::vector<int> labels(4 * per_face, 0);
+  labels.resize(5 * per_face, 1);
+  labels.resize(6 * per_face, 2);
+  TriangleMesh pred = gt;  // without the ceiling's triangles and vertices (the last of each)
+  pred.triangles.resize(5 * per_face);
+  pred.vertices.resize(5 * (n + 1) * (n + 1));
+  const ProtocolSpec p = GetProtocol("matrixcity");
+  const EvalReport r = EvaluateMesh(pred, gt, p, {}, {}, labels);
+  ExpectSameTotals(r, EvaluateMesh(pred, gt, p));
+  const auto& pc = r.metrics.per_class;
+  EXPECT_DOUBLE_EQ(*pc[0].recall, 1.0);
+  EXPECT_DOUBLE_EQ(*pc[1].recall, 1.0);
+  EXPECT_DOUBLE_EQ(*pc[1].precision, 1.0);
+  EXPECT_LT(*pc[2].recall, 0.2);
+  // The floor holds 2 x 1.5 of the room's 14.4 m^2.
+  EXPECT_NEAR(double(pc[1].num_gt) / r.metrics.num_gt, 3.0 / 14.4, 0.03);
+  EXPECT_FALSE(pc[3].recall.has_value());
+}
+
 TEST(Protocol, RefusionProtocolsNeedCameras) {
   const TriangleMesh gt = Box({0, 0, 0}, {4, 3, 2.5});
   EXPECT_THROW(EvaluateMesh(gt, gt, GetProtocol("scannet")), std::exception);
