@@ -24,7 +24,33 @@ struct DepthAlignment {
   int points = 0;        // SfM points with a valid prior depth at their projection
   int inliers = 0;       // points kept by the robust fit
   double rms = 0;        // RMS residual over the inliers (scene units)
+  double median_depth = 0;  // median metric depth of the samples
+  // FitDepthPriorToPoints: the cloud index of every sample and whether the fit kept it.
+  std::vector<int> point_ids;
+  std::vector<char> inlier;
 };
+
+// One correspondence of a prior depth value with a metric depth (z along the optical axis).
+struct DepthSample {
+  double prior, z;
+};
+
+// A weak pull of the fit towards a typical (scale, shift), for samples that do not determine both:
+// minimises sum (s p_i + t - z_i)^2 + n * weight * ((s - scale)^2 mean(p)^2 + (t - shift)^2).
+struct AffineRidge {
+  double weight = 0;  // 0: plain least squares
+  double scale = 1, shift = 0;
+};
+
+// The robust affine fit z = s * prior + t: least squares, then up to 8 rounds dropping samples whose
+// residual exceeds max(3 * 1.4826 * MAD, 0.5 % of the median z). ok needs >= min_inliers inliers
+// and s > 0. point_ids stays empty; inlier holds the kept flag per sample.
+DepthAlignment FitDepthSamples(const std::vector<DepthSample>& samples, int min_inliers, const AffineRidge& ridge = {});
+
+// The samples FitDepthPriorToPoints fits: (prior at the projection, z) of every point of the cloud
+// the frame observes, with the point's index in `point_ids` (may be null).
+std::vector<DepthSample> SfmDepthSamples(const Frame& frame, int frame_index, const PointCloud& points,
+                                         std::vector<int>* point_ids);
 
 // Robust fit of z = s * prior(x, y) + t over the SfM points the frame observes (its tracks when the
 // cloud has tracks, otherwise every point that projects into the image in front of it; occluded

@@ -31,6 +31,9 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("init_filter.enabled", o.init_filter.enabled);
   v("init_filter.neighbors", o.init_filter.neighbors);
   v("init_filter.std_ratio", o.init_filter.std_ratio);
+  v("init.prior_points", o.init.prior_points);
+  v("init.prior_stride_px", o.init.prior_stride_px);
+  v("init.drop_depth_outliers", o.init.drop_depth_outliers);
   v("growth.grad_threshold", o.growth.grad_threshold);
   v("growth.update_depth", o.growth.update_depth);
   v("growth.hierarchy_factor", o.growth.hierarchy_factor);
@@ -98,6 +101,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("loss.lambda_sfm_depth", l.lambda_sfm_depth);
   v("loss.sfm_depth_from", l.sfm_depth_from);
   v("loss.sfm_depth_min_points", l.sfm_depth_min_points);
+  v("loss.sfm_depth_propagate", l.sfm_depth_propagate);
   StructureOptions& st = o.structure;
   v("structure.enabled", st.enabled);
   v("structure.l3d", st.l3d);
@@ -182,6 +186,10 @@ void StructureOptions::Validate() const {
                 "structure.wall_directions_assign_deg must be in (0, 90]");
 }
 
+void InitCloudOptions::Validate() const {
+  ATLASGS_CHECK(prior_stride_px >= 1, "init.prior_stride_px must be >= 1, got ", prior_stride_px);
+}
+
 int TrainOptions::At(double fraction) const {
   return std::max(0, static_cast<int>(std::lround(fraction * iterations)));
 }
@@ -198,6 +206,7 @@ void TrainOptions::Validate() const {
                 "loss.lambda_sfm_depth must be >= 0 and loss.sfm_depth_from a fraction in [0, 1]");
   ATLASGS_CHECK(loss.sfm_depth_min_points >= 3, "loss.sfm_depth_min_points must be >= 3");
   init_filter.Validate();
+  init.Validate();
   anchor.Validate();
   growth.Validate();
   surfels.Validate();

@@ -67,6 +67,8 @@ struct LossOptions {
   bool sfm_depth = false;
   double lambda_sfm_depth = 0.2, sfm_depth_from = 0;
   int sfm_depth_min_points = 20;
+  // Frames with too few SfM points are anchored from the anchored ones (depth_anchoring.h).
+  bool sfm_depth_propagate = false;
 
   double NormalPriorWeight(double progress) const;
 };
@@ -125,6 +127,17 @@ struct StructureOptions {
   void Validate() const;
 };
 
+// The initial cloud beyond the SfM points (depth_anchoring.h; not in the reference).
+struct InitCloudOptions {
+  // Add points back-projected from the anchored depth priors where the SfM cloud has none, one per
+  // cell of the growth's middle level, each confirmed by a second anchored frame.
+  bool prior_points = false;
+  int prior_stride_px = 8;
+  // Leave out SfM points that frames track but every anchored depth fit rejects (far outliers).
+  bool drop_depth_outliers = false;
+  void Validate() const;
+};
+
 struct TrainOptions {
   std::string preset = "paper";
   std::string model = "atlasgs";  // "atlasgs" (anchors) or "2dgs" (explicit surfels, ablation row 1)
@@ -140,6 +153,7 @@ struct TrainOptions {
   // Statistical outlier removal on the SfM cloud before the model is initialised from it (not in the
   // reference; see scene/point_filter.h).
   OutlierFilterOptions init_filter;
+  InitCloudOptions init;
   AnchorModelOptions anchor;
   AnchorGrowthOptions growth;
   GrowthSchedule growth_schedule;

@@ -54,43 +54,58 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
   driver_ = MakeModelDriver(options_, camera_extent_);
   structure_ = std::make_unique<StructurePrior>(options_, dataset_);
   rng_.seed(options_.seed);
-  if (options_.loss.sfm_depth) AnchorDepthPriors();
+  if (options_.loss.sfm_depth || options_.init.prior_points || options_.init.drop_depth_outliers) AnchorDepthPriors();
 }
 
 void Trainer::AnchorDepthPriors() {
-  anchored_depth_.assign(dataset_.frames.size(), torch::Tensor());
-  int anchored = 0, with_depth = 0;
-  std::vector<double> inlier_rms;
-  for (int v : train_views_) {
-    const Frame& f = dataset_.frames[v];
-    if (!f.HasDepth()) continue;
-    ++with_depth;
-    const DepthAlignment a = FitDepthPriorToPoints(f, v, dataset_.points, options_.loss.sfm_depth_min_points);
-    if (!a.ok) {
-      LogDebug("sfm depth: frame ", f.name, " not anchored (", a.points, " points, ", a.inliers, " inliers, scale ",
-               a.scale, ")");
-      continue;
-    }
-    ++anchored;
-    anchored_depth_[v] = torch::where(f.depth > 0, a.scale * f.depth + a.shift, torch::zeros_like(f.depth));
-    inlier_rms.push_back(a.rms);
+  DepthAnchoringOptions o;
+  o.min_points = options_.loss.sfm_depth_min_points;
+  o.propagate = options_.loss.sfm_depth_propagate;
+  anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o);
+  LogInfo("depth anchoring: ", anchoring_.Summary());
+}
+
+PointCloud Trainer::InitialCloud() const {
+  PointCloud points;
+  const PointCloud& sfm = dataset_.points;
+  const bool drop = options_.init.drop_depth_outliers && !anchoring_.sfm_outlier.empty();
+  for (size_t i = 0; i < sfm.size(); ++i) {
+    if (drop && anchoring_.sfm_outlier[i]) continue;
+    points.xyz.push_back(sfm.xyz[i]);
+    if (i < sfm.rgb.size()) points.rgb.push_back(sfm.rgb[i]);
+    if (sfm.HasTracks()) points.tracks.push_back(sfm.tracks[i]);
   }
-  std::sort(inlier_rms.begin(), inlier_rms.end());
-  anchored_depth_summary_ = StrCat(anchored, "/", with_depth, " training frames anchored to the SfM points",
-                                   inlier_rms.empty() ? "" : StrCat(", median inlier RMS ", inlier_rms[inlier_rms.size() / 2]));
+  if (drop)
+    LogInfo("initial cloud: left out ", sfm.size() - points.size(), " of ", sfm.size(),
+            " SfM points that every anchored depth prior rejects");
+  if (options_.init_filter.enabled) {
+    int64_t removed = 0;
+    const int64_t before = static_cast<int64_t>(points.size());
+    points = RemoveStatisticalOutliers(points, options_.init_filter, &removed);
+    LogInfo("initial cloud: removed ", removed, " of ", before, " points as statistical outliers (",
+            options_.init_filter.neighbors, " neighbours, ", options_.init_filter.std_ratio, " sigma)");
+  }
+  if (options_.init.prior_points && !anchoring_.frames.empty()) {
+    PriorCloudOptions o;
+    o.stride_px = options_.init.prior_stride_px;
+    // The growth's middle level (level 1 of anchor_growth.h): voxel x init_factor / hierarchy_factor.
+    o.cell_size = options_.anchor.voxel_size * options_.growth.init_factor / options_.growth.hierarchy_factor;
+    const PointCloud prior = PriorDepthCloud(dataset_, anchoring_, points.xyz, o);
+    points.xyz.insert(points.xyz.end(), prior.xyz.begin(), prior.xyz.end());
+    if (points.rgb.size() + prior.size() == points.xyz.size())
+      points.rgb.insert(points.rgb.end(), prior.rgb.begin(), prior.rgb.end());
+    points.tracks.clear();  // the prior points have none
+    LogInfo("initial cloud: added ", prior.size(), " points from the anchored depth priors (one per ", o.cell_size,
+            " m cell without an SfM point)");
+  }
+  return points;
 }
 
 void Trainer::Initialize() {
   ATLASGS_CHECK(dataset_.points.size() > 0, dataset_.root.string(), ": the initial point cloud is empty");
-  if (options_.init_filter.enabled) {
-    int64_t removed = 0;
-    const PointCloud points = RemoveStatisticalOutliers(dataset_.points, options_.init_filter, &removed);
-    LogInfo("initial cloud: removed ", removed, " of ", dataset_.points.size(), " points as statistical outliers (",
-            options_.init_filter.neighbors, " neighbours, ", options_.init_filter.std_ratio, " sigma)");
-    driver_->Initialize(points);
-  } else {
-    driver_->Initialize(dataset_.points);
-  }
+  const PointCloud points = InitialCloud();
+  ATLASGS_CHECK(points.size() > 0, dataset_.root.string(), ": no point of the initial cloud is left");
+  driver_->Initialize(points);
   structure_->Initialize();
   iteration_ = 0;
   view_stack_.clear();
@@ -123,7 +138,7 @@ std::vector<std::string> Trainer::DescribeLossTerms() const {
   term("distortion", l.distortion, n, StrCat(", from it ", options_.At(l.distortion_from)));
   term("semantics", l.semantic, dataset_.NumWithSemantics(), "");
   term("sfm-anchored depth", l.sfm_depth, dataset_.NumWithDepth(),
-       StrCat(", from it ", options_.At(l.sfm_depth_from), ": ", anchored_depth_summary_));
+       StrCat(", from it ", options_.At(l.sfm_depth_from), ": ", anchoring_.Summary()));
   for (const auto& line : structure_->Describe()) lines.push_back(line);
   return lines;
 }
@@ -185,8 +200,9 @@ StepReport Trainer::Step() {
     if (l.depth && frame.HasDepth() && it > options_.At(l.depth_from))
       add("depth", l.lambda_depth,
           ScaleShiftInvariantDepthLoss(maps.depth, frame.depth, depth_mask(frame.depth), l.depth_grad_alpha, l.depth_scales));
-    if (l.sfm_depth && it > options_.At(l.sfm_depth_from) && anchored_depth_[view].defined())
-      add("sfm_depth", l.lambda_sfm_depth, AnchoredDepthLoss(maps.depth, anchored_depth_[view], depth_mask(anchored_depth_[view])));
+    if (const torch::Tensor target = anchored_depth(view);
+        l.sfm_depth && it > options_.At(l.sfm_depth_from) && target.defined())
+      add("sfm_depth", l.lambda_sfm_depth, AnchoredDepthLoss(maps.depth, target, depth_mask(target)));
     if (l.normal_prior && frame.HasNormal())
       add("normal_prior", l.NormalPriorWeight(progress), NormalPriorLoss(frame.normal, maps.normal, maps.surface_normal, l.normal_prior_surface_weight));
     if (l.normal_consistency && it > options_.At(l.normal_consistency_from))

@@ -13,6 +13,7 @@
 
 #include "atlasgs/raster/render.h"
 #include "atlasgs/scene/dataset.h"
+#include "atlasgs/train/depth_anchoring.h"
 #include "atlasgs/train/model_driver.h"
 #include "atlasgs/train/structure_prior.h"
 #include "atlasgs/train/train_options.h"
@@ -44,8 +45,9 @@ class Trainer {
   const std::vector<int>& train_views() const { return train_views_; }
   // Metric depth target of a frame (loss.sfm_depth); undefined when the frame is not anchored.
   torch::Tensor anchored_depth(int frame) const {
-    return frame < static_cast<int>(anchored_depth_.size()) ? anchored_depth_[frame] : torch::Tensor();
+    return frame < static_cast<int>(anchoring_.frames.size()) ? anchoring_.frames[frame].target : torch::Tensor();
   }
+  const DepthAnchoring& depth_anchoring() const { return anchoring_; }
   const std::vector<int>& test_views() const { return test_views_; }
   int iteration() const { return iteration_; }
   bool Done() const { return iteration_ >= options_.iterations; }
@@ -68,15 +70,15 @@ class Trainer {
 
  private:
   int NextView();
-  void AnchorDepthPriors();  // fills anchored_depth_ (loss.sfm_depth)
+  void AnchorDepthPriors();  // fills anchoring_ (loss.sfm_depth, init.prior_points, init.drop_depth_outliers)
+  PointCloud InitialCloud() const;
 
   TrainOptions options_;
   const Dataset& dataset_;
   std::unique_ptr<ModelDriver> driver_;
   std::unique_ptr<StructurePrior> structure_;
   std::vector<int> train_views_, test_views_, view_stack_;
-  std::vector<torch::Tensor> anchored_depth_;  // per frame, metric depth target (loss.sfm_depth); may be undefined
-  std::string anchored_depth_summary_;
+  DepthAnchoring anchoring_;  // metric depth targets per frame; empty when no option needs them
   std::mt19937_64 rng_;
   int iteration_ = 0;
   double camera_extent_ = 1;

@@ -1,0 +1,261 @@
+#include "atlasgs/train/depth_anchoring.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/log.h"
+
+namespace atlasgs {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  return v[mid];
+}
+
+// Row-major float view of an [H,W] tensor (contiguous float32).
+struct DepthMap {
+  const float* data = nullptr;
+  int width = 0, height = 0;
+  float At(int x, int y) const { return data[static_cast<int64_t>(y) * width + x]; }
+};
+
+DepthMap View(const torch::Tensor& t) {
+  return {t.data_ptr<float>(), static_cast<int>(t.size(1)), static_cast<int>(t.size(0))};
+}
+
+// Calls f(X, x, y) for the world point X of every `stride`-th pixel (x, y) (pixel centres, starting
+// at stride/2) where the metric target is positive.
+template <typename F>
+void ForEachBackProjected(const Camera& camera, const DepthMap& target, int stride, F&& f) {
+  const Eigen::Vector3d centre = camera.Center();
+  for (int y = stride / 2; y < target.height; y += stride)
+    for (int x = stride / 2; x < target.width; x += stride) {
+      const float z = target.At(x, y);
+      if (!(z > 0)) continue;
+      f(Eigen::Vector3d(centre + z * camera.RayDirectionInWorld(x + 0.5, y + 0.5)), x, y);
+    }
+}
+
+// Pixel of a projection inside the image, or false.
+bool PixelOf(const Eigen::Vector3d& p, int width, int height, int* x, int* y) {
+  if (!(p.z() > 0)) return false;
+  *x = static_cast<int>(std::floor(p.x()));
+  *y = static_cast<int>(std::floor(p.y()));
+  return *x >= 0 && *y >= 0 && *x < width && *y < height;
+}
+
+torch::Tensor TargetOf(const Frame& f, const DepthAlignment& a) {
+  return torch::where(f.depth > 0, a.scale * f.depth + a.shift, torch::zeros_like(f.depth)).contiguous();
+}
+
+// Samples of an unanchored frame from the front layer of the pool's back-projected targets.
+std::vector<DepthSample> PropagatedSamples(const Dataset& ds, int view, const std::vector<int>& pool,
+                                           const std::vector<FrameDepthAnchor>& anchors, int cell, double tol,
+                                           int* valid_cells) {
+  const Frame& f = ds.frames[view];
+  const torch::Tensor prior_t = f.depth.contiguous();
+  const DepthMap prior = View(prior_t);
+  const int cw = (prior.width + cell - 1) / cell, ch = (prior.height + cell - 1) / cell;
+  *valid_cells = 0;
+  for (int y = cell / 2; y < prior.height; y += cell)
+    for (int x = cell / 2; x < prior.width; x += cell) *valid_cells += prior.At(x, y) > 0;
+  std::vector<float> zmin(static_cast<size_t>(cw) * ch, std::numeric_limits<float>::infinity());
+  std::vector<double> sum_prior(zmin.size(), 0), sum_z(zmin.size(), 0);
+  std::vector<int> count(zmin.size(), 0);
+  for (int pass = 0; pass < 2; ++pass)
+    for (int g : pool) {
+      const DepthMap target = View(anchors[g].target);
+      ForEachBackProjected(ds.frames[g].camera, target, cell, [&](const Eigen::Vector3d& X, int, int) {
+        const Eigen::Vector3d p = f.camera.Project(X);
+        int x, y;
+        if (!PixelOf(p, prior.width, prior.height, &x, &y)) return;
+        const size_t c = static_cast<size_t>(y / cell) * cw + x / cell;
+        if (pass == 0) {
+          zmin[c] = std::min(zmin[c], static_cast<float>(p.z()));
+        } else if (p.z() <= zmin[c] * (1 + tol)) {
+          const float d = prior.At(x, y);
+          if (!(d > 0)) return;
+          sum_prior[c] += d;
+          sum_z[c] += p.z();
+          ++count[c];
+        }
+      });
+    }
+  std::vector<DepthSample> samples;
+  for (size_t c = 0; c < count.size(); ++c)
+    if (count[c] > 0) samples.push_back({sum_prior[c] / count[c], sum_z[c] / count[c]});
+  return samples;
+}
+
+}  // namespace
+
+void DepthAnchoringOptions::Validate() const {
+  ATLASGS_CHECK(min_points >= 3, "depth anchoring: min_points must be >= 3, got ", min_points);
+  ATLASGS_CHECK(cell_px >= 1, "depth anchoring: cell_px must be >= 1, got ", cell_px);
+  ATLASGS_CHECK(min_cell_fraction >= 0 && min_cell_fraction <= 1, "depth anchoring: min_cell_fraction in [0, 1]");
+  ATLASGS_CHECK(ridge >= 0, "depth anchoring: ridge must be >= 0");
+  ATLASGS_CHECK(max_rounds >= 0, "depth anchoring: max_rounds must be >= 0");
+}
+
+void PriorCloudOptions::Validate() const {
+  ATLASGS_CHECK(stride_px >= 1, "prior cloud: stride_px must be >= 1, got ", stride_px);
+  ATLASGS_CHECK(cell_size > 0, "prior cloud: cell_size must be > 0, got ", cell_size);
+}
+
+std::string DepthAnchoring::Summary() const {
+  std::string s = StrCat(by_sfm + by_propagation, "/", with_depth, " training frames anchored: ", by_sfm,
+                         " by their SfM points");
+  if (by_sfm > 0) s += StrCat(" (median inlier RMS ", median_sfm_rms, ")");
+  s += StrCat(", ", by_propagation, " by propagation from anchored frames");
+  const int64_t outliers = std::count(sfm_outlier.begin(), sfm_outlier.end(), 1);
+  if (outliers > 0) s += StrCat("; ", outliers, " SfM points rejected by every anchored frame that sees them");
+  return s;
+}
+
+DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& views, const DepthAnchoringOptions& o) {
+  o.Validate();
+  DepthAnchoring out;
+  out.frames.resize(ds.frames.size());
+  out.sfm_outlier.assign(ds.points.size(), 0);
+  std::vector<int> kept(ds.points.size(), 0), rejected(ds.points.size(), 0);
+  std::vector<double> rms, relative_rms, scales, shifts;
+  std::vector<int> unanchored;
+  for (int v : views) {
+    const Frame& f = ds.frames[v];
+    if (!f.HasDepth()) continue;
+    ++out.with_depth;
+    FrameDepthAnchor& a = out.frames[v];
+    a.fit = FitDepthPriorToPoints(f, v, ds.points, o.min_points);
+    if (!a.fit.ok) {
+      LogDebug("depth anchoring: frame ", f.name, " has ", a.fit.points, " SfM points (", a.fit.inliers, " inliers)");
+      unanchored.push_back(v);
+      continue;
+    }
+    a.target = TargetOf(f, a.fit);
+    a.round = 0;
+    ++out.by_sfm;
+    rms.push_back(a.fit.rms);
+    relative_rms.push_back(a.fit.rms / std::max(a.fit.median_depth, 1e-9));
+    scales.push_back(a.fit.scale);
+    shifts.push_back(a.fit.shift);
+    for (size_t i = 0; i < a.fit.point_ids.size(); ++i) ++(a.fit.inlier[i] ? kept : rejected)[a.fit.point_ids[i]];
+  }
+  for (size_t i = 0; i < ds.points.size(); ++i) out.sfm_outlier[i] = rejected[i] > 0 && kept[i] == 0;
+  out.median_sfm_rms = Median(rms);
+  // Three standard deviations of the SfM fits' relative error, within [1 %, 10 %]: below 1 % the
+  // layer test would split one surface seen by two frames; above 10 % it stops telling layers apart.
+  out.relative_tolerance = std::clamp(3 * Median(relative_rms), 0.01, 0.1);
+  if (!o.propagate || out.by_sfm == 0) return out;
+
+  const AffineRidge ridge{o.ridge, Median(scales), Median(shifts)};
+  std::vector<int> pool;
+  for (int v : views)
+    if (out.frames[v].round == 0) pool.push_back(v);
+  for (int round = 1; round <= o.max_rounds && !unanchored.empty(); ++round) {
+    std::vector<DepthAlignment> fits(unanchored.size());
+#pragma omp parallel for schedule(dynamic, 1)
+    for (size_t i = 0; i < unanchored.size(); ++i) {
+      const int v = unanchored[i];
+      int valid_cells = 0;
+      std::vector<DepthSample> samples =
+          PropagatedSamples(ds, v, pool, out.frames, o.cell_px, out.relative_tolerance, &valid_cells);
+      const std::vector<DepthSample> own = SfmDepthSamples(ds.frames[v], v, ds.points, nullptr);
+      samples.insert(samples.end(), own.begin(), own.end());
+      const int need = std::max(o.min_points, static_cast<int>(std::ceil(o.min_cell_fraction * valid_cells)));
+      fits[i] = static_cast<int>(samples.size()) >= need ? FitDepthSamples(samples, need, ridge) : DepthAlignment{};
+      fits[i].points = static_cast<int>(samples.size());
+    }
+    std::vector<int> still;
+    for (size_t i = 0; i < unanchored.size(); ++i) {
+      const int v = unanchored[i];
+      FrameDepthAnchor& a = out.frames[v];
+      a.fit = fits[i];
+      a.fit.inlier.clear();
+      if (!a.fit.ok) {
+        still.push_back(v);
+        continue;
+      }
+      a.target = TargetOf(ds.frames[v], a.fit);
+      a.round = round;
+      ++out.by_propagation;
+      LogDebug("depth anchoring: frame ", ds.frames[v].name, " anchored in round ", round, " from ", a.fit.inliers,
+               " of ", a.fit.points, " samples (scale ", a.fit.scale, ", shift ", a.fit.shift, ")");
+    }
+    if (still.size() == unanchored.size()) break;
+    for (int v : unanchored)
+      if (out.frames[v].round == round) pool.push_back(v);
+    unanchored = std::move(still);
+  }
+  return out;
+}
+
+PointCloud PriorDepthCloud(const Dataset& ds, const DepthAnchoring& anchoring,
+                           const std::vector<Eigen::Vector3d>& existing, const PriorCloudOptions& o) {
+  o.Validate();
+  std::vector<int> anchored;
+  for (size_t v = 0; v < anchoring.frames.size(); ++v)
+    if (anchoring.frames[v].target.defined()) anchored.push_back(static_cast<int>(v));
+  const double tol = anchoring.relative_tolerance;
+  std::vector<std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3f>>> confirmed(anchored.size());
+#pragma omp parallel for schedule(dynamic, 1)
+  for (size_t i = 0; i < anchored.size(); ++i) {
+    const int f = anchored[i];
+    const torch::Tensor image = ds.frames[f].image.contiguous();
+    const float* rgb = image.data_ptr<float>();
+    const int64_t width = image.size(1);
+    ForEachBackProjected(ds.frames[f].camera, View(anchoring.frames[f].target), o.stride_px,
+                         [&](const Eigen::Vector3d& X, int px, int py) {
+                           for (int g : anchored) {
+                             if (g == f) continue;
+                             const DepthMap t = View(anchoring.frames[g].target);
+                             const Eigen::Vector3d p = ds.frames[g].camera.Project(X);
+                             int x, y;
+                             if (!PixelOf(p, t.width, t.height, &x, &y)) continue;
+                             const float z = t.At(x, y);
+                             if (z > 0 && std::abs(p.z() - z) <= tol * p.z()) {
+                               const float* c = rgb + 3 * (py * width + px);
+                               confirmed[i].push_back({X, Eigen::Vector3f(c[0], c[1], c[2])});
+                               return;
+                             }
+                           }
+                         });
+  }
+  using Key = std::array<int64_t, 3>;
+  auto key = [&](const Eigen::Vector3d& p) {
+    return Key{static_cast<int64_t>(std::floor(p.x() / o.cell_size)), static_cast<int64_t>(std::floor(p.y() / o.cell_size)),
+               static_cast<int64_t>(std::floor(p.z() / o.cell_size))};
+  };
+  struct Cell {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Vector3f rgb = Eigen::Vector3f::Zero();
+    int n = 0;
+  };
+  std::map<Key, Cell> cells;  // ordered: the output does not depend on the thread count
+  std::set<Key> occupied;
+  for (const auto& p : existing) occupied.insert(key(p));
+  for (const auto& points : confirmed)
+    for (const auto& [p, rgb] : points) {
+      const Key k = key(p);
+      if (occupied.count(k)) continue;
+      Cell& c = cells[k];
+      c.sum += p;
+      c.rgb += rgb;
+      ++c.n;
+    }
+  PointCloud out;
+  for (const auto& [k, c] : cells) {
+    out.xyz.push_back(c.sum / c.n);
+    out.rgb.push_back(c.rgb / static_cast<float>(c.n));
+  }
+  return out;
+}
+
+}  // namespace atlasgs

@@ -1,0 +1,169 @@
+#include "atlasgs/train/depth_anchoring.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "atlasgs/scene/dataset_readers.h"
+#include "atlasgs/synth/dataset.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/npy.h"
+#include "atlasgs/util/testing.h"
+
+namespace atlasgs {
+namespace {
+namespace fs = std::filesystem;
+
+const Dataset& Room() {
+  static const Dataset ds = [] {
+    const fs::path d = MakeTestDir() / "anchoring_room";
+    SynthOptions o;
+    o.num_views = 12;
+    o.width = 96;
+    o.height = 72;
+    o.seed = 5;
+    GenerateDataset(o, d);
+    return LoadDataset(d);
+  }();
+  return ds;
+}
+
+torch::Tensor GtDepth(const Dataset& ds, const Frame& f) {
+  const NpyArray arr = ReadNpy(ds.root / "gt" / "depth" / (f.stem + ".npy"));
+  std::vector<float> v = arr.ToFloat();
+  return torch::from_blob(v.data(), {arr.shape[0], arr.shape[1]}).clone();
+}
+
+// Median |target / GT - 1| over the pixels both cover.
+double MedianRelativeError(const Dataset& ds, int v, const torch::Tensor& depth) {
+  const torch::Tensor gt = GtDepth(ds, ds.frames[v]);
+  const torch::Tensor valid = (gt > 0) & (depth > 0);
+  return (depth / gt - 1).abs().masked_select(valid).median().item<double>();
+}
+
+std::vector<int> AllViews(const Dataset& ds) {
+  std::vector<int> v(ds.frames.size());
+  for (size_t i = 0; i < v.size(); ++i) v[i] = static_cast<int>(i);
+  return v;
+}
+
+// The room with the odd frames removed from every track: their SfM points are gone, as on the plain
+// walls and ceiling of a real capture.
+Dataset WithoutOddFrameTracks() {
+  Dataset ds = Room();
+  for (auto& t : ds.points.tracks) {
+    std::vector<uint32_t> kept;
+    for (uint32_t f : t)
+      if (f % 2 == 0) kept.push_back(f);
+    t = kept;
+  }
+  return ds;
+}
+
+TEST(DepthAnchoring, PropagationAnchorsFramesWithoutSfmPointsAsWellAsTheirSfmFits) {
+  const Dataset ds = WithoutOddFrameTracks();
+  DepthAnchoringOptions o;
+  o.propagate = false;
+  const DepthAnchoring direct = AnchorDepthPriors(ds, AllViews(ds), o);
+  const int n = static_cast<int>(ds.frames.size());
+  EXPECT_EQ(direct.by_sfm, n / 2);
+  EXPECT_EQ(direct.by_propagation, 0);
+  for (int v = 1; v < n; v += 2) EXPECT_FALSE(direct.frames[v].target.defined());
+
+  o.propagate = true;
+  const DepthAnchoring a = AnchorDepthPriors(ds, AllViews(ds), o);
+  EXPECT_EQ(a.by_sfm, n / 2);
+  EXPECT_EQ(a.by_propagation, n / 2) << a.Summary();
+  EXPECT_GT(a.relative_tolerance, 0.0099);
+  // The prior carries a per-image scale of up to +-20 % and a shift of up to +-0.2 m, and a 5 %
+  // low-frequency distortion: propagated targets are within that distortion, as the SfM fits are,
+  // and at least halve the raw prior's error.
+  const Dataset& full = Room();
+  const DepthAnchoring reference = AnchorDepthPriors(full, AllViews(full), o);
+  for (int v = 1; v < n; v += 2) {
+    ASSERT_TRUE(a.frames[v].target.defined()) << v;
+    EXPECT_GE(a.frames[v].round, 1);
+    const double propagated = MedianRelativeError(ds, v, a.frames[v].target);
+    const double raw = MedianRelativeError(ds, v, ds.frames[v].depth);
+    EXPECT_LT(propagated, 0.03) << "frame " << v;
+    EXPECT_LT(propagated, 0.5 * raw) << "frame " << v;
+    ASSERT_TRUE(reference.frames[v].target.defined());
+    EXPECT_LT(propagated, MedianRelativeError(ds, v, reference.frames[v].target) + 0.01) << "frame " << v;
+  }
+}
+
+TEST(DepthAnchoring, FlagsFarSfmOutliersThatEveryAnchoredFitRejects) {
+  Dataset ds = Room();
+  // A point 60 m away along the ray through the centre of frame 0, tracked by frames 0 and 1.
+  const Frame& f = ds.frames[0];
+  const double cx = f.camera.intrinsics.cx, cy = f.camera.intrinsics.cy;
+  ds.points.xyz.push_back(f.camera.Center() + 60.0 * f.camera.RayDirectionInWorld(cx, cy));
+  ds.points.rgb.push_back({0.5f, 0.5f, 0.5f});
+  ds.points.tracks.push_back({0, 1});
+  const DepthAnchoring a = AnchorDepthPriors(ds, AllViews(ds), {});
+  ASSERT_EQ(a.sfm_outlier.size(), ds.points.size());
+  EXPECT_TRUE(a.sfm_outlier.back());
+  const int64_t flagged = std::count(a.sfm_outlier.begin(), a.sfm_outlier.end(), 1);
+  // The synth cloud moves 2 % of its points 0.1-0.5 m off the surface; little else may be flagged.
+  EXPECT_LT(flagged, static_cast<int64_t>(0.05 * ds.points.size())) << flagged;
+}
+
+TEST(DepthAnchoring, PriorCloudLiesOnTheSurfaceAndSkipsCellsWithSfmPoints) {
+  const Dataset ds = WithoutOddFrameTracks();
+  const DepthAnchoring a = AnchorDepthPriors(ds, AllViews(ds), {});
+  // Keep only the SfM points of one half of the room's bounding box as "existing".
+  std::vector<Eigen::Vector3d> existing;
+  const auto [lo, hi] = ds.PointBounds();
+  const double mid = 0.5 * (lo.x() + hi.x());
+  for (const auto& p : ds.points.xyz)
+    if (p.x() < mid) existing.push_back(p);
+  PriorCloudOptions o;
+  o.cell_size = 0.1;
+  const PointCloud cloud = PriorDepthCloud(ds, a, existing, o);
+  ASSERT_GT(cloud.size(), 100u);
+  ASSERT_EQ(cloud.rgb.size(), cloud.size());
+  std::set<std::array<int64_t, 3>> occupied, seen;
+  auto key = [&](const Eigen::Vector3d& p) {
+    return std::array<int64_t, 3>{static_cast<int64_t>(std::floor(p.x() / o.cell_size)),
+                                  static_cast<int64_t>(std::floor(p.y() / o.cell_size)),
+                                  static_cast<int64_t>(std::floor(p.z() / o.cell_size))};
+  };
+  for (const auto& p : existing) occupied.insert(key(p));
+  // Each point: one per cell, none in an occupied cell, and on the surface: its depth in the first
+  // frame that sees it agrees with the GT depth there.
+  std::vector<torch::Tensor> gt_depth;
+  for (const Frame& f : ds.frames) gt_depth.push_back(GtDepth(ds, f));
+  std::vector<double> errors;
+  for (const auto& p : cloud.xyz) {
+    const auto k = key(p);
+    EXPECT_FALSE(occupied.count(k));
+    EXPECT_TRUE(seen.insert(k).second);
+    for (size_t v = 0; v < ds.frames.size(); ++v) {
+      const Frame& f = ds.frames[v];
+      const Eigen::Vector3d q = f.camera.Project(p);
+      const int x = static_cast<int>(std::floor(q.x())), y = static_cast<int>(std::floor(q.y()));
+      if (!(q.z() > 0) || x < 0 || y < 0 || x >= f.camera.intrinsics.width || y >= f.camera.intrinsics.height) continue;
+      const double gt = gt_depth[v][y][x].item<double>();
+      if (gt > 0) {
+        errors.push_back(std::abs(q.z() / gt - 1));
+        break;
+      }
+    }
+  }
+  ASSERT_GT(errors.size(), cloud.size() / 2);
+  std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.03);
+}
+
+TEST(DepthAnchoring, RejectsBadOptions) {
+  DepthAnchoringOptions o;
+  o.cell_px = 0;
+  EXPECT_THROW(o.Validate(), Error);
+  PriorCloudOptions c;
+  c.cell_size = 0;
+  EXPECT_THROW(c.Validate(), Error);
+}
+
+}  // namespace
+}  // namespace atlasgs
