@@ -1,15 +1,36 @@
 // `atlasgs structure-stats <run>`: how well a trained run obeys the Atlanta structure (wall
 // verticality, floor/ceiling flatness and plane distance, against the learned and the GT structure)
-// and its expected-depth error against GT depth; JSON on stdout or to -o.
+// and its expected-depth error against GT depth, with the rendered / GT depth ratio per GT class; JSON
+// on stdout or to -o, the per-class ratios also as a table (on stderr when stdout carries the JSON).
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 
 #include "atlasgs/cli/command.h"
+#include "atlasgs/eval/labels.h"
 #include "atlasgs/train/structure_diagnostics.h"
 #include "atlasgs/util/error.h"
 
 namespace atlasgs {
 namespace {
+
+// The per-class depth ratios of the JSON as a small table.
+void PrintDepthRatios(std::ostream& out, const nlohmann::json& j) {
+  if (!j.contains("depth") || !j["depth"].contains("ratio_by_class")) return;
+  const nlohmann::json& d = j["depth"];
+  out << "rendered / GT depth per GT class (" << d["ratio_by_class_views"] << " " << d["split"].get<std::string>()
+      << " views):\n  class      pixels     p10  median     p90\n";
+  char buf[128];
+  for (const char* name : kSemanticClassNames) {
+    const nlohmann::json& c = d["ratio_by_class"][name];
+    if (c["median"].is_null())
+      std::snprintf(buf, sizeof buf, "  %-7s  %9lld     n/a\n", name, c["pixels"].get<long long>());
+    else
+      std::snprintf(buf, sizeof buf, "  %-7s  %9lld  %6.3f  %6.3f  %6.3f\n", name, c["pixels"].get<long long>(),
+                    c["p10"].get<double>(), c["median"].get<double>(), c["p90"].get<double>());
+    out << buf;
+  }
+}
 
 struct StatsArgs {
   std::string run, output, split = "train";
@@ -33,7 +54,9 @@ CommandRunner Setup(CLI::App& app) {
     const nlohmann::json j = StructureDiagnostics(a->run, o);
     if (a->output.empty()) {
       std::cout << j.dump(2) << "\n";
+      PrintDepthRatios(std::cerr, j);
     } else {
+      PrintDepthRatios(std::cout, j);
       std::ofstream out(a->output);
       ATLASGS_CHECK(out.good(), a->output, ": cannot write");
       out << j.dump(2) << "\n";

@@ -1,16 +1,66 @@
 #include "atlasgs/train/structure_diagnostics.h"
 
+#include <algorithm>
+
 #include "atlasgs/atlanta/structure_stats.h"
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/train/trainer.h"
 #include "atlasgs/train/training_run.h"
 #include "atlasgs/train/view_render.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/image_io.h"
 #include "atlasgs/util/log.h"
 #include "atlasgs/util/npy.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
+
+namespace {
+// JSON keys of the classes (SemanticClass order; eval/labels.h has the same, but train precedes eval).
+const char* const kClassNames[kNumSemanticClasses] = {"wall", "floor", "ceiling", "other"};
+
+// The q-quantile of sorted values, linearly interpolated between ranks.
+double Quantile(const torch::Tensor& sorted, double q) {
+  const int64_t n = sorted.numel();
+  const double pos = q * double(n - 1);
+  const int64_t lo = int64_t(pos), hi = std::min(lo + 1, n - 1);
+  const double a = sorted[lo].item<double>(), b = sorted[hi].item<double>();
+  return a + (pos - double(lo)) * (b - a);
+}
+
+// gt/semantic/<stem>.png as an [H, W] uint8 tensor, checked against the frame's size.
+torch::Tensor ReadLabelImage(const fs::path& path, const Frame& f, double resolution) {
+  const ImageU8 img = ReadImage(path, 1);
+  ATLASGS_CHECK(img.width == f.camera.intrinsics.width && img.height == f.camera.intrinsics.height, path.string(),
+                ": GT semantics are ", img.width, "x", img.height, ", the run's view ", f.camera.intrinsics.width, "x",
+                f.camera.intrinsics.height, " (resolution factor ", resolution, ")");
+  return torch::from_blob(const_cast<uint8_t*>(img.pixels.data()), {img.height, img.width}, torch::kUInt8).clone();
+}
+}  // namespace
+
+void DepthRatioByClass::Add(const torch::Tensor& rendered, const torch::Tensor& gt, const torch::Tensor& labels) {
+  ATLASGS_CHECK(rendered.sizes() == gt.sizes() && gt.sizes() == labels.sizes(), "depth ratio: rendered ",
+                rendered.sizes(), ", GT ", gt.sizes(), " and labels ", labels.sizes(), " differ in size");
+  const torch::Tensor valid = gt > 0;
+  const torch::Tensor ratio = rendered / torch::where(valid, gt, torch::ones_like(gt));
+  const torch::Tensor l = labels.to(torch::kInt64);
+  for (int c = 0; c < kNumSemanticClasses; ++c) ratios_[c].push_back(ratio.masked_select(valid & (l == c)));
+}
+
+nlohmann::json DepthRatioByClass::ToJson() const {
+  nlohmann::json j = nlohmann::json::object();
+  for (int c = 0; c < kNumSemanticClasses; ++c) {
+    const torch::Tensor all = ratios_[c].empty() ? torch::empty({0}) : torch::cat(ratios_[c]);
+    nlohmann::json& out = j[kClassNames[c]];
+    out = {{"pixels", all.numel()}, {"median", nullptr}, {"p10", nullptr}, {"p90", nullptr}};
+    if (all.numel() == 0) continue;
+    const torch::Tensor sorted = std::get<0>(all.to(torch::kFloat64).sort());
+    out["median"] = Quantile(sorted, 0.5);
+    out["p10"] = Quantile(sorted, 0.1);
+    out["p90"] = Quantile(sorted, 0.9);
+  }
+  return j;
+}
 
 nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiagnosticsOptions& opt) {
   ATLASGS_CHECK(opt.split == "train" || opt.split == "test", "split must be train or test, got '", opt.split, "'");
@@ -42,6 +92,8 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
   if (opt.depth && fs::exists(gt_depth)) {
     const std::vector<int>& views = opt.split == "train" ? trainer.train_views() : trainer.test_views();
     std::vector<torch::Tensor> errors;
+    DepthRatioByClass ratios;
+    int labelled_views = 0;
     for (int v : views) {
       const Frame& f = ds.frames[v];
       const fs::path path = gt_depth / (f.stem + ".npy");
@@ -55,6 +107,11 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
       const torch::Tensor gt = torch::from_blob(values.data(), {arr.shape[0], arr.shape[1]}).clone();
       const ViewMaps m = RenderView(trainer.model().DecodeForView(f.camera), f.camera, trainer.raster_settings());
       errors.push_back((m.depth - gt).abs().masked_select(gt > 0));
+      const fs::path semantic = ds.root / "gt" / "semantic" / (f.stem + ".png");
+      if (fs::exists(semantic)) {
+        ratios.Add(m.depth, gt, ReadLabelImage(semantic, f, run.train.resolution));
+        ++labelled_views;
+      }
     }
     if (!errors.empty()) {
       const torch::Tensor e = torch::cat(errors).to(torch::kFloat64);
@@ -63,6 +120,10 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
                     {"pixels", e.numel()},
                     {"mean_abs_error", e.mean().item<double>()},
                     {"median_abs_error", e.median().item<double>()}};
+      if (labelled_views > 0) {
+        j["depth"]["ratio_by_class"] = ratios.ToJson();
+        j["depth"]["ratio_by_class_views"] = labelled_views;
+      }
     }
   }
   return j;

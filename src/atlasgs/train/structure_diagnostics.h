@@ -1,15 +1,36 @@
 // Structure diagnostics of a trained run (for `atlasgs structure-stats` and the ablation tool): how
 // vertical the wall surfels are, how flat and how close to their planes the floor (and ceiling)
 // surfels are, against the run's learned structure and, when the scene has one, its ground-truth
-// gt/structure.txt (the fair reference when comparing runs); and the expected-depth error against
-// gt/depth/<stem>.npy.
+// gt/structure.txt (the fair reference when comparing runs); the expected-depth error against
+// gt/depth/<stem>.npy, and the rendered / GT depth ratio per GT class (gt/semantic/<stem>.png).
 #pragma once
 
+#include <torch/torch.h>
+
+#include <array>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
+
+#include "atlasgs/scene/dataset.h"
 
 namespace atlasgs {
+
+// The ratio rendered expected depth / GT depth over the pixels with GT depth > 0, gathered per GT class
+// (labels 0 wall, 1 floor, 2 ceiling, 3 other; any other value, e.g. the synth's 255 = nothing, is in
+// no class). A ratio below 1 is a surface rendered in front of the GT.
+class DepthRatioByClass {
+ public:
+  // [H, W] each: float depths, labels as integers.
+  void Add(const torch::Tensor& rendered, const torch::Tensor& gt, const torch::Tensor& labels);
+  // {"wall": {"pixels", "median", "p10", "p90"}, "floor": ..., "ceiling": ..., "other": ...};
+  // percentiles linearly interpolated between ranks (numpy's default); null for a class without pixels.
+  nlohmann::json ToJson() const;
+
+ private:
+  std::array<std::vector<torch::Tensor>, kNumSemanticClasses> ratios_;
+};
 
 struct StructureDiagnosticsOptions {
   std::string split = "train";  // views for the depth error
@@ -19,7 +40,8 @@ struct StructureDiagnosticsOptions {
 
 // JSON: {"run", "iteration", "structure": [raw 5], "stats_vs_learned": {...}, "gt_structure": [5] and
 // "stats_vs_gt": {...} if the scene has gt/structure.txt, "depth": {"views", "pixels",
-// "mean_abs_error", "median_abs_error"} (m, over GT-valid pixels) if the scene has gt/depth/}.
+// "mean_abs_error", "median_abs_error"} (m, over GT-valid pixels of the `split` views) if the scene
+// has gt/depth/, with "ratio_by_class" (DepthRatioByClass, the same pixels) if it has gt/semantic/}.
 // Statistics keys: see ToJson(StructureStats) in atlanta/structure_stats.h.
 nlohmann::json StructureDiagnostics(const std::filesystem::path& run_dir,
                                     const StructureDiagnosticsOptions& options = {});

@@ -1,0 +1,102 @@
+#include "atlasgs/train/structure_diagnostics.h"
+
+#include <gtest/gtest.h>
+
+#include "atlasgs/scene/dataset_readers.h"
+#include "atlasgs/synth/dataset.h"
+#include "atlasgs/train/train_options.h"
+#include "atlasgs/train/training_run.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/image_io.h"
+#include "atlasgs/util/npy.h"
+#include "atlasgs/util/testing.h"
+
+namespace atlasgs {
+namespace {
+namespace fs = std::filesystem;
+
+// 2 x 5 pixels: walls rendered 10 % too far, the floor at 0.8, 0.9 and 1.0 of the GT, one pixel without
+// GT depth (left out), one labelled 255 (no class); no ceiling and no other.
+TEST(DepthRatioByClass, PerClassPercentiles) {
+  const torch::Tensor gt = torch::tensor({2.f, 2.f, 2.f, 0.f, 2.f, 4.f, 4.f, 4.f, 4.f, 4.f}).view({2, 5});
+  const torch::Tensor rendered =
+      torch::tensor({2.2f, 2.2f, 2.2f, 7.f, 1.f, 3.2f, 3.6f, 4.0f, 9.f, 4.4f}).view({2, 5});
+  const torch::Tensor labels = torch::tensor({0, 0, 0, 0, 255, 1, 1, 1, 255, 0}, torch::kUInt8).view({2, 5});
+  DepthRatioByClass r;
+  r.Add(rendered, gt, labels);
+  const nlohmann::json j = r.ToJson();
+  EXPECT_EQ(j["wall"]["pixels"], 4);  // the pixel without GT depth is not counted
+  EXPECT_NEAR(j["wall"]["median"].get<double>(), 1.1, 1e-6);
+  EXPECT_NEAR(j["wall"]["p10"].get<double>(), 1.1, 1e-6);
+  EXPECT_EQ(j["floor"]["pixels"], 3);
+  EXPECT_NEAR(j["floor"]["median"].get<double>(), 0.9, 1e-6);
+  EXPECT_NEAR(j["floor"]["p10"].get<double>(), 0.82, 1e-6);  // 0.8 + 0.2 x (0.9 - 0.8)
+  EXPECT_NEAR(j["floor"]["p90"].get<double>(), 0.98, 1e-6);
+  for (const char* c : {"ceiling", "other"}) {
+    EXPECT_EQ(j[c]["pixels"], 0) << c;
+    EXPECT_TRUE(j[c]["median"].is_null()) << c;
+    EXPECT_TRUE(j[c]["p90"].is_null()) << c;
+  }
+  // A second view adds its pixels.
+  r.Add(rendered, gt, labels);
+  EXPECT_EQ(r.ToJson()["floor"]["pixels"], 6);
+  EXPECT_THROW(r.Add(rendered, gt, labels.view({5, 2})), Error);
+}
+
+// On a short run of a tiny synth room (every 8th view held out), the test views' per-class pixel counts
+// are those of the GT files: GT depth > 0 and the class in gt/semantic/<stem>.png.
+TEST(StructureDiagnostics, DepthRatioPerClassOfTheTestViews) {
+  const fs::path dir = MakeTestDir();
+  SynthOptions so;
+  so.num_views = 9;
+  so.width = 64;
+  so.height = 48;
+  so.seed = 5;
+  so.sfm_candidates_per_view = 300;
+  GenerateDataset(so, dir / "scene");
+  TrainRunOptions run;
+  run.scene = dir / "scene";
+  run.run_dir = dir / "run";
+  run.train = PresetOptions("test");
+  run.train.iterations = 10;
+  run.train.checkpoints = {1.0};
+  run.train.eval = true;
+  RunTraining(run, nullptr, nullptr);
+
+  StructureDiagnosticsOptions o;
+  o.split = "test";
+  const nlohmann::json j = StructureDiagnostics(dir / "run", o);
+  ASSERT_TRUE(j.contains("depth")) << j.dump(2);
+  const nlohmann::json& d = j["depth"];
+  EXPECT_EQ(d["views"], 2);  // views 0 and 8
+  EXPECT_EQ(d["ratio_by_class_views"], 2);
+  DatasetOptions dopt;
+  dopt.load_images = false;
+  dopt.load_priors = false;
+  const Dataset ds = LoadDataset(dir / "scene", dopt);
+  std::vector<int64_t> expected(kNumSemanticClasses, 0);
+  for (int v : {0, 8}) {
+    const std::vector<float> depth = ReadNpy(dir / "scene/gt/depth" / (ds.frames[v].stem + ".npy")).ToFloat();
+    const ImageU8 labels = ReadImage(dir / "scene/gt/semantic" / (ds.frames[v].stem + ".png"), 1);
+    ASSERT_EQ(labels.pixels.size(), depth.size());
+    for (size_t i = 0; i < depth.size(); ++i)
+      if (depth[i] > 0 && labels.pixels[i] < kNumSemanticClasses) ++expected[labels.pixels[i]];
+  }
+  int64_t total = 0;
+  const char* names[] = {"wall", "floor", "ceiling", "other"};
+  for (int c = 0; c < kNumSemanticClasses; ++c) {
+    const nlohmann::json& r = d["ratio_by_class"][names[c]];
+    EXPECT_EQ(r["pixels"].get<int64_t>(), expected[c]) << names[c];
+    total += expected[c];
+    if (expected[c] == 0) continue;
+    EXPECT_GE(r["p10"].get<double>(), 0) << names[c];  // 0 where a short run renders nothing yet
+    EXPECT_LE(r["p10"].get<double>(), r["median"].get<double>()) << names[c];
+    EXPECT_LE(r["median"].get<double>(), r["p90"].get<double>()) << names[c];
+  }
+  EXPECT_EQ(total, d["pixels"].get<int64_t>());  // the depth error's pixels, all of them classed in a room
+  EXPECT_GT(expected[kWall], 0);
+  EXPECT_GT(expected[kFloor], 0);
+}
+
+}  // namespace
+}  // namespace atlasgs
