@@ -24,6 +24,23 @@ json="$("$bin" info "$tmp/scene" --json)" || { echo "FAIL: info"; exit 1; }
 grep -q '"frames": 3' <<<"$json" || { echo "FAIL: info --json lacks frames 3"; failures=$((failures + 1)); }
 grep -q '"layout": "atlasgs"' <<<"$json" || { echo "FAIL: info --json lacks layout"; failures=$((failures + 1)); }
 
+# eval: per-class metrics from the scene's own labels, found automatically for its gt/mesh.ply; an
+# explicit label file of another length is an error naming it and both counts.
+out="$("$bin" eval --mesh "$tmp/scene/gt/mesh.ply" --gt "$tmp/scene/gt/mesh.ply" --scene "$tmp/scene" --samples 5000 \
+  -o "$tmp/metrics.json" 2>&1)" || { echo "FAIL: eval with labels: $out"; failures=$((failures + 1)); }
+grep -q "mesh_labels.npy (the scene's, found automatically)" <<<"$out" || { echo "FAIL: eval auto labels: $out"; failures=$((failures + 1)); }
+grep -q "^  floor  " <<<"$out" || { echo "FAIL: eval per-class table: $out"; failures=$((failures + 1)); }
+grep -q '"per_class"' "$tmp/metrics.json" || { echo "FAIL: metrics.json lacks per_class"; failures=$((failures + 1)); }
+out="$("$bin" eval --mesh "$tmp/scene/gt/mesh.ply" --gt "$tmp/scene/gt/mesh.ply" --samples 5000 -o "$tmp/m2.json" 2>&1)"
+grep -q "per class" <<<"$out" && { echo "FAIL: per class without labels: $out"; failures=$((failures + 1)); }
+hdr="{'descr': '|u1', 'fortran_order': False, 'shape': (2,), }"
+{ printf '\x93NUMPY\x01\x00\x76\x00%-117s\n' "$hdr"; printf '\x00\x01'; } > "$tmp/two_labels.npy"
+faces="$(grep -a "element face" "$tmp/scene/gt/mesh.ply" | awk '{print $3}')"
+expect_error "$tmp/two_labels.npy: 2 labels, but the GT mesh $tmp/scene/gt/mesh.ply has $faces faces" \
+  "$bin" eval --mesh "$tmp/scene/gt/mesh.ply" --gt "$tmp/scene/gt/mesh.ply" --labels "$tmp/two_labels.npy" -o "$tmp/m3.json"
+expect_error "$tmp/nope.npy: label file not found" \
+  "$bin" eval --mesh "$tmp/scene/gt/mesh.ply" --gt "$tmp/scene/gt/mesh.ply" --labels "$tmp/nope.npy" -o "$tmp/m3.json"
+
 expect_error "dataset folder not found" "$bin" info "$tmp/nope"
 expect_error "unrecognised dataset layout" "$bin" info "$tmp"
 
@@ -58,6 +75,11 @@ expect_error "mesh: --voxel must be >= 0" "$bin" mesh "$tmp/tiny" -o "$tmp/tiny/
 out="$("$bin" mesh "$tmp/tiny" -o "$tmp/tiny/m.ply" 2>&1)"
 echo "$out" | grep -q "views, voxel 0.05 m, truncation 0.25 m" || { echo "FAIL: mesh default voxel: $out"; failures=$((failures + 1)); }
 rm -f "$tmp/tiny/m.ply"
+# structure-stats: the rendered / GT depth ratio per GT class, in the JSON (stdout) and as a table (stderr).
+out="$("$bin" structure-stats "$tmp/tiny" 2>"$tmp/stats_err.txt")" || { echo "FAIL: structure-stats: $out"; failures=$((failures + 1)); }
+grep -q '"ratio_by_class"' <<<"$out" || { echo "FAIL: structure-stats JSON lacks ratio_by_class"; failures=$((failures + 1)); }
+grep -q "rendered / GT depth per GT class (3 train views)" "$tmp/stats_err.txt" \
+  || { echo "FAIL: structure-stats table: $(cat "$tmp/stats_err.txt")"; failures=$((failures + 1)); }
 out="$("$bin" export-splats "$tmp/tiny" -o "$tmp/tiny/splats.ply" 2>&1)" || { echo "FAIL: export-splats: $out"; failures=$((failures + 1)); }
 head -c 200 "$tmp/tiny/splats.ply" 2>/dev/null | grep -q "property float f_dc_0" || { echo "FAIL: splats.ply header"; failures=$((failures + 1)); }
 out="$("$bin" report "$tmp/tiny" 2>&1)" || { echo "FAIL: report: $out"; failures=$((failures + 1)); }

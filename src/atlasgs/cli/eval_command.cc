@@ -1,9 +1,12 @@
 // `atlasgs eval --mesh pred.ply --gt gt.ply [--protocol replica|scannet|scannetpp|matrixcity|street]
-// [--scene <dir>]`: surface metrics (docs/evaluation.md), a human table and metrics.json.
+// [--scene <dir>] [--labels gt_face_labels.npy]`: surface metrics (docs/evaluation.md), per class when
+// the GT has face labels (--labels, or <scene>/gt/mesh_labels.npy for <scene>/gt/mesh.ply), a human
+// table and metrics.json.
 #include <fstream>
 #include <iostream>
 
 #include "atlasgs/cli/command.h"
+#include "atlasgs/eval/labels.h"
 #include "atlasgs/eval/protocol.h"
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/util/error.h"
@@ -13,7 +16,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct EvalArgs {
-  std::string mesh, gt, protocol = "replica", scene, output;
+  std::string mesh, gt, protocol = "replica", scene, output, labels;
   double threshold = -1, downsample = -1;
   int64_t samples = -1;
   uint64_t seed = 0;
@@ -42,6 +45,9 @@ CommandRunner Setup(CLI::App& app) {
   cmd->add_option("--samples", a->samples, "Surface samples per mesh (0 = mesh vertices; default: the protocol's)");
   cmd->add_option("--downsample", a->downsample, "Voxel downsampling in metres (0 = none; default: the protocol's)");
   cmd->add_option("--seed", a->seed, "Seed of the surface sampling")->capture_default_str();
+  cmd->add_option("--labels", a->labels,
+                  "Per-face class labels of the GT (.npy, 0 wall 1 floor 2 ceiling 3 other) for per-class metrics "
+                  "(default: <scene>/gt/mesh_labels.npy when --gt is <scene>/gt/mesh.ply)");
   cmd->add_option("-o,--output", a->output, "metrics.json path (default: next to --mesh)");
   return [a] {
     ProtocolSpec p = GetProtocol(a->protocol);
@@ -70,9 +76,14 @@ CommandRunner Setup(CLI::App& app) {
                   " cuts the GT to what the scene's cameras see: pass --scene <dataset folder>");
     const TriangleMesh pred = ReadMeshPly(a->mesh);
     const TriangleMesh gt = ReadMeshPly(a->gt);
-    const EvalReport r = EvaluateMesh(pred, gt, p, cameras, [](int done, int total) {
-      if (done % 20 == 0 || done == total) std::cout << "culling: fused " << done << "/" << total << " views" << std::endl;
-    });
+    const GtLabels labels = ResolveGtLabels(a->labels, a->scene, a->gt, gt.triangles.size());
+    if (!labels.note.empty()) std::cout << labels.note << "\n";
+    const EvalReport r = EvaluateMesh(
+        pred, gt, p, cameras,
+        [](int done, int total) {
+          if (done % 20 == 0 || done == total) std::cout << "culling: fused " << done << "/" << total << " views" << std::endl;
+        },
+        labels.faces);
     std::cout << "pred " << a->mesh << ": " << r.pred_vertices << " vertices, " << r.pred_triangles << " triangles";
     if (r.culled_triangles != r.pred_triangles) std::cout << " (" << r.culled_triangles << " after culling)";
     std::cout << "\ngt   " << a->gt << ": " << r.gt_vertices << " vertices, " << r.gt_triangles << " triangles";
@@ -86,6 +97,7 @@ CommandRunner Setup(CLI::App& app) {
     j["mesh"] = a->mesh;
     j["gt"] = a->gt;
     if (!a->scene.empty()) j["scene"] = a->scene;
+    if (!labels.faces.empty()) j["labels"] = labels.path.string();
     std::ofstream f(out);
     ATLASGS_CHECK(f.good(), out.string(), ": cannot write metrics");
     f << j.dump(2) << "\n";

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "atlasgs/eval/labels.h"
 #include "atlasgs/eval/protocol.h"
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/scene/ply_io.h"
@@ -34,6 +35,19 @@ std::string Cell(const nlohmann::json& m, const char* key, double scale, const c
   char buf[32];
   std::snprintf(buf, sizeof(buf), format, scale * m[key].get<double>());
   return buf;
+}
+
+// A per-class cell: "-" for a row without per-class metrics, "n/a" for a class without GT points.
+std::string ClassCell(const nlohmann::json& metrics, const char* cls, const char* key) {
+  if (!metrics.is_object() || !metrics.contains("per_class") || !metrics["per_class"].is_object()) return "-";
+  const nlohmann::json& c = metrics["per_class"].value(cls, nlohmann::json());
+  if (!c.is_object() || !c.contains(key)) return "-";
+  return c[key].is_null() ? "n/a" : Cell(c, key, 100, "%.2f");
+}
+
+bool HasPerClass(const nlohmann::json& record) {
+  const nlohmann::json m = record.value("metrics", nlohmann::json());
+  return m.is_object() && m.contains("per_class") && m["per_class"].is_object();
 }
 
 TrainOptions RowOptions(const AblationOptions& o, const AblationRow& row) {
@@ -114,6 +128,22 @@ std::string AblationMarkdown(const std::vector<nlohmann::json>& records) {
        << Cell(r, "mesh_seconds", 1, "%.0f") << " | " << Cell(r, "eval_seconds", 1, "%.0f") << " | "
        << Cell(r, "total_seconds", 1, "%.0f") << " |\n";
   }
+  bool any_classes = false;
+  for (const auto& r : records) any_classes |= HasPerClass(r);
+  if (!any_classes) return md.str();
+  md << "\nPer class (GT face labels; a predicted point has the class of its nearest GT point; P / R / F in %):\n\n| row |";
+  for (const char* c : kSemanticClassNames) md << " " << c << " P | " << c << " R | " << c << " F |";
+  md << "\n|---|";
+  for (int c = 0; c < kNumSemanticClasses; ++c) md << "---:|---:|---:|";
+  md << "\n";
+  for (const auto& r : records) {
+    const nlohmann::json m = r.value("metrics", nlohmann::json());
+    md << "| " << r.value("row", "?") << " |";
+    for (const char* c : kSemanticClassNames)
+      md << " " << ClassCell(m, c, "precision") << " | " << ClassCell(m, c, "recall") << " | " << ClassCell(m, c, "fscore")
+         << " |";
+    md << "\n";
+  }
   return md.str();
 }
 
@@ -148,8 +178,11 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
     for (const Frame& f : LoadDataset(scene, dopt).frames) cameras.push_back(f.camera);
   }
   const TriangleMesh gt = has_gt ? ReadMeshPly(gt_path) : TriangleMesh{};
+  // Per-class metrics when the scene ships labels for this GT (<scene>/gt/mesh_labels.npy).
+  const GtLabels labels = has_gt ? ResolveGtLabels({}, scene, gt_path, gt.triangles.size()) : GtLabels{};
+  if (!labels.note.empty()) LogInfo("ablation: ", labels.note);
   auto evaluate = [&](const fs::path& dir, const TriangleMesh& mesh, const std::string& row) {
-    const EvalReport er = EvaluateMesh(mesh, gt, protocol, cameras);
+    const EvalReport er = EvaluateMesh(mesh, gt, protocol, cameras, {}, labels.faces);
     nlohmann::json metrics = ToJson(er);
     metrics["mesh"] = (dir / "mesh.ply").string();
     metrics["gt"] = gt_path.string();
@@ -170,8 +203,11 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
       rr.record = ReadRowRecord(record_path);
       rr.skipped = true;
       LogInfo("ablation row ", row.name, ": already done (", record_path.string(), ")");
-      if (has_gt && !EvaluatedWith(rr.record, protocol, gt) && fs::exists(dir / "mesh.ply")) {
-        LogInfo("ablation row ", row.name, ": evaluated differently before (protocol, samples or GT mesh); evaluating its mesh with ",
+      // Evaluated again from its mesh under another protocol or GT, or without the per-class metrics
+      // the labels now give.
+      const bool lacks_classes = !labels.faces.empty() && !HasPerClass(rr.record);
+      if (has_gt && (!EvaluatedWith(rr.record, protocol, gt) || lacks_classes) && fs::exists(dir / "mesh.ply")) {
+        LogInfo("ablation row ", row.name, ": evaluated differently before (protocol, samples, GT mesh or labels); evaluating its mesh with ",
                 protocol.name);
         const auto t0 = std::chrono::steady_clock::now();
         rr.record["metrics"] = evaluate(dir, ReadMeshPly(dir / "mesh.ply"), row.name);
@@ -264,6 +300,7 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
                                 {"preset", options.preset},
                                 {"settings", options.settings},
                                 {"protocol", has_gt ? nlohmann::json(protocol.name) : nlohmann::json()},
+                                {"labels", labels.faces.empty() ? nlohmann::json() : nlohmann::json(labels.path.string())},
                                 {"rows", records}});
   return result;
 }

@@ -1,13 +1,17 @@
 // `atlasgs ablate <scene> -o <dir>`: the paper's ablation rows, each trained, meshed and evaluated in
 // its own run folder <dir>/<row>/ (config.json, log.jsonl, checkpoints/, mesh.ply, metrics.json,
-// row.json), then ablation.md and ablation.json with CD (cm), F-score, Acc/Comp/NC and wall times.
+// row.json), then ablation.md and ablation.json with CD (cm), F-score, Acc/Comp/NC and wall times, and
+// per class (wall, floor, ceiling, other) P/R/F when the scene ships labels for its GT
+// (<scene>/gt/mesh_labels.npy: each row's metrics.per_class, a second table in ablation.md).
 // Rows (settings applied after the preset and the user's --set values):
 //   2dgs        model=2dgs structure.l3d=false structure.l2d=false (explicit 2DGS surfels with the same
 //               depth/normal/semantic priors, no Atlanta losses)
 //   structured  anchors without the Atlanta losses: structure.l3d=false structure.l2d=false
 //   +l3d        structure.l2d=false
 //   full        everything on
-// Resumable: a row with row.json is skipped; a row whose training was interrupted resumes it.
+// Resumable: a row with row.json is skipped (evaluated again from its mesh when it was evaluated under
+// another protocol or GT, or without the per-class metrics the labels give); a row whose training was
+// interrupted resumes it.
 #pragma once
 
 #include <atomic>

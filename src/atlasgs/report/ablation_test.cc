@@ -73,6 +73,13 @@ TEST(Ablation, TwoRowsProduceTablesAndResume) {
     EXPECT_EQ(row.record["protocol"], "replica");
     EXPECT_GT(row.record["metrics"]["fscore"].get<double>(), 0);
     EXPECT_GT(row.record["total_seconds"].get<double>(), 0);
+    // The synth scene's labels give per-class metrics; every point of the room has a class.
+    const nlohmann::json& pc = row.record["metrics"]["per_class"];
+    ASSERT_TRUE(pc.is_object()) << row.name;
+    size_t num_gt = 0;
+    for (const char* c : {"wall", "floor", "ceiling", "other"}) num_gt += pc[c]["num_gt"].get<size_t>();
+    EXPECT_EQ(num_gt, row.record["metrics"]["num_gt_points"].get<size_t>());
+    EXPECT_TRUE(pc["floor"]["recall"].is_number());
   }
   EXPECT_EQ(r.rows[0].record["model"], "2dgs");
   EXPECT_EQ(r.rows[1].record["model"], "atlasgs");
@@ -83,6 +90,12 @@ TEST(Ablation, TwoRowsProduceTablesAndResume) {
   EXPECT_NE(md.find("| 2dgs | model=2dgs structure.l3d=false structure.l2d=false | 30 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| full | - | 30 |"), std::string::npos) << md;
   EXPECT_NE(md.find("CD [cm]"), std::string::npos);
+  EXPECT_NE(md.find("| row | wall P | wall R | wall F | floor P |"), std::string::npos) << md;
+  char wall_f[32];
+  std::snprintf(wall_f, sizeof(wall_f), "%.2f |",
+                100 * r.rows[1].record["metrics"]["per_class"]["wall"]["fscore"].get<double>());
+  EXPECT_NE(md.find(wall_f), std::string::npos) << wall_f << "\n" << md;
+  EXPECT_EQ(j["labels"], (scene / "gt" / "mesh_labels.npy").string());
   char f[32];
   std::snprintf(f, sizeof(f), "%.2f", 100 * r.rows[1].record["metrics"]["fscore"].get<double>());
   EXPECT_NE(md.find(f), std::string::npos) << f << "\n" << md;
@@ -98,6 +111,20 @@ TEST(Ablation, TwoRowsProduceTablesAndResume) {
   ASSERT_EQ(one.rows.size(), 1u);
   EXPECT_EQ(Slurp(one.json), Slurp(r.json));
   EXPECT_EQ(Slurp(one.markdown), Slurp(r.markdown));
+  // A row evaluated before the per-class metrics existed is evaluated again from its mesh.
+  {
+    nlohmann::json old_record = nlohmann::json::parse(Slurp(dir / "out" / "full" / "row.json"));
+    old_record["metrics"].erase("per_class");
+    std::ofstream(dir / "out" / "full" / "row.json") << old_record.dump(2);
+    int old_steps = 0;
+    const AblationResult again2 = RunAblation(scene, dir / "out", only_full, [&](const std::string&, const StepReport&) { ++old_steps; });
+    EXPECT_EQ(old_steps, 0);
+    ASSERT_EQ(again2.rows.size(), 1u);
+    EXPECT_TRUE(again2.rows[0].record["metrics"]["per_class"].is_object());
+    // From mesh.ply (ASCII PLY: rounded vertices), not the mesh in memory: near, not equal.
+    EXPECT_NEAR(again2.rows[0].record["metrics"]["fscore"].get<double>(),
+                r.rows[1].record["metrics"]["fscore"].get<double>(), 0.01);
+  }
   // Another protocol: the finished row is evaluated again from its mesh, without training; a row of
   // the folder not asked for keeps its old protocol and stays out of the table.
   AblationOptions city = only_full;
