@@ -70,6 +70,8 @@ struct SfmModelStats {
   int64_t num_points = 0;
   double mean_track_length = 0;
   double mean_reprojection_error = 0;  // px, COLMAP's per-point error averaged over points
+  // Keypoints an image holds in the model, averaged over all images; COLMAP leaves an image that has
+  // no verified match with any other without keypoints.
   double mean_keypoints_per_image = 0;
 };
 SfmModelStats ComputeSfmModelStats(const ColmapModel& model);
