@@ -9,7 +9,8 @@ namespace {
 CommandRunner Setup(CLI::App& app) {
   auto* sub = app.add_subcommand("synth", "Generate a synthetic Atlanta-world dataset with exact ground truth");
   struct Args {
-    std::string out, scene = "room", prior_noise = "default";
+    std::string out, scene = "room", prior_noise = "default", realism = "none", image_noise = "none",
+                texture = "default", lighting = "simple";
     SynthOptions options;
   };
   auto args = std::make_shared<Args>();
@@ -22,10 +23,28 @@ CommandRunner Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--prior-noise", args->prior_noise, "none | default | strong")->capture_default_str();
   sub->add_option("--aa", args->options.aa_grid, "Anti-aliasing: aa x aa rays per pixel")->capture_default_str();
-  return [args] {
+  sub->add_option("--realism", args->realism,
+                  "none | high (= --image-noise realistic --texture low --lighting soft; those flags override it)")
+      ->capture_default_str();
+  auto* image_noise = sub->add_option("--image-noise", args->image_noise,
+                                      "none | realistic: camera model (exposure, white balance, vignetting, blur, "
+                                      "sensor noise, filmic tone curve)")
+                          ->capture_default_str();
+  auto* texture = sub->add_option("--texture", args->texture, "default | low: plain plaster walls and ceiling, posters")
+                      ->capture_default_str();
+  auto* lighting = sub->add_option("--lighting", args->lighting,
+                                   "simple | soft: area lights with soft shadows, ambient occlusion")
+                       ->capture_default_str();
+  return [args, image_noise, texture, lighting] {
     SynthOptions options = args->options;
     options.scene = ParseSynthSceneType(args->scene);
     options.prior_noise = ParsePriorNoiseLevel(args->prior_noise);
+    options.ApplyRealism(ParseRealismLevel(args->realism));
+    if (image_noise->count() > 0) options.image_noise = ParseImageNoiseLevel(args->image_noise);
+    if (texture->count() > 0) options.texture = ParseTextureDetail(args->texture);
+    if (lighting->count() > 0) options.lighting = ParseLightingMode(args->lighting);
+    std::cout << "synth: realism " << ToString(options.realism) << ": image noise " << ToString(options.image_noise)
+              << ", texture " << ToString(options.texture) << ", lighting " << ToString(options.lighting) << "\n";
     const SynthSummary s = GenerateDataset(options, args->out);
     std::cout << "synth: " << s.num_views << " views, " << s.num_faces << " triangles (GT: observable "
               << s.gt_area << " of " << s.rendered_area << " m^2, " << s.num_gt_faces << " triangles), " << s.sfm.points

@@ -9,6 +9,8 @@
 #include <iomanip>
 
 #include "atlasgs/synth/geometry.h"
+#include "atlasgs/synth/image_noise.h"
+#include "atlasgs/synth/low_texture.h"
 #include "atlasgs/synth/mesh_io.h"
 #include "atlasgs/synth/observable.h"
 #include "atlasgs/synth/noise.h"
@@ -39,6 +41,52 @@ nlohmann::json NoiseJson(const PriorNoiseModel& m) {
           {"semantic_boundary_px", m.semantic_boundary_px}, {"semantic_blob_fraction", m.semantic_blob_fraction}};
 }
 
+// The rendering-realism settings, their parameters and what each frame's camera did; only written
+// when they differ from the defaults, so that a default dataset stays byte-identical to earlier ones.
+nlohmann::json RealismJson(const SynthOptions& o, const SynthScene& scene, const std::vector<std::string>& names,
+                           const std::vector<ImageNoiseFrame>& frames) {
+  nlohmann::json j = {{"realism", ToString(o.realism)},
+                      {"image_noise", ToString(o.image_noise)},
+                      {"texture", ToString(o.texture)},
+                      {"lighting", ToString(o.lighting)}};
+  if (o.image_noise == ImageNoiseLevel::kRealistic) {
+    const ImageNoiseModel& m = o.image_noise_model;
+    j["camera_model"] = {{"exposure_base", m.exposure_base},
+                         {"exposure_sigma_stops", m.exposure_sigma_stops},
+                         {"wb_sigma", m.wb_sigma},
+                         {"vignetting_corner", m.vignetting_corner},
+                         {"blur_sigma_px", m.blur_sigma_px},
+                         {"noise_a", m.noise_a},
+                         {"noise_b", m.noise_b},
+                         {"tone_curve", "(x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14))^(1/2.2), clamped to 1"}};
+    nlohmann::json per_frame = nlohmann::json::array();
+    for (size_t v = 0; v < frames.size(); ++v)
+      per_frame.push_back({{"name", names[v]},
+                           {"exposure", frames[v].exposure},
+                           {"wb_gains", {frames[v].wb_gains[0], frames[v].wb_gains[1], frames[v].wb_gains[2]}}});
+    j["camera_frames"] = per_frame;
+  }
+  if (o.lighting == LightingMode::kSoft) {
+    const SoftLightingModel& m = o.soft_lighting;
+    j["soft_lighting"] = {{"light_radius_m", m.light_radius_m},         {"sun_half_angle_deg", m.sun_half_angle_deg},
+                          {"shadow_rays", m.shadow_rays},               {"ao_rays", m.ao_rays},
+                          {"ao_strength", m.ao_strength},               {"room_ao_distance_m", m.room_ao_distance_m},
+                          {"street_ao_distance_m", m.street_ao_distance_m}};
+  }
+  if (o.texture == TextureDetail::kLow) {
+    nlohmann::json posters = nlohmann::json::array();
+    for (int f = 0; f < scene.NumFaces(); ++f) {
+      if (scene.face_labels[f] != kLabelWall || (f > 0 && scene.face_materials[f - 1] == scene.face_materials[f]))
+        continue;  // one entry per wall material
+      for (const Poster& p : scene.materials[scene.face_materials[f]].posters)
+        posters.push_back({{"wall", scene.face_parts[f]}, {"u", {p.u0, p.u1}}, {"v", {p.v0, p.v1}}});
+    }
+    j["paint_noise"] = {{"coarse", kLowPaintCoarse}, {"fine", kLowPaintFine}, {"fine_cells_per_m", kLowPaintFineFreq}};
+    j["posters"] = posters;
+  }
+  return j;
+}
+
 }  // namespace
 
 std::string SynthStem(int index) {
@@ -53,13 +101,24 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
   for (const char* sub : {"images", "sparse", "depths", "normals", "semantics", "gt/depth", "gt/normal", "gt/semantic"})
     fs::create_directories(out_dir / sub);
 
-  const SynthScene scene = BuildScene(options.scene, options.seed, options.tilt_gravity);
+  SynthScene scene = BuildScene(options.scene, options.seed, options.tilt_gravity);
+  if (options.texture == TextureDetail::kLow) ApplyLowTexture(&scene, options.seed);
   const RayCaster caster(scene.vertices, scene.triangles);
   const std::vector<Camera> cameras = SynthTrajectory(scene, options);
   const PriorNoiseModel noise = PriorNoiseModel::ForLevel(options.prior_noise);
   const int w = options.width, h = options.height, n = options.num_views;
   LogInfo("synth: ", ToString(options.scene), " scene, ", scene.NumFaces(), " triangles, ", n, " views at ", w, "x", h,
           ", seed ", options.seed, ", prior noise ", ToString(options.prior_noise));
+  LogInfo("synth: realism ", ToString(options.realism), ": image noise ", ToString(options.image_noise), ", texture ",
+          ToString(options.texture), ", lighting ", ToString(options.lighting));
+  RenderSettings render_settings;
+  render_settings.aa_grid = options.aa_grid;
+  render_settings.lighting = options.lighting;
+  render_settings.soft = options.soft_lighting;
+  const bool camera_model = options.image_noise == ImageNoiseLevel::kRealistic;
+  std::vector<ImageNoiseFrame> camera_frames(camera_model ? n : 0);
+  for (size_t v = 0; v < camera_frames.size(); ++v)
+    camera_frames[v] = DrawImageNoiseFrame(options.image_noise_model, options.seed, static_cast<int>(v));
 
   SynthSummary summary;
   summary.num_views = n;
@@ -81,7 +140,13 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
       const std::string stem = SynthStem(v);
       names[v] = stem + ".png";
       const auto r0 = Clock::now();
-      ViewRender gt = RenderView(scene, caster, cameras[v], options.aa_grid, synth_noise::Hash(options.seed, 100, v));
+      ViewRender gt = RenderView(scene, caster, cameras[v], render_settings, synth_noise::Hash(options.seed, 100, v));
+      // The simulated SfM detects keypoints on the image without sensor noise: noise makes corner
+      // responses that real matching would never link across views.
+      responses[v] = CornerResponse(gt.rgb);
+      if (camera_model)
+        gt.rgb = ApplyImageNoise(options.image_noise_model, camera_frames[v], w, h, std::move(gt.linear),
+                                 synth_noise::Hash(options.seed, 310, v));
       const auto r1 = Clock::now();
       const PriorMaps prior =
           SimulatePriors(gt, cameras[v].intrinsics, noise, synth_noise::Hash(options.seed, 200, v));
@@ -101,7 +166,6 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
       ImageU8 sem{w, h, 1, gt.label};
       WritePng(out_dir / "gt" / "semantic" / names[v], sem);
 
-      responses[v] = CornerResponse(gt.rgb);
       images[v] = std::move(gt.rgb);
       render_s[v] = Seconds(r0, r1);
       prior_s[v] = Seconds(r1, r2);
@@ -192,6 +256,8 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
         {"points_per_label",
          {{"wall", st.points_per_label[0]}, {"floor", st.points_per_label[1]},
           {"ceiling", st.points_per_label[2]}, {"other", st.points_per_label[3]}}}}}};
+  if (!options.IsIdealRender() || options.realism != RealismLevel::kNone)
+    info["rendering"] = RealismJson(options, scene, names, camera_frames);
   // (No timings in scene.json: apart from zip timestamps inside the .npz files, the dataset is
   // byte-for-byte deterministic for a seed.)
   WriteText(out_dir / "gt" / "scene.json", info.dump(1) + "\n");

@@ -22,12 +22,23 @@ enum SemanticLabel : uint8_t { kLabelWall = 0, kLabelFloor = 1, kLabelCeiling = 
 
 enum class MaterialKind { kPlain, kPlanks, kTiles, kFabric, kChecker, kFacade, kAsphalt };
 
+// A printed picture on a wall (`--texture low`): a region of the wall material's texture, framed.
+struct Poster {
+  double u0 = 0, u1 = 0, v0 = 0, v1 = 0;  // extent in the face's (u, v) coordinates, metres
+  Eigen::Vector3d colors[3];              // palette of the picture (linear RGB)
+  uint64_t seed = 0;
+};
+
 struct Material {
   MaterialKind kind = MaterialKind::kPlain;
   Eigen::Vector3d color_a{0.8, 0.8, 0.8};  // linear RGB albedo
   Eigen::Vector3d color_b{0.5, 0.5, 0.5};
   double scale = 1.0;  // pattern period in metres (planks width, tile size, ...)
   uint64_t seed = 0;
+  // kPlain paint: relative amplitudes of the noise at ~0.25 m and of the fine one at paint_fine_freq
+  // lattice cells per metre (synth/low_texture.h lowers them), and the posters on it.
+  double paint_coarse = 0.02, paint_fine = 0.01, paint_fine_freq = 50;
+  std::vector<Poster> posters;
 };
 
 struct SynthLight {

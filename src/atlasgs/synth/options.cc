@@ -17,6 +17,35 @@ PriorNoiseLevel ParsePriorNoiseLevel(const std::string& name) {
   throw Error(StrCat("synth: unknown prior noise level '", name, "' (expected none, default or strong)"));
 }
 
+ImageNoiseLevel ParseImageNoiseLevel(const std::string& name) {
+  if (name == "none") return ImageNoiseLevel::kNone;
+  if (name == "realistic") return ImageNoiseLevel::kRealistic;
+  throw Error(StrCat("synth: unknown image noise '", name, "' (expected none or realistic)"));
+}
+
+TextureDetail ParseTextureDetail(const std::string& name) {
+  if (name == "default") return TextureDetail::kDefault;
+  if (name == "low") return TextureDetail::kLow;
+  throw Error(StrCat("synth: unknown texture '", name, "' (expected default or low)"));
+}
+
+LightingMode ParseLightingMode(const std::string& name) {
+  if (name == "simple") return LightingMode::kSimple;
+  if (name == "soft") return LightingMode::kSoft;
+  throw Error(StrCat("synth: unknown lighting '", name, "' (expected simple or soft)"));
+}
+
+RealismLevel ParseRealismLevel(const std::string& name) {
+  if (name == "none") return RealismLevel::kNone;
+  if (name == "high") return RealismLevel::kHigh;
+  throw Error(StrCat("synth: unknown realism '", name, "' (expected none or high)"));
+}
+
+std::string ToString(ImageNoiseLevel level) { return level == ImageNoiseLevel::kNone ? "none" : "realistic"; }
+std::string ToString(TextureDetail detail) { return detail == TextureDetail::kDefault ? "default" : "low"; }
+std::string ToString(LightingMode mode) { return mode == LightingMode::kSimple ? "simple" : "soft"; }
+std::string ToString(RealismLevel level) { return level == RealismLevel::kNone ? "none" : "high"; }
+
 std::string ToString(SynthSceneType type) { return type == SynthSceneType::kRoom ? "room" : "street"; }
 
 std::string ToString(PriorNoiseLevel level) {
@@ -49,7 +78,40 @@ bool PriorNoiseModel::IsExact() const {
          semantic_blob_fraction == 0;
 }
 
+void ImageNoiseModel::Validate() const {
+  ATLASGS_CHECK(exposure_base > 0 && exposure_sigma_stops >= 0 && exposure_sigma_stops <= 3,
+                "synth: image noise exposure must be > 0 with a spread in [0, 3] stops");
+  ATLASGS_CHECK(wb_sigma >= 0 && wb_sigma <= 1, "synth: image noise wb_sigma must be in [0, 1]");
+  ATLASGS_CHECK(vignetting_corner >= 0 && vignetting_corner < 1, "synth: vignetting_corner must be in [0, 1)");
+  ATLASGS_CHECK(blur_sigma_px >= 0 && blur_sigma_px <= 10, "synth: blur_sigma_px must be in [0, 10]");
+  ATLASGS_CHECK(noise_a >= 0 && noise_b >= 0, "synth: sensor noise a and b must be >= 0");
+}
+
+void SoftLightingModel::Validate() const {
+  ATLASGS_CHECK(light_radius_m >= 0 && sun_half_angle_deg >= 0 && sun_half_angle_deg < 45,
+                "synth: soft lighting light radius must be >= 0 and the sun half-angle in [0, 45) deg");
+  ATLASGS_CHECK(shadow_rays >= 1 && shadow_rays <= 64 && ao_rays >= 0 && ao_rays <= 64,
+                "synth: soft lighting needs 1-64 shadow rays and 0-64 AO rays per sample");
+  ATLASGS_CHECK(ao_strength >= 0 && ao_strength <= 1 && room_ao_distance_m > 0 && street_ao_distance_m > 0,
+                "synth: ao_strength must be in [0, 1] and the AO distances > 0");
+}
+
+void SynthOptions::ApplyRealism(RealismLevel level) {
+  realism = level;
+  const bool high = level == RealismLevel::kHigh;
+  image_noise = high ? ImageNoiseLevel::kRealistic : ImageNoiseLevel::kNone;
+  texture = high ? TextureDetail::kLow : TextureDetail::kDefault;
+  lighting = high ? LightingMode::kSoft : LightingMode::kSimple;
+}
+
+bool SynthOptions::IsIdealRender() const {
+  return image_noise == ImageNoiseLevel::kNone && texture == TextureDetail::kDefault &&
+         lighting == LightingMode::kSimple;
+}
+
 void SynthOptions::Validate() const {
+  image_noise_model.Validate();
+  soft_lighting.Validate();
   ATLASGS_CHECK(num_views >= 1 && num_views <= 100000, "synth: --views must be in [1, 100000], got ", num_views);
   ATLASGS_CHECK(width >= 8 && height >= 8 && width <= 8192 && height <= 8192,
                 "synth: image size must be in [8, 8192], got ", width, "x", height);

@@ -24,11 +24,51 @@ namespace atlasgs {
 
 enum class SynthSceneType { kRoom, kStreet };
 enum class PriorNoiseLevel { kNone, kDefault, kStrong };
+// Rendering realism (docs/synth.md): the default of each is today's idealised render.
+enum class ImageNoiseLevel { kNone, kRealistic };  // camera model (synth/image_noise.h) or plain gamma 2.2
+enum class TextureDetail { kDefault, kLow };      // synth/low_texture.h
+enum class LightingMode { kSimple, kSoft };       // synth/lighting.h
+enum class RealismLevel { kNone, kHigh };         // high = realistic + low + soft
 
 SynthSceneType ParseSynthSceneType(const std::string& name);  // "room" | "street"
 PriorNoiseLevel ParsePriorNoiseLevel(const std::string& name);  // "none" | "default" | "strong"
+ImageNoiseLevel ParseImageNoiseLevel(const std::string& name);  // "none" | "realistic"
+TextureDetail ParseTextureDetail(const std::string& name);      // "default" | "low"
+LightingMode ParseLightingMode(const std::string& name);        // "simple" | "soft"
+RealismLevel ParseRealismLevel(const std::string& name);        // "none" | "high"
 std::string ToString(SynthSceneType type);
 std::string ToString(PriorNoiseLevel level);
+std::string ToString(ImageNoiseLevel level);
+std::string ToString(TextureDetail detail);
+std::string ToString(LightingMode mode);
+std::string ToString(RealismLevel level);
+
+// Camera model of `--image-noise realistic` (stages and formulas in synth/image_noise.h). The values
+// resemble an indoor phone capture at high ISO; docs/synth.md says where each comes from.
+struct ImageNoiseModel {
+  double exposure_base = 1.0;          // linear gain at 0 EV
+  double exposure_sigma_stops = 0.2;   // per-frame exposure: base * 2^(sigma z), z ~ N(0, 1)
+  double wb_sigma = 0.03;              // per-frame red and blue gains exp(sigma z) (green 1)
+  double vignetting_corner = 0.28;     // 1 - V at the image corner
+  double blur_sigma_px = 0.6;          // optical Gaussian blur
+  double noise_a = 8e-4;               // sensor noise variance a * s + b on the linear signal s
+  double noise_b = 1e-5;
+
+  void Validate() const;  // throws atlasgs::Error
+};
+
+// Area lights and ambient occlusion of `--lighting soft` (synth/lighting.h).
+struct SoftLightingModel {
+  double light_radius_m = 0.2;         // room point lights become spheres of this radius
+  double sun_half_angle_deg = 0.5;     // street: the sun is a cone of this half-angle
+  int shadow_rays = 2;                 // per light and shading sample
+  int ao_rays = 2;                     // hemisphere rays per shading sample
+  double ao_strength = 1.0;            // ambient *= 1 - strength * occluded fraction
+  double room_ao_distance_m = 1.0;     // occluders farther than this do not count
+  double street_ao_distance_m = 4.0;
+
+  void Validate() const;  // throws atlasgs::Error
+};
 
 // Amplitudes of the simulated monocular priors (see the header comment).
 struct PriorNoiseModel {
@@ -61,7 +101,18 @@ struct SynthOptions {
   double sfm_keypoint_noise_px = 0.3;    // per-axis noise of the keypoints in the other views
   double sfm_outlier_fraction = 0.02;    // points moved 0.1-0.5 m off the surface
   int sfm_min_track_length = 2;
+  // Rendering realism (defaults: today's idealised render, byte for byte).
+  RealismLevel realism = RealismLevel::kNone;  // what --realism said; ApplyRealism sets the three below
+  ImageNoiseLevel image_noise = ImageNoiseLevel::kNone;
+  TextureDetail texture = TextureDetail::kDefault;
+  LightingMode lighting = LightingMode::kSimple;
+  ImageNoiseModel image_noise_model;
+  SoftLightingModel soft_lighting;
 
+  // Sets `realism` and the settings it names (explicit flags are applied after it and override it).
+  void ApplyRealism(RealismLevel level);
+  // True when image noise, texture and lighting are all the defaults (the dataset then is today's).
+  bool IsIdealRender() const;
   void Validate() const;  // throws atlasgs::Error
 };
 

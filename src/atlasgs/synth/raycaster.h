@@ -23,6 +23,8 @@ class RayCaster {
   RayCaster& operator=(const RayCaster&) = delete;
 
   RayHit Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_near = 0) const;
+  // Whether anything lies on origin + t * direction for t in (0, t_far) (Embree occlusion query).
+  bool Occluded(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_far) const;
 
  private:
   std::vector<Eigen::Vector3d> vertices_;

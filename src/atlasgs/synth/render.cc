@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "atlasgs/synth/lighting.h"
 #include "atlasgs/synth/noise.h"
 #include "atlasgs/synth/texture.h"
 
@@ -17,6 +18,15 @@ Eigen::Vector3d SkyRadiance(const SynthScene& scene, const Eigen::Vector3d& dir_
 
 ViewRender RenderView(const SynthScene& scene, const RayCaster& caster, const Camera& camera, int aa_grid,
                       uint64_t seed) {
+  RenderSettings settings;
+  settings.aa_grid = aa_grid;
+  return RenderView(scene, caster, camera, settings, seed);
+}
+
+ViewRender RenderView(const SynthScene& scene, const RayCaster& caster, const Camera& camera,
+                      const RenderSettings& settings, uint64_t seed) {
+  const int aa_grid = settings.aa_grid;
+  const bool soft = settings.lighting == LightingMode::kSoft;
   const Intrinsics& k = camera.intrinsics;
   const int w = k.width, h = k.height;
   ViewRender out;
@@ -26,6 +36,7 @@ ViewRender RenderView(const SynthScene& scene, const RayCaster& caster, const Ca
   out.rgb.height = h;
   out.rgb.channels = 3;
   out.rgb.pixels.assign(static_cast<size_t>(w) * h * 3, 0);
+  out.linear.assign(static_cast<size_t>(w) * h * 3, 0.f);
   out.depth.assign(static_cast<size_t>(w) * h, 0.f);
   out.normal.assign(static_cast<size_t>(w) * h * 3, 0.f);
   out.label.assign(static_cast<size_t>(w) * h, kLabelNone);
@@ -63,14 +74,20 @@ ViewRender RenderView(const SynthScene& scene, const RayCaster& caster, const Ca
         const Eigen::Vector3d dw = world_from_cam * dc;
         const RayHit hit = caster.Intersect(origin, dw);
         if (hit.Hit()) {
-          const Eigen::Vector3d p_local = local_from_world * (origin + hit.t * dw);
-          sum += SynthShade(scene, hit.face, p_local, eye_local);
+          const Eigen::Vector3d p_world = origin + hit.t * dw;
+          const Eigen::Vector3d p_local = local_from_world * p_world;
+          sum += soft ? SynthShadeSoft(scene, caster, settings.soft, hit.face, p_world, p_local, eye_local, hsh, s,
+                                       samples)
+                      : SynthShade(scene, hit.face, p_local, eye_local);
         } else {
           sum += SkyRadiance(scene, local_from_world.rotation * dw);
         }
       }
       sum /= samples;
-      for (int c = 0; c < 3; ++c) out.rgb.pixels[3 * pix + c] = LinearToU8(sum[c]);
+      for (int c = 0; c < 3; ++c) {
+        out.rgb.pixels[3 * pix + c] = LinearToU8(sum[c]);
+        out.linear[3 * pix + c] = static_cast<float>(sum[c]);
+      }
     }
   }
   return out;

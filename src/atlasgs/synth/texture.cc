@@ -104,6 +104,17 @@ Vec3 Asphalt(const Material& m, double u, double v) {
   return c;
 }
 
+// A framed print: a dark frame, a light mat, and a picture of soft colour fields with fine detail.
+Vec3 PosterAlbedo(const Poster& p, double u, double v) {
+  const double edge = std::min(std::min(u - p.u0, p.u1 - u), std::min(v - p.v0, p.v1 - v));
+  if (edge < 0.015) return Vec3(0.06, 0.05, 0.05);
+  if (edge < 0.055) return Vec3(0.82, 0.81, 0.78);
+  const double a = 0.5 + 0.5 * Fbm2(u * 5, v * 5, p.seed, 4), b = 0.5 + 0.5 * Fbm2(u * 5 + 17.3, v * 5 + 9.1, p.seed + 1, 4);
+  Vec3 c = p.colors[0] + Smooth(0.3, 0.7, a) * (p.colors[1] - p.colors[0]);
+  c += Smooth(0.45, 0.6, b) * (p.colors[2] - c);
+  return c * (0.9 + 0.1 * Fbm2(u * 60, v * 60, p.seed + 2, 2));
+}
+
 }  // namespace
 
 Vec3 SynthAlbedo(const SynthScene& scene, int face, const Vec3& x_local) {
@@ -118,26 +129,36 @@ Vec3 SynthAlbedo(const SynthScene& scene, int face, const Vec3& x_local) {
     case MaterialKind::kAsphalt: return Asphalt(m, u, v);
     case MaterialKind::kPlain:
     default:
-      // Faint paint noise only: ~2 % at 0.25 m and ~1 % at 2 cm.
-      return m.color_a * (1.0 + 0.02 * Fbm2(u * 4, v * 4, m.seed, 3) + 0.01 * ValueNoise2(u * 50, v * 50, m.seed + 1));
+      for (const Poster& p : m.posters)
+        if (u >= p.u0 && u <= p.u1 && v >= p.v0 && v <= p.v1) return PosterAlbedo(p, u, v);
+      // Faint paint noise only: by default ~2 % at 0.25 m and ~1 % at 2 cm.
+      return m.color_a * (1.0 + m.paint_coarse * Fbm2(u * 4, v * 4, m.seed, 3) +
+                          m.paint_fine * ValueNoise2(u * m.paint_fine_freq, v * m.paint_fine_freq, m.seed + 1));
   }
+}
+
+double AmbientIrradiance(const SynthScene& scene, const Vec3& n_local) {
+  // Hemispherical ambient: a little brighter for up-facing surfaces.
+  return scene.ambient * (0.85 + 0.15 * n_local.z());
+}
+
+double PointLightIrradiance(double intensity, const Vec3& n, const Vec3& to_light) {
+  const double dist2 = to_light.squaredNorm();
+  return intensity * std::max(0.0, n.dot(to_light) / std::sqrt(dist2)) / (1.0 + dist2 / 6.0);
+}
+
+double DirectionalLightIrradiance(double intensity, const Vec3& n, const Vec3& dir) {
+  return intensity * std::max(0.0, n.dot(dir));
 }
 
 Vec3 SynthShade(const SynthScene& scene, int face, const Vec3& x_local, const Vec3& eye_local) {
   const Eigen::Matrix3d& r = scene.world_from_local.rotation;
   Vec3 n = r.transpose() * scene.face_normals[face];
   if (n.dot(eye_local - x_local) < 0) n = -n;
-  // Hemispherical ambient: a little brighter for up-facing surfaces.
-  double irradiance = scene.ambient * (0.85 + 0.15 * n.z());
-  for (const SynthLight& light : scene.lights) {
-    if (light.directional) {
-      irradiance += light.intensity * std::max(0.0, n.dot(light.position_local));
-    } else {
-      const Vec3 d = light.position_local - x_local;
-      const double dist2 = d.squaredNorm();
-      irradiance += light.intensity * std::max(0.0, n.dot(d) / std::sqrt(dist2)) / (1.0 + dist2 / 6.0);
-    }
-  }
+  double irradiance = AmbientIrradiance(scene, n);
+  for (const SynthLight& light : scene.lights)
+    irradiance += light.directional ? DirectionalLightIrradiance(light.intensity, n, light.position_local)
+                                    : PointLightIrradiance(light.intensity, n, light.position_local - x_local);
   return SynthAlbedo(scene, face, x_local) * irradiance;
 }
 
