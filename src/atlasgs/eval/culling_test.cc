@@ -157,16 +157,10 @@ TEST(CullToVisible, ReportsTheParentFaceOfEachPiece) {
     ASSERT_LT(parents[t], int(mesh.triangles.size()));
     ++per_parent[parents[t]];
     const Eigen::Vector3i& f = mesh.triangles[parents[t]];
-    const Eigen::Vector3d &p0 = mesh.vertices[f[0]], &p1 = mesh.vertices[f[1]], &p2 = mesh.vertices[f[2]];
-    const Eigen::Vector3d n = (p1 - p0).cross(p2 - p0);
-    for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3d& p = culled.vertices[culled.triangles[t][k]];
-      const double u = (p1 - p).cross(p2 - p).dot(n) / n.squaredNorm(), v = (p2 - p).cross(p0 - p).dot(n) / n.squaredNorm();
-      ASSERT_NEAR((p - p0).dot(n) / n.norm(), 0.0, 1e-9) << t;
-      ASSERT_GE(u, -1e-9) << t;
-      ASSERT_GE(v, -1e-9) << t;
-      ASSERT_LE(u + v, 1 + 1e-9) << t;
-    }
+    for (int k = 0; k < 3; ++k)
+      ASSERT_TRUE(testing_meshes::InTriangle(culled.vertices[culled.triangles[t][k]], mesh.vertices[f[0]],
+                                             mesh.vertices[f[1]], mesh.vertices[f[2]]))
+          << "piece " << t << " of face " << parents[t];
   }
   // Both wall triangles are seen, and the oblique square (in front of the wall) too.
   for (size_t f = 0; f < mesh.triangles.size(); ++f) EXPECT_GT(per_parent[f], 0) << f;

@@ -181,14 +181,7 @@ TEST(MeshMetrics, PerClassOfTwoPlanesWithOnePredicted) {
   }
   SurfacePoints gt_plain = gt;
   gt_plain.labels.clear();
-  const ReconstructionMetrics plain = ComputeMetrics(pred, gt_plain, {});
-  EXPECT_TRUE(plain.per_class.empty());
-  EXPECT_EQ(m.accuracy, plain.accuracy);
-  EXPECT_EQ(m.completeness, plain.completeness);
-  EXPECT_EQ(m.precision, plain.precision);
-  EXPECT_EQ(m.recall, plain.recall);
-  EXPECT_EQ(m.fscore, plain.fscore);
-  EXPECT_EQ(m.normal_consistency, plain.normal_consistency);
+  testing_meshes::ExpectSameTotals(m, ComputeMetrics(pred, gt_plain, {}));
   EXPECT_DOUBLE_EQ(m.recall, fl.num_gt / 40000.0);
 }
 
@@ -231,16 +224,8 @@ TEST(MeshMetrics, SamplingReportsTheFaceOfEachSample) {
   ASSERT_EQ(faces.size(), 5000u);
   for (size_t i = 0; i < faces.size(); ++i) {
     const Eigen::Vector3i& f = mesh.triangles[faces[i]];
-    const Eigen::Vector3d &p0 = mesh.vertices[f[0]], &p1 = mesh.vertices[f[1]], &p2 = mesh.vertices[f[2]];
-    const Eigen::Vector3d n = (p1 - p0).cross(p2 - p0);
-    const double area2 = n.norm();
-    // Barycentric coordinates from sub-triangle areas: all >= 0 and summing to 1 inside the face.
-    const Eigen::Vector3d& p = a.points[i];
-    const double u = (p1 - p).cross(p2 - p).dot(n) / (area2 * area2), v = (p2 - p).cross(p0 - p).dot(n) / (area2 * area2);
-    ASSERT_NEAR(std::abs((p - p0).dot(n)) / area2, 0.0, 1e-12) << i;
-    ASSERT_GE(u, -1e-9) << i;
-    ASSERT_GE(v, -1e-9) << i;
-    ASSERT_LE(u + v, 1 + 1e-9) << i;
+    ASSERT_TRUE(testing_meshes::InTriangle(a.points[i], mesh.vertices[f[0]], mesh.vertices[f[1]], mesh.vertices[f[2]]))
+        << "sample " << i << ", face " << faces[i];
   }
 }
 

@@ -88,18 +88,26 @@ TEST(Protocol, OptionalFrustumCullRemovesUnseenPrediction) {
   EXPECT_NEAR(culled.metrics.accuracy, 0.0, 1e-12);
 }
 
-// A 200 m ground of two triangles under one camera 2 m above it looking straight down (footprint
-// 3.2 x 2.4 m); the prediction is a 4 x 3 m patch of the ground around the footprint. Against the
-// whole GT, recall is the patch's share of the ground (0.03 %); the street protocol keeps only the
-// footprint (to within one 0.1 m split), which the patch covers, and the patch outside it counts
-// against precision.
+// A 200 m ground of two triangles (split along y = x) under one camera 2 m above it looking straight
+// down (footprint 3.2 x 2.4 m), and a 4 x 3 m patch of the ground around the footprint.
+struct StreetScene {
+  TriangleMesh ground = Transformed(Plane(1, 200.0, 0.0), Eigen::Matrix3d::Identity(), {-100, -100, 0});
+  TriangleMesh patch = Transformed(Plane(80, 1.0, 0.0), Eigen::Vector3d(4, 3, 1).asDiagonal(), {-2, -1.5, 0});
+  Camera camera;
+  StreetScene() {
+    camera.intrinsics = {64, 48, 40, 40, 32, 24};
+    camera.cam_from_world.rotation << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+    camera.cam_from_world.translation = Eigen::Vector3d(0, 0, 2);
+  }
+};
+
+// StreetScene with the patch as the prediction. Against the whole GT, recall is the patch's share of
+// the ground (0.03 %); the street protocol keeps only the footprint (to within one 0.1 m split), which
+// the patch covers, and the patch outside it counts against precision.
 TEST(Protocol, StreetCutsTheGtToWhatTheCamerasSee) {
-  const TriangleMesh ground = Transformed(Plane(1, 200.0, 0.0), Eigen::Matrix3d::Identity(), {-100, -100, 0});
-  const TriangleMesh patch = Transformed(Plane(80, 1.0, 0.0), Eigen::Vector3d(4, 3, 1).asDiagonal(), {-2, -1.5, 0});
-  Camera c;
-  c.intrinsics = {64, 48, 40, 40, 32, 24};
-  c.cam_from_world.rotation << 1, 0, 0, 0, -1, 0, 0, 0, -1;
-  c.cam_from_world.translation = Eigen::Vector3d(0, 0, 2);
+  const StreetScene s;
+  const TriangleMesh &ground = s.ground, &patch = s.patch;
+  const Camera& c = s.camera;
   ProtocolSpec p = GetProtocol("street");
   EXPECT_TRUE(p.gt_visible_cull);
   EXPECT_EQ(p.surface_samples, 200000u);
@@ -114,16 +122,10 @@ TEST(Protocol, StreetCutsTheGtToWhatTheCamerasSee) {
   EXPECT_LT(EvaluateMesh(patch, ground, p).metrics.recall, 0.001);
 }
 
-// The metrics of a labelled GT against those of the same GT without labels: the same totals, bit for bit.
+// The metrics of a labelled GT against those of the same GT without labels: the same totals, bit for
+// bit, and class counts that add up to them.
 void ExpectSameTotals(const EvalReport& labelled, const EvalReport& plain) {
-  EXPECT_FALSE(labelled.metrics.per_class.empty());
-  EXPECT_TRUE(plain.metrics.per_class.empty());
-  EXPECT_EQ(labelled.metrics.accuracy, plain.metrics.accuracy);
-  EXPECT_EQ(labelled.metrics.completeness, plain.metrics.completeness);
-  EXPECT_EQ(labelled.metrics.precision, plain.metrics.precision);
-  EXPECT_EQ(labelled.metrics.recall, plain.metrics.recall);
-  EXPECT_EQ(labelled.metrics.normal_consistency, plain.metrics.normal_consistency);
-  EXPECT_EQ(labelled.metrics.num_gt, plain.metrics.num_gt);
+  testing_meshes::ExpectSameTotals(labelled.metrics, plain.metrics);
   size_t pred = 0, gt = 0;
   for (const ClassMetrics& c : labelled.metrics.per_class) pred += c.num_pred, gt += c.num_gt;
   EXPECT_EQ(pred, labelled.metrics.num_pred);
@@ -163,18 +165,14 @@ TEST(Protocol, PerClassOfTwoPlanesWithOnePredicted) {
   EXPECT_THROW(EvaluateMesh(floor, gt, p, {}, {}, std::vector<int>(3, 0)), std::exception);
 }
 
-// Street: the 200 m ground of two triangles split along the diagonal y = x, labelled 0 (x > y) and 1
-// (x < y), under the camera of StreetCutsTheGtToWhatTheCamerasSee. The cut keeps a region symmetric
-// about the origin, which the diagonal halves: each class holds half the GT points only if each piece
-// of the cut carries the label of its own triangle.
+// StreetScene with its ground's two triangles labelled 0 (x > y) and 1 (x < y). The cut keeps a region
+// symmetric about the origin, which the diagonal halves: each class holds half the GT points only if
+// each piece of the cut carries the label of its own triangle.
 TEST(Protocol, StreetCarriesLabelsThroughTheCut) {
-  const TriangleMesh ground = Transformed(Plane(1, 200.0, 0.0), Eigen::Matrix3d::Identity(), {-100, -100, 0});
+  const StreetScene s;
+  const TriangleMesh &ground = s.ground, &patch = s.patch;
+  const Camera& c = s.camera;
   ASSERT_EQ(ground.triangles.size(), 2u);
-  const TriangleMesh patch = Transformed(Plane(80, 1.0, 0.0), Eigen::Vector3d(4, 3, 1).asDiagonal(), {-2, -1.5, 0});
-  Camera c;
-  c.intrinsics = {64, 48, 40, 40, 32, 24};
-  c.cam_from_world.rotation << 1, 0, 0, 0, -1, 0, 0, 0, -1;
-  c.cam_from_world.translation = Eigen::Vector3d(0, 0, 2);
   ProtocolSpec p = GetProtocol("street");
   p.surface_samples = 50000;
   const EvalReport r = EvaluateMesh(patch, ground, p, {c}, {}, {0, 1});

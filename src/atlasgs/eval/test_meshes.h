@@ -1,11 +1,40 @@
-// Meshes made in code for the eval tests.
+// Meshes made in code for the eval tests, and checks they share.
 #pragma once
 
-#include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "atlasgs/eval/mesh_metrics.h"
 #include "atlasgs/scene/ply_io.h"
 
 namespace atlasgs::testing_meshes {
+
+// Whether p lies in triangle (a, b, c): in its plane and with barycentric coordinates >= 0 (to 1e-9).
+inline ::testing::AssertionResult InTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                             const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d n = (b - a).cross(c - a);
+  const double u = (b - p).cross(c - p).dot(n) / n.squaredNorm(), v = (c - p).cross(a - p).dot(n) / n.squaredNorm();
+  const double off = std::abs((p - a).dot(n)) / n.norm();
+  if (off < 1e-9 && u >= -1e-9 && v >= -1e-9 && u + v <= 1 + 1e-9) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "point " << p.transpose() << ": " << off << " off the plane, barycentric ("
+                                       << u << ", " << v << ")";
+}
+
+// The totals of metrics computed with labels are those without, bit for bit.
+inline void ExpectSameTotals(const ReconstructionMetrics& labelled, const ReconstructionMetrics& plain) {
+  EXPECT_FALSE(labelled.per_class.empty());
+  EXPECT_TRUE(plain.per_class.empty());
+  EXPECT_EQ(labelled.accuracy, plain.accuracy);
+  EXPECT_EQ(labelled.completeness, plain.completeness);
+  EXPECT_EQ(labelled.precision, plain.precision);
+  EXPECT_EQ(labelled.recall, plain.recall);
+  EXPECT_EQ(labelled.fscore, plain.fscore);
+  EXPECT_EQ(labelled.normal_consistency, plain.normal_consistency);
+  EXPECT_EQ(labelled.num_pred, plain.num_pred);
+  EXPECT_EQ(labelled.num_gt, plain.num_gt);
+}
 
 // Square [0, size]^2 at height z in the xy-plane, n x n quads (2 triangles each).
 inline TriangleMesh Plane(int n, double size, double z) {
