@@ -193,8 +193,11 @@ std::string FormatTable(const EvalReport& r) {
                 100 * m.completeness, 100 * m.chamfer, 100 * m.precision, 100 * m.recall, 100 * m.fscore, nc);
   s << buf;
   if (m.per_class.empty()) return s.str();
-  s << "per class (GT face labels; a predicted point has the class of its nearest GT point):\n"
-    << "  class    Acc[cm]  Comp[cm]  Prec[%]  Recall[%]  F-score[%]  pred pts    GT pts\n";
+  // Units in the title, not in the column names: `./run demo` greps the totals' header "Acc[cm]".
+  s << "per class, cm and % (GT face labels; a predicted point has the class of its nearest GT point):\n";
+  std::snprintf(buf, sizeof buf, "  %-7s  %7s  %8s  %7s  %9s  %10s  %8s  %8s\n", "class", "Acc", "Comp", "Prec",
+                "Recall", "F-score", "pred pts", "GT pts");
+  s << buf;
   auto cell = [](const std::optional<double>& v, double scale, int width, int digits) {
     char b[32];
     if (v) std::snprintf(b, sizeof b, "%*.*f", width, digits, scale * *v);
