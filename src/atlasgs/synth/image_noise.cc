@@ -44,6 +44,24 @@ double AddSensorNoise(const ImageNoiseModel& model, double signal, uint64_t h) {
   return std::max(0.0, signal + std::sqrt(var) * Gaussian(h));
 }
 
+namespace {
+// One 1D pass of `kernel` (radius r) along an axis of `count` pixels `step` pixels apart; the border
+// pixel repeats (clamped index). `lines` lines start `line_step` pixels apart.
+void BlurPass(const std::vector<double>& kernel, const float* src, float* dst, int lines, size_t line_step,
+              int count, size_t step) {
+  const int radius = static_cast<int>(kernel.size() / 2);
+#pragma omp parallel for schedule(static)
+  for (int line = 0; line < lines; ++line)
+    for (int i = 0; i < count; ++i)
+      for (int c = 0; c < 3; ++c) {
+        double acc = 0;
+        for (int k = -radius; k <= radius; ++k)
+          acc += kernel[k + radius] * src[(line * line_step + std::clamp(i + k, 0, count - 1) * step) * 3 + c];
+        dst[(line * line_step + i * step) * 3 + c] = static_cast<float>(acc);
+      }
+}
+}  // namespace
+
 void BlurImage(double sigma_px, int width, int height, std::vector<float>* rgb) {
   if (sigma_px <= 0) return;
   const int radius = static_cast<int>(std::ceil(3 * sigma_px));
@@ -52,31 +70,8 @@ void BlurImage(double sigma_px, int width, int height, std::vector<float>* rgb) 
   for (int i = -radius; i <= radius; ++i) sum += kernel[i + radius] = std::exp(-0.5 * i * i / (sigma_px * sigma_px));
   for (double& k : kernel) k /= sum;
   std::vector<float> tmp(rgb->size());
-  const float* src = rgb->data();
-  // Rows into tmp, then columns back into rgb; the border pixel repeats (clamped index).
-#pragma omp parallel for schedule(static)
-  for (int y = 0; y < height; ++y)
-    for (int x = 0; x < width; ++x)
-      for (int c = 0; c < 3; ++c) {
-        double acc = 0;
-        for (int i = -radius; i <= radius; ++i) {
-          const int xx = std::clamp(x + i, 0, width - 1);
-          acc += kernel[i + radius] * src[(static_cast<size_t>(y) * width + xx) * 3 + c];
-        }
-        tmp[(static_cast<size_t>(y) * width + x) * 3 + c] = static_cast<float>(acc);
-      }
-  float* dst = rgb->data();
-#pragma omp parallel for schedule(static)
-  for (int y = 0; y < height; ++y)
-    for (int x = 0; x < width; ++x)
-      for (int c = 0; c < 3; ++c) {
-        double acc = 0;
-        for (int i = -radius; i <= radius; ++i) {
-          const int yy = std::clamp(y + i, 0, height - 1);
-          acc += kernel[i + radius] * tmp[(static_cast<size_t>(yy) * width + x) * 3 + c];
-        }
-        dst[(static_cast<size_t>(y) * width + x) * 3 + c] = static_cast<float>(acc);
-      }
+  BlurPass(kernel, rgb->data(), tmp.data(), height, width, width, 1);   // rows
+  BlurPass(kernel, tmp.data(), rgb->data(), width, 1, height, width);   // columns
 }
 
 ImageU8 ApplyImageNoise(const ImageNoiseModel& model, const ImageNoiseFrame& frame, int width, int height,

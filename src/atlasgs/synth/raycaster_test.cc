@@ -5,6 +5,7 @@
 #include <set>
 
 #include "atlasgs/synth/geometry.h"
+#include "atlasgs/synth/noise.h"
 #include "atlasgs/synth/render.h"
 #include "atlasgs/synth/trajectory.h"
 
@@ -23,35 +24,66 @@ TEST(SynthRayCaster, HitsATriangleAtTheAnalyticDistance) {
   EXPECT_NEAR(n.dot(p - v[0]), 0.0, 1e-12);
   EXPECT_FALSE(caster.Intersect(o, -d).Hit());
   EXPECT_FALSE(caster.Intersect(Eigen::Vector3d(5, 0, 0), d).Hit());
+  // Occlusion queries agree: blocked only when t_far reaches the triangle.
+  EXPECT_TRUE(caster.Occluded(o, d, 1.01 * hit.t));
+  EXPECT_FALSE(caster.Occluded(o, d, 0.99 * hit.t));
+  EXPECT_FALSE(caster.Occluded(o, -d, 1e9));
 }
 
-TEST(SynthRender, RoomViewsSeeEveryWallFloorAndCeiling) {
-  SynthOptions o;
-  o.num_views = 6;
-  o.width = 64;
-  o.height = 48;
-  const SynthScene scene = BuildRoomScene(o.seed);
-  const RayCaster caster(scene.vertices, scene.triangles);
-  const auto cams = SynthTrajectory(scene, o);
-  ASSERT_EQ(cams.size(), 6u);
+// The default room (seed 0) and its 6 cameras at 64 x 48.
+class SynthRender : public ::testing::Test {
+ protected:
+  static SynthOptions SmallOptions() {
+    SynthOptions o;
+    o.num_views = 6;
+    o.width = 64;
+    o.height = 48;
+    return o;
+  }
+  const SynthOptions options_ = SmallOptions();
+  const SynthScene scene_ = BuildRoomScene(options_.seed);
+  const RayCaster caster_{scene_.vertices, scene_.triangles};
+  const std::vector<Camera> cams_ = SynthTrajectory(scene_, options_);
+};
+
+uint64_t Fnv1a(const std::vector<uint8_t>& bytes) {
+  uint64_t x = 1469598103934665603ull;
+  for (uint8_t b : bytes) x = (x ^ b) * 1099511628211ull;
+  return x;
+}
+
+// The default options must render what the code before the realism options (synth/options.h)
+// rendered: these are the FNV-1a hashes of the pixels of images/00000{0,1}.png of `atlasgs synth
+// --views 6 --width 64 --height 48` made by that code (commit 5bd6ef6).
+TEST_F(SynthRender, DefaultRenderIsUnchanged) {
+  const uint64_t expected[2] = {0xe67a6e5dfdc0289full, 0x40b608678e30d1dbull};
+  for (int v = 0; v < 2; ++v) {
+    const ViewRender r =
+        RenderView(scene_, caster_, cams_[v], RenderSettings(), synth_noise::Hash(options_.seed, 100, v));
+    EXPECT_EQ(Fnv1a(r.rgb.pixels), expected[v]) << "view " << v;
+  }
+}
+
+TEST_F(SynthRender, RoomViewsSeeEveryWallFloorAndCeiling) {
+  ASSERT_EQ(cams_.size(), 6u);
   std::set<int> parts;
   std::set<int> labels;
-  for (const auto& cam : cams) {
-    const ViewRender r = RenderView(scene, caster, cam, 2, 1);
+  for (const auto& cam : cams_) {
+    const ViewRender r = RenderView(scene_, caster_, cam, 2, 1);
     for (size_t p = 0; p < r.face.size(); ++p) {
       ASSERT_GE(r.face[p], 0) << "a room view must not see outside";  // closed room
-      parts.insert(scene.face_parts[r.face[p]]);
+      parts.insert(scene_.face_parts[r.face[p]]);
       labels.insert(r.label[p]);
       // Depth is z along the optical axis: the back-projected point is on the hit face's plane.
       const int x = static_cast<int>(p % r.width), y = static_cast<int>(p / r.width);
       const Eigen::Vector3d x_cam((x + 0.5 - cam.intrinsics.cx) / cam.intrinsics.fx * r.depth[p],
                                   (y + 0.5 - cam.intrinsics.cy) / cam.intrinsics.fy * r.depth[p], r.depth[p]);
       const Eigen::Vector3d x_world = cam.cam_from_world.Inverse() * x_cam;
-      const auto& t = scene.triangles[r.face[p]];
-      EXPECT_NEAR(scene.face_normals[r.face[p]].dot(x_world - scene.vertices[t[0]]), 0.0, 1e-5);
+      const auto& t = scene_.triangles[r.face[p]];
+      EXPECT_NEAR(scene_.face_normals[r.face[p]].dot(x_world - scene_.vertices[t[0]]), 0.0, 1e-5);
     }
   }
-  for (int wall = 0; wall < scene.num_walls; ++wall) EXPECT_TRUE(parts.count(wall)) << "wall " << wall << " unseen";
+  for (int wall = 0; wall < scene_.num_walls; ++wall) EXPECT_TRUE(parts.count(wall)) << "wall " << wall << " unseen";
   for (int l = 0; l < 4; ++l) EXPECT_TRUE(labels.count(l)) << "label " << l << " unseen";
 }
 

@@ -1,9 +1,8 @@
-// Rendering realism: soft lighting, `--texture low` with posters, `--realism high` datasets, and the
-// default render staying exactly what it was.
+// Rendering realism: soft lighting, `--texture low` with posters, `--realism high` datasets (that the
+// default render stays what it was: raycaster_test.cc, SynthRender.DefaultRenderIsUnchanged).
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <omp.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <fstream>
@@ -29,30 +28,6 @@ namespace {
 namespace fs = std::filesystem;
 using Vec2 = Eigen::Vector2d;
 using Vec3 = Eigen::Vector3d;
-
-uint64_t Fnv1a(const std::vector<uint8_t>& bytes) {
-  uint64_t x = 1469598103934665603ull;
-  for (uint8_t b : bytes) x = (x ^ b) * 1099511628211ull;
-  return x;
-}
-
-// The default options must render what the code before the realism options rendered: these are the
-// FNV-1a hashes of images/00000{0,1}.png of `atlasgs synth --views 6 --width 64 --height 48` made by
-// that code (commit 5bd6ef6).
-TEST(SynthRealism, DefaultRenderIsUnchanged) {
-  SynthOptions o;
-  o.num_views = 6;
-  o.width = 64;
-  o.height = 48;
-  const SynthScene scene = BuildRoomScene(o.seed);
-  const RayCaster caster(scene.vertices, scene.triangles);
-  const std::vector<Camera> cams = SynthTrajectory(scene, o);
-  const uint64_t expected[2] = {0xe67a6e5dfdc0289full, 0x40b608678e30d1dbull};
-  for (int v = 0; v < 2; ++v) {
-    const ViewRender r = RenderView(scene, caster, cams[v], RenderSettings(), synth_noise::Hash(o.seed, 100, v));
-    EXPECT_EQ(Fnv1a(r.rgb.pixels), expected[v]) << "view " << v;
-  }
-}
 
 // A floor point: the hit of a ray cast straight down from local (xy, z_from).
 struct SurfacePoint {
@@ -298,10 +273,8 @@ TEST(SynthRealism, PostersHangOnFreeWallsAndLeaveGeometryAndLabelsAlone) {
   }
 }
 
-// Generates a small dataset into a per-process folder.
-fs::path Generate(const std::string& name, SynthOptions o) {
-  const fs::path dir = fs::temp_directory_path() / "atlasgs_tests" / (name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+// A small dataset in `dir`.
+fs::path Generate(const fs::path& dir, SynthOptions o) {
   o.num_views = 4;
   o.width = 64;
   o.height = 48;
@@ -327,18 +300,22 @@ TEST(SynthRealism, HighRealismIsDeterministicForAnyThreadCountAndChangesOnlyTheI
   EXPECT_EQ(high.image_noise, ImageNoiseLevel::kRealistic);
   EXPECT_EQ(high.texture, TextureDetail::kLow);
   EXPECT_EQ(high.lighting, LightingMode::kSoft);
+  const fs::path root = MakeTestDir();
   const int threads = omp_get_max_threads();
   omp_set_num_threads(1);
-  const fs::path one = Generate("realism_1", high);
+  const fs::path one = Generate(root / "high_1_thread", high);
   omp_set_num_threads(2);
-  const fs::path two = Generate("realism_2", high);
+  const fs::path two = Generate(root / "high_2_threads", high);  // views in parallel
+  omp_set_num_threads(3);
+  const fs::path three = Generate(root / "high_3_threads", high);  // 4 views < 2 x 3: pixels in parallel
   omp_set_num_threads(threads);
-  const fs::path def = Generate("realism_default", SynthOptions());
+  const fs::path def = Generate(root / "default", SynthOptions());
   for (int v = 0; v < 4; ++v) {
     const std::string stem = SynthStem(v);
     const ImageU8 a = ReadImage(one / "images" / (stem + ".png"));
     EXPECT_EQ(a.channels, 3);
     EXPECT_EQ(a.pixels, ReadImage(two / "images" / (stem + ".png")).pixels) << stem;
+    EXPECT_EQ(a.pixels, ReadImage(three / "images" / (stem + ".png")).pixels) << stem;
     EXPECT_NE(a.pixels, ReadImage(def / "images" / (stem + ".png")).pixels) << stem;
     // Priors and GT are computed from the GT as before.
     for (const std::string& f : {"depths/" + stem + ".npy", "normals/" + stem + ".png", "gt/depth/" + stem + ".npy",
@@ -365,7 +342,6 @@ TEST(SynthRealism, HighRealismIsDeterministicForAnyThreadCountAndChangesOnlyTheI
   EXPECT_GE(r.at("posters").size(), 2u);
   EXPECT_EQ(ReadJson(one / "gt/scene.json"), ReadJson(two / "gt/scene.json"));
   EXPECT_FALSE(ReadJson(def / "gt/scene.json").contains("rendering"));
-  for (const fs::path& d : {one, two, def}) fs::remove_all(d);
 }
 
 }  // namespace
