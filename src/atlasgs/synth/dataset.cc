@@ -141,9 +141,10 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
       names[v] = stem + ".png";
       const auto r0 = Clock::now();
       ViewRender gt = RenderView(scene, caster, cameras[v], render_settings, synth_noise::Hash(options.seed, 100, v));
-      // The simulated SfM detects keypoints on the image without sensor noise: noise makes corner
-      // responses that real matching would never link across views.
-      responses[v] = CornerResponse(gt.rgb);
+      // The simulated SfM detects keypoints on the image without sensor or Monte Carlo noise (with
+      // soft lighting: the same rays lit simply): its matcher would link corner responses of noise
+      // into tracks on plain walls that no real matcher makes. Texture and posters still count.
+      responses[v] = CornerResponse(gt.simple_rgb.pixels.empty() ? gt.rgb : gt.simple_rgb);
       if (camera_model)
         gt.rgb = ApplyImageNoise(options.image_noise_model, camera_frames[v], w, h, std::move(gt.linear),
                                  synth_noise::Hash(options.seed, 310, v));

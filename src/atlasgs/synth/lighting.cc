@@ -4,7 +4,7 @@
 #include <limits>
 
 #include "atlasgs/synth/noise.h"
-#include "atlasgs/synth/texture.h"
+#include "atlasgs/synth/texture.h"  // the irradiance terms
 
 namespace atlasgs {
 namespace {
@@ -30,9 +30,9 @@ Eigen::Vector2d DiskSample(uint64_t h, int k, int count) {
 
 }  // namespace
 
-Vec3 SynthShadeSoft(const SynthScene& scene, const RayCaster& caster, const SoftLightingModel& model, int face,
-                    const Vec3& x_world, const Vec3& x_local, const Vec3& eye_local, uint64_t h, int sample,
-                    int num_samples) {
+double SynthIrradianceSoft(const SynthScene& scene, const RayCaster& caster, const SoftLightingModel& model,
+                           int face, const Vec3& x_world, const Vec3& x_local, const Vec3& eye_local, uint64_t h,
+                           int sample, int num_samples) {
   const Rigid3& world_from_local = scene.world_from_local;
   Vec3 n = scene.face_normals[face];  // world
   if ((world_from_local.rotation.transpose() * n).dot(eye_local - x_local) < 0) n = -n;
@@ -85,7 +85,7 @@ Vec3 SynthShadeSoft(const SynthScene& scene, const RayCaster& caster, const Soft
     }
     if (model.shadow_rays > 0) irradiance += sum / model.shadow_rays;
   }
-  return SynthAlbedo(scene, face, x_local) * irradiance;
+  return irradiance;
 }
 
 }  // namespace atlasgs

@@ -1,5 +1,5 @@
-// Soft lighting of `--lighting soft` (parameters in SoftLightingModel, synth/options.h): the shading of
-// `SynthShade` (texture.h) with visibility, so that furniture and buildings cast soft shadows and
+// Soft lighting of `--lighting soft` (parameters in SoftLightingModel, synth/options.h): the irradiance
+// of `SynthIrradiance` (texture.h) with visibility, so that furniture and buildings cast soft shadows and
 // corners darken, as in a path-traced render.
 //
 // * Each room point light is a sphere of radius R: per shading sample, `shadow_rays` points are drawn
@@ -23,10 +23,11 @@
 
 namespace atlasgs {
 
-// Linear RGB radiance of `face` at `x_world` (= world_from_local * x_local) seen from `eye_local`.
-// `sample` in [0, num_samples) is the index of this shading sample within its pixel, `h` its hash.
-Eigen::Vector3d SynthShadeSoft(const SynthScene& scene, const RayCaster& caster, const SoftLightingModel& model,
-                               int face, const Eigen::Vector3d& x_world, const Eigen::Vector3d& x_local,
-                               const Eigen::Vector3d& eye_local, uint64_t h, int sample, int num_samples);
+// Irradiance of `face` at `x_world` (= world_from_local * x_local) seen from `eye_local` (radiance =
+// albedo * irradiance). `sample` in [0, num_samples) is the index of this shading sample within its
+// pixel, `h` its hash.
+double SynthIrradianceSoft(const SynthScene& scene, const RayCaster& caster, const SoftLightingModel& model,
+                           int face, const Eigen::Vector3d& x_world, const Eigen::Vector3d& x_local,
+                           const Eigen::Vector3d& eye_local, uint64_t h, int sample, int num_samples);
 
 }  // namespace atlasgs

@@ -46,15 +46,16 @@ SurfacePoint FloorBelow(const SynthScene& scene, const RayCaster& caster, const 
   return p;
 }
 
-// Soft / simple radiance at a point, the soft one averaged over many shading samples (its expectation).
+// Soft / simple irradiance at a point, the soft one averaged over many shading samples (its expectation).
 double SoftOverSimple(const SynthScene& scene, const RayCaster& caster, const SurfacePoint& p, const Vec3& eye_local) {
   const SoftLightingModel model;
-  const Vec3 simple = SynthShade(scene, p.face, p.local, eye_local);
-  Vec3 soft = Vec3::Zero();
+  const double simple = SynthIrradiance(scene, p.face, p.local, eye_local);
+  double soft = 0;
   const int n = 256;
   for (int i = 0; i < n; ++i)
-    soft += SynthShadeSoft(scene, caster, model, p.face, p.world, p.local, eye_local, synth_noise::Hash(9, i), i % 4, 4);
-  return (soft / n).sum() / simple.sum();
+    soft += SynthIrradianceSoft(scene, caster, model, p.face, p.world, p.local, eye_local, synth_noise::Hash(9, i),
+                                i % 4, 4);
+  return soft / n / simple;
 }
 
 double FootprintDistance(const SolidBox& b, const Vec2& xy) {
@@ -172,6 +173,9 @@ TEST(SynthRealism, SoftLightingChangesOnlyTheColour) {
   EXPECT_EQ(a.normal, b.normal);
   EXPECT_EQ(a.label, b.label);
   EXPECT_NE(a.rgb.pixels, b.rgb.pixels);
+  // Its simply lit companion (for the SfM keypoints) is the simple render.
+  EXPECT_TRUE(a.simple_rgb.pixels.empty());
+  EXPECT_EQ(b.simple_rgb.pixels, a.rgb.pixels);
   // Soft lighting only removes light (shadows, occlusion) up to its sampling noise.
   double sum_a = 0, sum_b = 0;
   for (size_t i = 0; i < a.linear.size(); ++i) sum_a += a.linear[i], sum_b += b.linear[i];

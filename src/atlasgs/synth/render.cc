@@ -37,6 +37,7 @@ ViewRender RenderView(const SynthScene& scene, const RayCaster& caster, const Ca
   out.rgb.channels = 3;
   out.rgb.pixels.assign(static_cast<size_t>(w) * h * 3, 0);
   out.linear.assign(static_cast<size_t>(w) * h * 3, 0.f);
+  if (soft) out.simple_rgb = out.rgb;
   out.depth.assign(static_cast<size_t>(w) * h, 0.f);
   out.normal.assign(static_cast<size_t>(w) * h * 3, 0.f);
   out.label.assign(static_cast<size_t>(w) * h, kLabelNone);
@@ -65,7 +66,7 @@ ViewRender RenderView(const SynthScene& scene, const RayCaster& caster, const Ca
         out.face[pix] = centre.face;
       }
       // Colour: stratified jittered samples.
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero(), sum_simple = Eigen::Vector3d::Zero();
       for (int s = 0; s < samples; ++s) {
         const uint64_t hsh = synth_noise::Hash(seed, pix, static_cast<uint64_t>(s));
         const double jx = (s % aa_grid + synth_noise::Unit(hsh)) / aa_grid;
@@ -76,17 +77,25 @@ ViewRender RenderView(const SynthScene& scene, const RayCaster& caster, const Ca
         if (hit.Hit()) {
           const Eigen::Vector3d p_world = origin + hit.t * dw;
           const Eigen::Vector3d p_local = local_from_world * p_world;
-          sum += soft ? SynthShadeSoft(scene, caster, settings.soft, hit.face, p_world, p_local, eye_local, hsh, s,
-                                       samples)
-                      : SynthShade(scene, hit.face, p_local, eye_local);
+          if (soft) {
+            const Eigen::Vector3d albedo = SynthAlbedo(scene, hit.face, p_local);
+            sum += albedo * SynthIrradianceSoft(scene, caster, settings.soft, hit.face, p_world, p_local, eye_local,
+                                                hsh, s, samples);
+            sum_simple += albedo * SynthIrradiance(scene, hit.face, p_local, eye_local);
+          } else {
+            sum += SynthShade(scene, hit.face, p_local, eye_local);
+          }
         } else {
-          sum += SkyRadiance(scene, local_from_world.rotation * dw);
+          const Eigen::Vector3d sky = SkyRadiance(scene, local_from_world.rotation * dw);
+          sum += sky;
+          sum_simple += sky;
         }
       }
       sum /= samples;
       for (int c = 0; c < 3; ++c) {
         out.rgb.pixels[3 * pix + c] = LinearToU8(sum[c]);
         out.linear[3 * pix + c] = static_cast<float>(sum[c]);
+        if (soft) out.simple_rgb.pixels[3 * pix + c] = LinearToU8(sum_simple[c] / samples);
       }
     }
   }

@@ -151,7 +151,7 @@ double DirectionalLightIrradiance(double intensity, const Vec3& n, const Vec3& d
   return intensity * std::max(0.0, n.dot(dir));
 }
 
-Vec3 SynthShade(const SynthScene& scene, int face, const Vec3& x_local, const Vec3& eye_local) {
+double SynthIrradiance(const SynthScene& scene, int face, const Vec3& x_local, const Vec3& eye_local) {
   const Eigen::Matrix3d& r = scene.world_from_local.rotation;
   Vec3 n = r.transpose() * scene.face_normals[face];
   if (n.dot(eye_local - x_local) < 0) n = -n;
@@ -159,7 +159,11 @@ Vec3 SynthShade(const SynthScene& scene, int face, const Vec3& x_local, const Ve
   for (const SynthLight& light : scene.lights)
     irradiance += light.directional ? DirectionalLightIrradiance(light.intensity, n, light.position_local)
                                     : PointLightIrradiance(light.intensity, n, light.position_local - x_local);
-  return SynthAlbedo(scene, face, x_local) * irradiance;
+  return irradiance;
+}
+
+Vec3 SynthShade(const SynthScene& scene, int face, const Vec3& x_local, const Vec3& eye_local) {
+  return SynthAlbedo(scene, face, x_local) * SynthIrradiance(scene, face, x_local, eye_local);
 }
 
 Vec3 MaterialMeanColor(const Material& m) {

@@ -16,9 +16,12 @@ namespace atlasgs {
 
 // Linear RGB albedo of `face` at the local-frame point `x_local`.
 Eigen::Vector3d SynthAlbedo(const SynthScene& scene, int face, const Eigen::Vector3d& x_local);
-// Linear RGB radiance seen from `eye_local` (the normal is flipped to face the eye).
+// Linear RGB radiance seen from `eye_local` (the normal is flipped to face the eye): the albedo times
+// SynthIrradiance, the irradiance of the scene's lights and ambient, without shadows.
 Eigen::Vector3d SynthShade(const SynthScene& scene, int face, const Eigen::Vector3d& x_local,
                            const Eigen::Vector3d& eye_local);
+double SynthIrradiance(const SynthScene& scene, int face, const Eigen::Vector3d& x_local,
+                       const Eigen::Vector3d& eye_local);
 // The terms of SynthShade's irradiance (shared with the soft lighting of synth/lighting.h): ambient
 // for the surface normal `n_local`; a point light of `intensity` at `to_light` from the surface; a
 // directional light towards unit `dir`; `n` is the unit normal facing the eye, in the frame of
