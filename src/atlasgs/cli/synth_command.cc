@@ -43,8 +43,7 @@ CommandRunner Setup(CLI::App& app) {
     if (image_noise->count() > 0) options.image_noise = ParseImageNoiseLevel(args->image_noise);
     if (texture->count() > 0) options.texture = ParseTextureDetail(args->texture);
     if (lighting->count() > 0) options.lighting = ParseLightingMode(args->lighting);
-    std::cout << "synth: realism " << ToString(options.realism) << ": image noise " << ToString(options.image_noise)
-              << ", texture " << ToString(options.texture) << ", lighting " << ToString(options.lighting) << "\n";
+    // GenerateDataset logs the effective settings ("synth: realism high: image noise realistic, ...").
     const SynthSummary s = GenerateDataset(options, args->out);
     std::cout << "synth: " << s.num_views << " views, " << s.num_faces << " triangles (GT: observable "
               << s.gt_area << " of " << s.rendered_area << " m^2, " << s.num_gt_faces << " triangles), " << s.sfm.points

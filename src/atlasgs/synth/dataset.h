@@ -13,7 +13,8 @@
 //   <out>/gt/semantic/<stem>.png    uint8 labels 0..3, 255 = nothing
 //   <out>/gt/structure.txt          "nx ny nz d_f d_c" (n up; floor n.x = d_f, ceiling n.x = d_c)
 //   <out>/gt/cameras.json           per frame: name, width, height, fx, fy, cx, cy, cam_from_world (4x4 rows)
-//   <out>/gt/scene.json             scene type, seed, prior-noise level and amplitudes, counts
+//   <out>/gt/scene.json             scene type, seed, prior-noise level and amplitudes, counts; "rendering":
+//                                   the realism settings, parameters and per-frame camera (when not default)
 #pragma once
 
 #include <array>
@@ -34,7 +35,7 @@ struct SynthSummary {
   std::array<double, 5> label_fractions{};  // wall, floor, ceiling, other, nothing (over all GT pixels)
   // Wall-clock seconds of the phases (views are processed in parallel, so the per-view phases are
   // summed thread time: render + priors + write can exceed the views' wall time).
-  double render_seconds = 0;  // ray casting of all views (GT + anti-aliased RGB), summed over views
+  double render_seconds = 0;  // ray casting of all views (GT + anti-aliased RGB, camera model), summed over views
   double prior_seconds = 0;   // simulated priors, summed over views
   double write_seconds = 0;   // per-view image/npy/npz encoding and writing, summed over views
   double views_seconds = 0;   // wall time of the whole per-view phase
