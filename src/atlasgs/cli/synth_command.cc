@@ -10,7 +10,7 @@ CommandRunner Setup(CLI::App& app) {
   auto* sub = app.add_subcommand("synth", "Generate a synthetic Atlanta-world dataset with exact ground truth");
   struct Args {
     std::string out, scene = "room", prior_noise = "default", realism = "none", image_noise = "none",
-                texture = "default", lighting = "simple";
+                texture = "default", lighting = "simple", sfm = "simulated", colmap_matcher = "exhaustive";
     SynthOptions options;
   };
   auto args = std::make_shared<Args>();
@@ -24,7 +24,7 @@ CommandRunner Setup(CLI::App& app) {
   sub->add_option("--prior-noise", args->prior_noise, "none | default | strong")->capture_default_str();
   sub->add_option("--aa", args->options.aa_grid, "Anti-aliasing: aa x aa rays per pixel")->capture_default_str();
   sub->add_option("--realism", args->realism,
-                  "none | high (= --image-noise realistic --texture low --lighting soft; those flags override it)")
+                  "none | high (= --image-noise realistic --texture low --lighting soft --sfm colmap; those flags override it)")
       ->capture_default_str();
   auto* image_noise = sub->add_option("--image-noise", args->image_noise,
                                       "none | realistic: camera model (exposure, white balance, vignetting, blur, "
@@ -35,7 +35,15 @@ CommandRunner Setup(CLI::App& app) {
   auto* lighting = sub->add_option("--lighting", args->lighting,
                                    "simple | soft: area lights with soft shadows, ambient occlusion")
                        ->capture_default_str();
-  return [args, image_noise, texture, lighting] {
+  auto* sfm = sub->add_option("--sfm", args->sfm,
+                              "simulated | colmap: SfM points triangulated by COLMAP from the rendered images at the "
+                              "known poses (sparse on plain surfaces, outliers kept; needs Debian's colmap)")
+                  ->capture_default_str();
+  sub->add_option("--colmap-matcher", args->colmap_matcher, "exhaustive | sequential (with --sfm colmap)")
+      ->capture_default_str();
+  sub->add_option("--colmap-threads", args->options.colmap.num_threads, "COLMAP threads (-1 = all cores)")
+      ->capture_default_str();
+  return [args, image_noise, texture, lighting, sfm] {
     SynthOptions options = args->options;
     options.scene = ParseSynthSceneType(args->scene);
     options.prior_noise = ParsePriorNoiseLevel(args->prior_noise);
@@ -43,6 +51,8 @@ CommandRunner Setup(CLI::App& app) {
     if (image_noise->count() > 0) options.image_noise = ParseImageNoiseLevel(args->image_noise);
     if (texture->count() > 0) options.texture = ParseTextureDetail(args->texture);
     if (lighting->count() > 0) options.lighting = ParseLightingMode(args->lighting);
+    if (sfm->count() > 0) options.sfm = ParseSfmSource(args->sfm);
+    options.colmap.matcher = ParseSfmMatcher(args->colmap_matcher);
     // GenerateDataset logs the effective settings ("synth: realism high: image noise realistic, ...").
     const SynthSummary s = GenerateDataset(options, args->out);
     std::cout << "synth: " << s.num_views << " views, " << s.num_faces << " triangles (GT: observable "

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iomanip>
 
+#include "atlasgs/synth/colmap_sfm.h"
 #include "atlasgs/synth/geometry.h"
 #include "atlasgs/synth/image_noise.h"
 #include "atlasgs/synth/low_texture.h"
@@ -48,7 +49,8 @@ nlohmann::json RealismJson(const SynthOptions& o, const SynthScene& scene, const
   nlohmann::json j = {{"realism", ToString(o.realism)},
                       {"image_noise", ToString(o.image_noise)},
                       {"texture", ToString(o.texture)},
-                      {"lighting", ToString(o.lighting)}};
+                      {"lighting", ToString(o.lighting)},
+                      {"sfm", ToString(o.sfm)}};
   if (o.image_noise == ImageNoiseLevel::kRealistic) {
     const ImageNoiseModel& m = o.image_noise_model;
     j["camera_model"] = {{"exposure_base", m.exposure_base},
@@ -110,7 +112,7 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
   LogInfo("synth: ", ToString(options.scene), " scene, ", scene.NumFaces(), " triangles, ", n, " views at ", w, "x", h,
           ", seed ", options.seed, ", prior noise ", ToString(options.prior_noise));
   LogInfo("synth: realism ", ToString(options.realism), ": image noise ", ToString(options.image_noise), ", texture ",
-          ToString(options.texture), ", lighting ", ToString(options.lighting));
+          ToString(options.texture), ", lighting ", ToString(options.lighting), ", SfM ", ToString(options.sfm));
   RenderSettings render_settings;
   render_settings.aa_grid = options.aa_grid;
   render_settings.lighting = options.lighting;
@@ -189,9 +191,12 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
   for (int64_t c : label_counts) total += c;
   for (int i = 0; i < 5; ++i) summary.label_fractions[i] = static_cast<double>(label_counts[i]) / total;
 
-  // Simulated SfM.
+  // SfM: simulated from the GT, or COLMAP on the rendered images.
   const auto s0 = Clock::now();
-  const ColmapModel model = SimulateSfm(scene, caster, cameras, images, responses, names, options, &summary.sfm);
+  const ColmapModel model =
+      options.sfm == SfmSource::kColmap
+          ? TriangulateSynthImages(scene, cameras, names, out_dir, options.colmap, &summary.sfm)
+          : SimulateSfm(scene, caster, cameras, images, responses, names, options, &summary.sfm);
   summary.sfm_seconds = Seconds(s0, Clock::now());
   WriteColmapModelBinary(out_dir / "sparse", model);
   WriteColmapModelText(out_dir / "sparse", model);
@@ -257,7 +262,24 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
         {"points_per_label",
          {{"wall", st.points_per_label[0]}, {"floor", st.points_per_label[1]},
           {"ceiling", st.points_per_label[2]}, {"other", st.points_per_label[3]}}}}}};
-  if (!options.IsIdealRender() || options.realism != RealismLevel::kNone)
+  if (options.sfm == SfmSource::kColmap) {
+    // COLMAP's cloud, measured against the rendered surface; the simulation's parameters do not apply.
+    nlohmann::json& j = info["sfm"];
+    for (const char* key : {"candidates", "position_noise_m", "keypoint_noise_px", "outlier_fraction"}) j.erase(key);
+    j["source"] = "colmap";
+    j["matcher"] = ToString(options.colmap.matcher);
+    j["images_with_points"] = st.images_with_points;
+    j["outliers_definition"] = "points 5 cm or more from the rendered surface";
+    j["median_distance_m"] = st.median_distance_m;
+    j["p90_distance_m"] = st.p90_distance_m;
+    j["max_distance_m"] = st.max_distance_m;
+    j["points_farther_than_1m"] = st.far_points;
+    j["points_per_label_within_5cm"] = {{"wall", st.points_per_label_within_5cm[0]},
+                                        {"floor", st.points_per_label_within_5cm[1]},
+                                        {"ceiling", st.points_per_label_within_5cm[2]},
+                                        {"other", st.points_per_label_within_5cm[3]}};
+  }
+  if (!options.IsIdealRender() || options.realism != RealismLevel::kNone || options.sfm != SfmSource::kSimulated)
     info["rendering"] = RealismJson(options, scene, names, camera_frames);
   // (No timings in scene.json: apart from zip timestamps inside the .npz files, the dataset is
   // byte-for-byte deterministic for a seed.)

@@ -44,6 +44,14 @@ RealismLevel ParseRealismLevel(const std::string& name) {
 std::string ToString(ImageNoiseLevel level) { return level == ImageNoiseLevel::kNone ? "none" : "realistic"; }
 std::string ToString(TextureDetail detail) { return detail == TextureDetail::kDefault ? "default" : "low"; }
 std::string ToString(LightingMode mode) { return mode == LightingMode::kSimple ? "simple" : "soft"; }
+SfmSource ParseSfmSource(const std::string& name) {
+  if (name == "simulated") return SfmSource::kSimulated;
+  if (name == "colmap") return SfmSource::kColmap;
+  throw Error(StrCat("synth: unknown SfM source '", name, "' (expected simulated or colmap)"));
+}
+
+std::string ToString(SfmSource source) { return source == SfmSource::kSimulated ? "simulated" : "colmap"; }
+
 std::string ToString(RealismLevel level) { return level == RealismLevel::kNone ? "none" : "high"; }
 
 std::string ToString(SynthSceneType type) { return type == SynthSceneType::kRoom ? "room" : "street"; }
@@ -102,6 +110,7 @@ void SynthOptions::ApplyRealism(RealismLevel level) {
   image_noise = high ? ImageNoiseLevel::kRealistic : ImageNoiseLevel::kNone;
   texture = high ? TextureDetail::kLow : TextureDetail::kDefault;
   lighting = high ? LightingMode::kSoft : LightingMode::kSimple;
+  sfm = high ? SfmSource::kColmap : SfmSource::kSimulated;
 }
 
 bool SynthOptions::IsIdealRender() const {
@@ -110,6 +119,7 @@ bool SynthOptions::IsIdealRender() const {
 }
 
 void SynthOptions::Validate() const {
+  if (sfm == SfmSource::kColmap) colmap.Validate();
   image_noise_model.Validate();
   soft_lighting.Validate();
   ATLASGS_CHECK(num_views >= 1 && num_views <= 100000, "synth: --views must be in [1, 100000], got ", num_views);

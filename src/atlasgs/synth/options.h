@@ -20,6 +20,8 @@
 #include <cstdint>
 #include <string>
 
+#include "atlasgs/sfm/colmap_triangulation.h"
+
 namespace atlasgs {
 
 enum class SynthSceneType { kRoom, kStreet };
@@ -28,7 +30,11 @@ enum class PriorNoiseLevel { kNone, kDefault, kStrong };
 enum class ImageNoiseLevel { kNone, kRealistic };  // camera model (synth/image_noise.h) or plain gamma 2.2
 enum class TextureDetail { kDefault, kLow };      // synth/low_texture.h
 enum class LightingMode { kSimple, kSoft };       // synth/lighting.h
-enum class RealismLevel { kNone, kHigh };         // high = realistic + low + soft
+enum class RealismLevel { kNone, kHigh };         // high = realistic + low + soft + colmap
+// Where the SfM cloud comes from: simulated from the GT (synth/sfm.h) or triangulated by COLMAP from
+// the rendered images at the known poses (sfm/colmap_triangulation.h), as real captures and the
+// reference's process_colmap.py get it.
+enum class SfmSource { kSimulated, kColmap };
 
 SynthSceneType ParseSynthSceneType(const std::string& name);  // "room" | "street"
 PriorNoiseLevel ParsePriorNoiseLevel(const std::string& name);  // "none" | "default" | "strong"
@@ -36,12 +42,14 @@ ImageNoiseLevel ParseImageNoiseLevel(const std::string& name);  // "none" | "rea
 TextureDetail ParseTextureDetail(const std::string& name);      // "default" | "low"
 LightingMode ParseLightingMode(const std::string& name);        // "simple" | "soft"
 RealismLevel ParseRealismLevel(const std::string& name);        // "none" | "high"
+SfmSource ParseSfmSource(const std::string& name);              // "simulated" | "colmap"
 std::string ToString(SynthSceneType type);
 std::string ToString(PriorNoiseLevel level);
 std::string ToString(ImageNoiseLevel level);
 std::string ToString(TextureDetail detail);
 std::string ToString(LightingMode mode);
 std::string ToString(RealismLevel level);
+std::string ToString(SfmSource source);
 
 // Camera model of `--image-noise realistic` (stages and formulas in synth/image_noise.h). The values
 // resemble an indoor phone capture at high ISO; docs/synth.md says where each comes from.
@@ -101,8 +109,11 @@ struct SynthOptions {
   double sfm_keypoint_noise_px = 0.3;    // per-axis noise of the keypoints in the other views
   double sfm_outlier_fraction = 0.02;    // points moved 0.1-0.5 m off the surface
   int sfm_min_track_length = 2;
+  // SfM source; with COLMAP its work folder is <out>/colmap (database, logs of every stage).
+  SfmSource sfm = SfmSource::kSimulated;
+  ColmapRunOptions colmap;
   // Rendering realism (defaults: today's idealised render, byte for byte).
-  RealismLevel realism = RealismLevel::kNone;  // what --realism said; ApplyRealism sets the three below
+  RealismLevel realism = RealismLevel::kNone;  // what --realism said; ApplyRealism sets the four below
   ImageNoiseLevel image_noise = ImageNoiseLevel::kNone;
   TextureDetail texture = TextureDetail::kDefault;
   LightingMode lighting = LightingMode::kSimple;

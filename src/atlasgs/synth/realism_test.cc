@@ -304,6 +304,8 @@ TEST(SynthRealism, HighRealismIsDeterministicForAnyThreadCountAndChangesOnlyTheI
   EXPECT_EQ(high.image_noise, ImageNoiseLevel::kRealistic);
   EXPECT_EQ(high.texture, TextureDetail::kLow);
   EXPECT_EQ(high.lighting, LightingMode::kSoft);
+  EXPECT_EQ(high.sfm, SfmSource::kColmap);
+  high.sfm = SfmSource::kSimulated;  // COLMAP on 4 images of 64x48 finds nothing (synth_colmap_test.cc runs it)
   const fs::path root = MakeTestDir();
   const int threads = omp_get_max_threads();
   omp_set_num_threads(1);
@@ -338,6 +340,7 @@ TEST(SynthRealism, HighRealismIsDeterministicForAnyThreadCountAndChangesOnlyTheI
   EXPECT_EQ(r.at("image_noise"), "realistic");
   EXPECT_EQ(r.at("texture"), "low");
   EXPECT_EQ(r.at("lighting"), "soft");
+  EXPECT_EQ(r.at("sfm"), "simulated");
   EXPECT_EQ(r.at("camera_model").at("noise_a").get<double>(), high.image_noise_model.noise_a);
   ASSERT_EQ(r.at("camera_frames").size(), 4u);
   for (int v = 0; v < 4; ++v)

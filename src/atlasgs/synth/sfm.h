@@ -32,7 +32,13 @@ struct SfmStats {
   int points = 0;
   int outliers = 0;
   double mean_track_length = 0;
-  int points_per_label[4] = {0, 0, 0, 0};  // by the label of the surface the point was sampled on
+  // Simulated: by the label of the surface the point was sampled on; COLMAP: of the nearest face.
+  int points_per_label[4] = {0, 0, 0, 0};
+  // COLMAP only (synth/colmap_sfm.h): distances of the points to the rendered surface.
+  int images_with_points = 0;
+  double median_distance_m = 0, p90_distance_m = 0, max_distance_m = 0;
+  int points_per_label_within_5cm[4] = {0, 0, 0, 0};
+  int far_points = 0;  // more than 1 m from every surface
 };
 
 // `responses[v]` = CornerResponse(images[v]); `names[v]` the image file names.
