@@ -30,7 +30,8 @@ torch::Tensor GravityInCamera(const torch::Tensor& structure, const Eigen::Matri
 }
 
 Structure3dTerms Structure3dLoss(const torch::Tensor& means, const torch::Tensor& quats, const torch::Tensor& semantics,
-                                 const torch::Tensor& select, const torch::Tensor& structure, bool use_ceiling) {
+                                 const torch::Tensor& select, const torch::Tensor& structure, bool use_ceiling,
+                                 const Structure3dOptions& options) {
   const int64_t n = means.size(0);
   ATLASGS_CHECK(quats.size(0) == n && semantics.size(0) == n && semantics.size(1) == kNumSemanticClasses,
                 "Structure3dLoss: means, quats and semantics must have the same number of rows");
@@ -53,13 +54,22 @@ Structure3dTerms Structure3dLoss(const torch::Tensor& means, const torch::Tensor
     const torch::Tensor p = semantics.index_select(0, idx).select(1, cls);
     const torch::Tensor cosine = torch::matmul(SurfelNormals(quats.index_select(0, idx)), ng);
     const torch::Tensor dist = (torch::matmul(means.index_select(0, idx), ng) - d).abs();
-    *out = ((1 - cosine.abs()) * p).mean() + (dist * p).mean();
+    if (options.plane_scale > 0) {
+      const double sc = options.plane_scale;
+      const torch::Tensor weight = 1 / (1 + dist.detach() / sc);
+      *out = ((1 - cosine.abs()) * p * weight).mean() + (sc * torch::log1p(dist / sc) * p).mean();
+    } else {
+      *out = ((1 - cosine.abs()) * p).mean() + (dist * p).mean();
+    }
   };
   planar(kFloor, d_f, &t.floor, &t.num_floor);
   if (use_ceiling) planar(kCeiling, d_c, &t.ceiling, &t.num_ceiling);
   const torch::Tensor walls = (label == kWall).nonzero().squeeze(1);
   t.num_wall = walls.size(0);
-  if (t.num_wall > 0) t.wall = torch::matmul(SurfelNormals(quats.index_select(0, walls)), ng).abs().mean();
+  if (t.num_wall > 0) {
+    const torch::Tensor e = torch::matmul(SurfelNormals(quats.index_select(0, walls)), ng).abs();
+    t.wall = options.weight_walls ? (e * semantics.index_select(0, walls).select(1, kWall)).mean() : e.mean();
+  }
   return t;
 }
 

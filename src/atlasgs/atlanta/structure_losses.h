@@ -41,6 +41,20 @@ struct Structure3dTerms {
   torch::Tensor Total() const { return floor + ceiling + wall; }
 };
 
+// Beyond the reference (both off by default, which is the reference):
+//   plane_scale > 0: the plane distance d = |mu.n_g - d_plane| enters as the Cauchy M-estimator
+//     s log(1 + d / s) instead of d, and the floor/ceiling orientation term of each surfel is weighted
+//     by the same estimator's weight 1 / (1 + d / s) (no gradient through it). A surfel labelled floor
+//     or ceiling far from that plane (a table top, a wall patch under the ceiling, a label still wrong
+//     early in training) is then neither pulled onto the plane nor turned, and does not drag the
+//     learnable plane; one within s of it is pulled as before.
+//   weight_walls: the wall term is weighted by the surfel's wall probability, as the floor and ceiling
+//     terms are by theirs (the reference computes p_wall and leaves it unused).
+struct Structure3dOptions {
+  double plane_scale = 0;
+  bool weight_walls = false;
+};
+
 // §4.3 on the selected surfels (select: [N] bool, e.g. radii > 0 & opacity > 0.05; undefined = all).
 // Labels = argmax of semantics [N,4] (wall, floor, ceiling, other), without gradient; then
 //   floor:   mean_F[(1 - |n.n_g|) p_floor] + mean_F[|mu.n_g - d_f| p_floor]
@@ -50,7 +64,8 @@ struct Structure3dTerms {
 // ceiling plane: the reference would pull ceiling-labelled surfels to n.x = 0).
 Structure3dTerms Structure3dLoss(const torch::Tensor& means, const torch::Tensor& quats,
                                  const torch::Tensor& semantics, const torch::Tensor& select,
-                                 const torch::Tensor& structure, bool use_ceiling);
+                                 const torch::Tensor& structure, bool use_ceiling,
+                                 const Structure3dOptions& options = {});
 
 // §4.4 per pixel, on camera-frame maps: rendered unit normal [H,W,3], depth-derived normal [H,W,3],
 // rendered semantics [H,W,4], gravity in the same frame [3]. With e = |n . n_g|:

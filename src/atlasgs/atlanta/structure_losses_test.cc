@@ -44,8 +44,8 @@ TEST(StructureLosses, SurfelNormalIsThirdRotationColumn) {
   }
 }
 
-// Direct loop over the surfels of §4.3.
-Structure3dTerms Loop3d(const Surfels& s, bool use_ceiling) {
+// Direct loop over the surfels of §4.3 (with the robust plane term and wall weights when asked).
+Structure3dTerms Loop3d(const Surfels& s, bool use_ceiling, const Structure3dOptions& o = {}) {
   auto m = s.means.accessor<double, 2>(), q = s.quats.accessor<double, 2>(), p = s.semantics.accessor<double, 2>();
   auto sel = s.select.accessor<bool, 1>();
   auto st = s.structure.accessor<double, 1>();
@@ -62,11 +62,12 @@ Structure3dTerms Loop3d(const Surfels& s, bool use_ceiling) {
     const Eigen::Vector3d x(m[i][0], m[i][1], m[i][2]);
     ++cnt[label];
     if (label == kWall) {
-      sum[0][0] += std::abs(n.dot(ng));
+      sum[0][0] += std::abs(n.dot(ng)) * (o.weight_walls ? p[i][kWall] : 1.0);
     } else {
       const double d = label == kFloor ? st[3] : st[4];
-      sum[label][0] += (1 - std::abs(n.dot(ng))) * p[i][label];
-      sum[label][1] += std::abs(x.dot(ng) - d) * p[i][label];
+      const double dist = std::abs(x.dot(ng) - d), sc = o.plane_scale;
+      sum[label][0] += (1 - std::abs(n.dot(ng))) * p[i][label] * (sc > 0 ? 1 / (1 + dist / sc) : 1.0);
+      sum[label][1] += (sc > 0 ? sc * std::log(1 + dist / sc) : dist) * p[i][label];
     }
   }
   Structure3dTerms t;
@@ -96,6 +97,49 @@ TEST(StructureLosses, Structure3dMatchesDirectLoop) {
     if (use_ceiling) EXPECT_GT(got.ceiling.item<double>(), 0);
     else EXPECT_EQ(got.ceiling.item<double>(), 0.0);
   }
+}
+
+TEST(StructureLosses, Structure3dRobustPlaneAndWallWeightsMatchDirectLoop) {
+  const Surfels s = RandomSurfels(200, 7);
+  Structure3dOptions o;
+  o.plane_scale = 0.05;
+  o.weight_walls = true;
+  const Structure3dTerms got = Structure3dLoss(s.means, s.quats, s.semantics, s.select, s.structure, true, o);
+  const Structure3dTerms want = Loop3d(s, true, o);
+  EXPECT_NEAR(got.floor.item<double>(), want.floor.item<double>(), 1e-12);
+  EXPECT_NEAR(got.ceiling.item<double>(), want.ceiling.item<double>(), 1e-12);
+  EXPECT_NEAR(got.wall.item<double>(), want.wall.item<double>(), 1e-12);
+  EXPECT_LT(got.floor.item<double>(), Loop3d(s, true).floor.item<double>());  // the estimator is below |d|
+  // The orientation weight carries no gradient (an IRLS weight), so finite differences agree with the
+  // gradient only where it is constant: in the rotations and the probabilities. The pull on positions
+  // and planes is checked against its closed form below.
+  auto loss = [&](const torch::Tensor& quats, const torch::Tensor& sem) {
+    return Structure3dLoss(s.means, quats, sem, s.select, s.structure, true, o).Total();
+  };
+  EXPECT_LT(GradientError([&](const torch::Tensor& x) { return loss(x, s.semantics); }, s.quats), 1e-6);
+  EXPECT_LT(GradientError([&](const torch::Tensor& x) { return loss(s.quats, x); }, s.semantics), 1e-6);
+}
+
+TEST(StructureLosses, Structure3dRobustPlaneBarelyPullsAFarFloorSurfel) {
+  // Two horizontal floor-labelled surfels, one 1 cm above the floor plane and one 1 m above it (a
+  // table top labelled floor): with plane_scale 5 cm the far one's pull is 1/(1 + 20) of the near
+  // one's, against an equal pull with the reference's |d|.
+  const auto kOpt = torch::TensorOptions().dtype(torch::kFloat64);
+  const torch::Tensor st = torch::tensor({0.0, 0.0, 1.0, 0.0, 2.5}, kOpt);
+  const torch::Tensor quats = torch::tensor({1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0}, kOpt).view({2, 4});
+  const torch::Tensor sem = torch::tensor({0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0}, kOpt).view({2, 4});
+  auto pull = [&](const Structure3dOptions& o) {
+    const torch::Tensor means = torch::tensor({0.0, 0.0, 0.01, 1.0, 0.0, 1.0}, kOpt).view({2, 3}).requires_grad_(true);
+    Structure3dLoss(means, quats, sem, torch::Tensor(), st, true, o).Total().backward();
+    return std::make_pair(means.grad()[0][2].item<double>(), means.grad()[1][2].item<double>());
+  };
+  const auto [near_l1, far_l1] = pull({});
+  EXPECT_NEAR(far_l1, near_l1, 1e-12);
+  Structure3dOptions robust;
+  robust.plane_scale = 0.05;
+  const auto [near_r, far_r] = pull(robust);
+  EXPECT_NEAR(near_r, near_l1 / (1 + 0.01 / 0.05), 1e-12);
+  EXPECT_NEAR(far_r, near_l1 / (1 + 1.0 / 0.05), 1e-12);
 }
 
 TEST(StructureLosses, Structure3dEmptySetsAreZeroWithoutCrash) {

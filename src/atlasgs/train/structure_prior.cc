@@ -185,7 +185,11 @@ std::map<std::string, torch::Tensor> StructurePrior::Losses(int it, const Decode
     // loss by changing its label instead of its position (synth room: floor/ceiling-labelled surfels
     // fall 20-30x). detach_probability stops that; measured worse (see train_options.h).
     const torch::Tensor sem = o.detach_probability ? s.semantics.detach() : s.semantics;
-    if (l3d) out["l3d"] = o.lambda * Structure3dLoss(s.means, s.quats, sem, select, st, has_ceiling_).Total();
+    Structure3dOptions l3d_options;
+    l3d_options.plane_scale = o.plane_scale;
+    l3d_options.weight_walls = o.weight_walls;
+    if (l3d)
+      out["l3d"] = o.lambda * Structure3dLoss(s.means, s.quats, sem, select, st, has_ceiling_, l3d_options).Total();
     if (walls) {
       torch::Tensor idx;
       {

@@ -120,6 +120,8 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("structure.min_ceiling_surfels", st.min_ceiling_surfels);
   v("structure.min_floor_inlier_fraction", st.min_floor_inlier_fraction);
   v("structure.detach_probability", st.detach_probability);
+  v("structure.plane_scale", st.plane_scale);
+  v("structure.weight_walls", st.weight_walls);
   v("structure.lr.init", st.lr.init);
   v("structure.lr.final", st.lr.final);
   v("structure.wall_directions", st.wall_directions);
@@ -179,6 +181,7 @@ void StructureOptions::Validate() const {
   ATLASGS_CHECK(min_floor_inlier_fraction >= 0 && min_floor_inlier_fraction <= 1,
                 "structure.min_floor_inlier_fraction must be in [0, 1], got ", min_floor_inlier_fraction);
   ATLASGS_CHECK(lr.init > 0 && lr.final > 0, "structure.lr.init and structure.lr.final must be > 0");
+  ATLASGS_CHECK(plane_scale >= 0, "structure.plane_scale must be >= 0 (0 = the reference's |d|), got ", plane_scale);
   ATLASGS_CHECK(wall_directions_interval > 0 && wall_directions_interval <= 1,
                 "structure.wall_directions_interval is a fraction in (0, 1]");
   ATLASGS_CHECK(max_wall_directions >= 1, "structure.max_wall_directions must be >= 1");

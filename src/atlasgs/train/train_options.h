@@ -113,6 +113,11 @@ struct StructureOptions {
   // +27 cm, d_c -74 cm, gravity 4.8 deg off) and F drops 78.0 -> 77.1 %: the reference's gradient
   // into the labels also cleans them. Kept as an ablation switch, off.
   bool detach_probability = false;
+  // L3D beyond the reference (atlanta/structure_losses.h, Structure3dOptions): plane_scale > 0 makes
+  // the floor/ceiling plane distance a Cauchy M-estimator with that scale (metres) and weights the
+  // orientation term by its weight; weight_walls weights the wall term by p_wall.
+  double plane_scale = 0;
+  bool weight_walls = false;
   LrSchedule lr{0.005, 0.001};            // log-linear from `start` to the end (lr.start is ignored)
   // "True Atlanta" (beyond the reference, off by default): cluster the horizontal wall normals into
   // a few directions at the re-fit and every wall_directions_interval, and pull wall surfel normals

@@ -1,5 +1,7 @@
 #include "atlasgs/train/trainer.h"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <chrono>
 #include <sstream>
@@ -45,6 +47,13 @@ void SplitViews(int n, bool eval, int llffhold, std::vector<int>* train, std::ve
 Trainer::Trainer(TrainOptions options, const Dataset& dataset)
     : options_(std::move(options)), dataset_(dataset) {
   options_.Validate();
+  // num_threads bounds the whole process, not only the rasterizer: torch's intra-op pool (the MLPs,
+  // the losses, autograd) and OpenMP would otherwise still use every core, and two runs set to one
+  // thread each on a 2-core machine ran four busy threads.
+  if (options_.num_threads > 0) {
+    at::set_num_threads(options_.num_threads);
+    omp_set_num_threads(options_.num_threads);
+  }
   ATLASGS_CHECK(!dataset_.frames.empty(), dataset_.root.string(), ": dataset has no frames");
   for (const auto& f : dataset_.frames)
     ATLASGS_CHECK(f.image.defined(), dataset_.root.string(), ": frame ", f.name, " has no image loaded");
