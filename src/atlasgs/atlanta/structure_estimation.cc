@@ -101,8 +101,29 @@ Eigen::Vector3d GravityFromCamerasAndWalls(const Dataset& ds, std::string* sourc
   return up;
 }
 
+namespace {
+
+// Robust offset along n of a set of points on one horizontal plane: the mean of the offsets within
+// `band` of their median (the reference takes a plain mean, which mislabelled points drag).
+bool BandMeanOffset(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& n, double band,
+                    double* offset, int64_t* inliers) {
+  std::vector<double> h;
+  for (const auto& p : points) h.push_back(n.dot(p));
+  const double med = Median(h);
+  double sum = 0;
+  int64_t cnt = 0;
+  for (double v : h)
+    if (std::abs(v - med) < band) sum += v, ++cnt;
+  *inliers = cnt;
+  if (cnt == 0) return false;
+  *offset = sum / cnt;
+  return true;
+}
+
+}  // namespace
+
 StructureEstimate EstimateStructure(const Dataset& ds, const std::vector<int>& classes,
-                                    const StructureEstimationOptions& opt) {
+                                    const StructureEstimationOptions& opt, const LabelledPoints* supplement) {
   opt.Validate();
   ATLASGS_CHECK(classes.size() == ds.points.size(), "point classes do not match the point cloud");
   StructureEstimate est;
@@ -129,6 +150,7 @@ StructureEstimate EstimateStructure(const Dataset& ds, const std::vector<int>& c
     d_f = -fit.offset;  // n . x = d_f on the floor
     est.floor_inliers = fit.inliers;
     est.gravity_source = "floor RANSAC";
+    est.floor_measured = true;
   } else {
     n = GravityFromCamerasAndWalls(ds, &est.gravity_source);
     est.warnings.push_back(StrCat("only ", est.floor_points, " floor-labelled points: gravity from ",
@@ -154,22 +176,29 @@ StructureEstimate EstimateStructure(const Dataset& ds, const std::vector<int>& c
   est.structure.gravity_normal = n;
   est.structure.floor_offset = d_f;
 
-  // Ceiling: median of n . x over ceiling points, then the mean of those within a band around it
-  // (the reference takes a plain mean, which mislabelled points drag).
+  // Ceiling: the band mean around the median of n . x over the ceiling points: the SfM cloud's, or
+  // the supplement's when the cloud has too few.
   est.structure.has_ceiling = false;
   est.structure.ceiling_offset = 0;
+  std::string source = "SfM points";
+  if (est.ceiling_points < opt.min_ceiling_points && supplement) {
+    std::vector<Eigen::Vector3d> more;
+    for (size_t i = 0; i < supplement->xyz.size(); ++i)
+      if (supplement->classes[i] == kCeiling) more.push_back(supplement->xyz[i]);
+    if (static_cast<int64_t>(more.size()) >= opt.min_ceiling_points) {
+      est.warnings.push_back(StrCat("only ", est.ceiling_points, " ceiling-labelled SfM points: ceiling from ",
+                                    more.size(), " ceiling-labelled points of the depth priors"));
+      ceiling = std::move(more);
+      est.ceiling_points = static_cast<int64_t>(ceiling.size());
+      source = "depth priors";
+    }
+  }
   if (est.ceiling_points >= opt.min_ceiling_points) {
-    std::vector<double> h;
-    for (const auto& p : ceiling) h.push_back(n.dot(p));
-    const double med = Median(h);
-    double sum = 0;
-    int64_t cnt = 0;
-    for (double v : h)
-      if (std::abs(v - med) < opt.ceiling_inlier_band) sum += v, ++cnt;
-    est.ceiling_inliers = cnt;
-    if (cnt > 0 && sum / cnt > d_f) {
-      est.structure.ceiling_offset = sum / cnt;
+    double offset = 0;
+    if (BandMeanOffset(ceiling, n, opt.ceiling_inlier_band, &offset, &est.ceiling_inliers) && offset > d_f) {
+      est.structure.ceiling_offset = offset;
       est.structure.has_ceiling = true;
+      est.ceiling_source = source;
     } else {
       est.warnings.push_back("ceiling points lie below the floor: ceiling ignored");
     }

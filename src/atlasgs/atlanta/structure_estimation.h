@@ -30,14 +30,26 @@ struct StructureEstimate {
   int64_t floor_points = 0, floor_inliers = 0, ceiling_points = 0, ceiling_inliers = 0;
   int64_t wall_points = 0, other_points = 0, unlabelled_points = 0;
   std::string gravity_source;  // "floor RANSAC" | "wall normals + cameras" | "cameras"
+  std::string ceiling_source;  // "SfM points" | "depth priors" | "" (no ceiling)
+  bool floor_measured = false;  // the floor (and gravity) come from a RANSAC fit to floor points
   std::vector<std::string> warnings;
+};
+
+// Points with a class each, from another source than the SfM cloud (e.g. the anchored depth priors,
+// train/depth_anchoring.h), for a plane the SfM cloud has too few points of.
+struct LabelledPoints {
+  std::vector<Eigen::Vector3d> xyz;
+  std::vector<int> classes;  // SemanticClass or -1
 };
 
 // Sign rule: n_g points up, from the floor towards the cameras (mean camera centre above the
 // floor: n . c > d_f). The reference's sign(n . c) depends on where the origin is; every loss uses
 // |n . n_g| or |n . x - d|, so only the consistency of (n, d_f, d_c) matters, which this keeps.
+// `supplement` (may be null) gives the ceiling when the SfM cloud has fewer than min_ceiling_points
+// ceiling-labelled points: real captures triangulate next to nothing on a plain ceiling.
 StructureEstimate EstimateStructure(const Dataset& dataset, const std::vector<int>& point_classes,
-                                    const StructureEstimationOptions& options = {});
+                                    const StructureEstimationOptions& options = {},
+                                    const LabelledPoints* supplement = nullptr);
 
 // Gravity without floor points: the direction most perpendicular to the wall-labelled prior normals
 // (smallest eigenvector of sum n n^T, world frame) when enough exist, else the mean camera "up"

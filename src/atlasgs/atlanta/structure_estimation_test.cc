@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/util/image_io.h"
@@ -91,6 +93,40 @@ TEST(StructureEstimation, FallbackWithoutFloorPointsUsesWallsAndCameras) {
   EXPECT_FALSE(est.warnings.empty());
   EXPECT_LT(angle, 2.0);
   EXPECT_TRUE(std::isfinite(est.structure.floor_offset));
+}
+
+TEST(StructureEstimation, CeilingFromTheSupplementWhenTheSfmCloudHasNone) {
+  const fs::path dir = Scene("room_default", SynthSceneType::kRoom, PriorNoiseLevel::kDefault);
+  const Dataset ds = LoadDataset(dir);
+  const AtlantaStructure gt = ReadStructureFile(dir / "gt" / "structure.txt");
+  std::vector<int> classes = LiftSemantics(ds);
+  for (int& c : classes)
+    if (c == kCeiling) c = kOther;  // a plain ceiling: SfM triangulates nothing there
+  const StructureEstimate none = EstimateStructure(ds, classes);
+  EXPECT_FALSE(none.structure.has_ceiling);
+  // Points of the depth priors: 200 on the ceiling with a 3 cm spread, 60 mislabelled ones 0.3-1 m
+  // below it, and wall points that do not count.
+  LabelledPoints more;
+  const Eigen::Vector3d n = gt.gravity_normal, u = n.unitOrthogonal(), v = n.cross(u);
+  std::mt19937 rng(4);
+  std::normal_distribution<double> spread(0, 0.03);
+  std::uniform_real_distribution<double> plane(-2, 2), below(0.3, 1.0);
+  for (int i = 0; i < 260; ++i) {
+    const double h = gt.ceiling_offset - (i < 200 ? spread(rng) : below(rng));
+    more.xyz.push_back(h * n + plane(rng) * u + plane(rng) * v);
+    more.classes.push_back(kCeiling);
+    more.xyz.push_back((gt.ceiling_offset - 1) * n + plane(rng) * u);
+    more.classes.push_back(kWall);
+  }
+  const StructureEstimate est = EstimateStructure(ds, classes, {}, &more);
+  ASSERT_TRUE(est.structure.has_ceiling);
+  EXPECT_EQ(est.ceiling_source, "depth priors");
+  EXPECT_EQ(est.ceiling_points, 260);
+  EXPECT_NEAR(est.structure.ceiling_offset, gt.ceiling_offset, 0.01);
+  // With the SfM ceiling points the supplement is not used.
+  const StructureEstimate sfm = EstimateStructure(ds, LiftSemantics(ds), {}, &more);
+  EXPECT_EQ(sfm.ceiling_source, "SfM points");
+  EXPECT_TRUE(sfm.floor_measured);
 }
 
 }  // namespace

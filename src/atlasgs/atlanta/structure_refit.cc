@@ -45,8 +45,15 @@ StructureRefit RefitStructure(const torch::Tensor& means, const torch::Tensor& o
   r.ceiling_surfels = static_cast<int64_t>(ceiling.size());
 
   PlaneFit fit;
-  if (r.floor_surfels >= opt.min_floor_surfels) fit = FitPlaneRansac(floor, opt.ransac);
-  if (!fit.ok || fit.inliers < opt.min_floor_surfels) {
+  if (opt.keep_floor) {
+    fit.ok = true;  // no fit: the current floor stands in for it below
+    fit.normal = current.gravity_normal.normalized();
+    fit.offset = -current.floor_offset;
+    fit.inliers = r.floor_surfels;
+  } else if (r.floor_surfels >= opt.min_floor_surfels) {
+    fit = FitPlaneRansac(floor, opt.ransac);
+  }
+  if (!opt.keep_floor && (!fit.ok || fit.inliers < opt.min_floor_surfels)) {
     r.warnings.push_back(StrCat("structure re-fit: ", r.floor_surfels, " floor surfels with opacity > ", opt.min_opacity,
                                 fit.ok ? StrCat(" (", fit.inliers, " RANSAC inliers)") : "",
                                 ": keeping the current structure"));
@@ -60,7 +67,10 @@ StructureRefit RefitStructure(const torch::Tensor& means, const torch::Tensor& o
   const Eigen::Vector3d n = opt.update_full ? n_fit : current.gravity_normal.normalized();
   double d_f = d_fit;
   r.floor_inliers = fit.inliers;
-  if (fit.inliers < opt.min_floor_inlier_fraction * r.floor_surfels) {
+  if (opt.keep_floor) {
+    r.floor_kept = true;
+    d_f = current.floor_offset;
+  } else if (fit.inliers < opt.min_floor_inlier_fraction * r.floor_surfels) {
     r.floor_kept = true;
     r.warnings.push_back(StrCat("structure re-fit: only ", fit.inliers, " of ", r.floor_surfels,
                                 " floor surfels fit one plane (< ", opt.min_floor_inlier_fraction,

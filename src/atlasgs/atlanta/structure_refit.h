@@ -39,6 +39,8 @@ struct StructureRefitOptions {
   // 536 of 5387 scattered road surfels (0.10) moved d_f 30 cm away from a good SfM estimate.
   double min_floor_inlier_fraction = 0.3;
   bool update_full = false;        // replace the normal too (reference: office1, scene0580_00)
+  // The floor is known from elsewhere (measured at the start): keep it and re-fit only the ceiling.
+  bool keep_floor = false;
   void Validate() const;
 };
 

@@ -154,6 +154,31 @@ TEST(StructureRefit, NoFloorKeepsCurrentAndNoCeilingIsOutdoorMode) {
 // A street whose road surfels are scattered over a 1 m slab, with 10 % of them on a plane 30 cm above
 // the true road (the synth street's re-fit: 536 of 5387): the floor fit is not trusted and the
 // current floor stays; with the guard off, the weak plane would replace it.
+TEST(StructureRefit, KeepFloorRefitsOnlyTheCeiling) {
+  // The current floor is 8 cm off the floor surfels (a measured floor the surfels of an early model
+  // disagree with): with keep_floor it stays, normal included, and the ceiling is fitted from the
+  // surfels although the structure had none.
+  const Eigen::Vector3d n = Eigen::Vector3d(0.05, -0.1, 1).normalized();
+  const Room room = MakeRoom(n, -0.4, 2.1, 1500, 800, 5);
+  AtlantaStructure current;
+  current.gravity_normal = Eigen::AngleAxisd(1.0 * M_PI / 180, n.unitOrthogonal()) * n;
+  current.floor_offset = -0.32;
+  current.has_ceiling = false;
+  StructureRefitOptions opt;
+  opt.ransac.iterations = 20;
+  opt.keep_floor = true;
+  for (bool full : {false, true}) {
+    opt.update_full = full;
+    const StructureRefit r = RefitStructure(room.means, room.opacities, room.semantics, current, 1.2 * n, opt);
+    ASSERT_TRUE(r.refitted);
+    EXPECT_TRUE(r.floor_kept);
+    EXPECT_EQ(r.structure.gravity_normal, current.gravity_normal);
+    EXPECT_EQ(r.structure.floor_offset, current.floor_offset);
+    ASSERT_TRUE(r.structure.has_ceiling);
+    EXPECT_NEAR(r.structure.ceiling_offset, 2.1, 0.05);  // n . x along a normal 1 deg off, over +-2 m
+  }
+}
+
 TEST(StructureRefit, WeakFloorFitKeepsTheCurrentFloor) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> uni(-10, 10), slab(-0.5, 0.5);

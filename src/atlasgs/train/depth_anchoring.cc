@@ -198,19 +198,28 @@ DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& view
 }
 
 PointCloud PriorDepthCloud(const Dataset& ds, const DepthAnchoring& anchoring,
-                           const std::vector<Eigen::Vector3d>& existing, const PriorCloudOptions& o) {
+                           const std::vector<Eigen::Vector3d>& existing, const PriorCloudOptions& o,
+                           std::vector<int>* classes) {
   o.Validate();
   std::vector<int> anchored;
   for (size_t v = 0; v < anchoring.frames.size(); ++v)
     if (anchoring.frames[v].target.defined()) anchored.push_back(static_cast<int>(v));
   const double tol = anchoring.relative_tolerance;
-  std::vector<std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3f>>> confirmed(anchored.size());
+  struct Confirmed {
+    Eigen::Vector3d xyz;
+    Eigen::Vector3f rgb;
+    Eigen::Vector4f votes;  // confidence-weighted class probabilities of the pixel (0 without semantics)
+  };
+  std::vector<std::vector<Confirmed>> confirmed(anchored.size());
 #pragma omp parallel for schedule(dynamic, 1)
   for (size_t i = 0; i < anchored.size(); ++i) {
     const int f = anchored[i];
-    const torch::Tensor image = ds.frames[f].image.contiguous();
+    const Frame& frame = ds.frames[f];
+    const torch::Tensor image = frame.image.contiguous();
     const float* rgb = image.data_ptr<float>();
     const int64_t width = image.size(1);
+    const torch::Tensor prob = frame.HasSemantics() ? frame.semantic_prob.contiguous() : torch::Tensor();
+    const torch::Tensor conf = frame.HasSemantics() ? frame.semantic_conf.contiguous() : torch::Tensor();
     ForEachBackProjected(ds.frames[f].camera, View(anchoring.frames[f].target), o.stride_px,
                          [&](const Eigen::Vector3d& X, int px, int py) {
                            for (int g : anchored) {
@@ -221,8 +230,14 @@ PointCloud PriorDepthCloud(const Dataset& ds, const DepthAnchoring& anchoring,
                              if (!PixelOf(p, t.width, t.height, &x, &y)) continue;
                              const float z = t.At(x, y);
                              if (z > 0 && std::abs(p.z() - z) <= tol * p.z()) {
-                               const float* c = rgb + 3 * (py * width + px);
-                               confirmed[i].push_back({X, Eigen::Vector3f(c[0], c[1], c[2])});
+                               const int64_t pix = py * width + px;
+                               const float* c = rgb + 3 * pix;
+                               Eigen::Vector4f votes = Eigen::Vector4f::Zero();
+                               if (prob.defined()) {
+                                 const float* pr = prob.data_ptr<float>() + 4 * pix;
+                                 votes = conf.data_ptr<float>()[pix] * Eigen::Vector4f(pr[0], pr[1], pr[2], pr[3]);
+                               }
+                               confirmed[i].push_back({X, Eigen::Vector3f(c[0], c[1], c[2]), votes});
                                return;
                              }
                            }
@@ -236,24 +251,32 @@ PointCloud PriorDepthCloud(const Dataset& ds, const DepthAnchoring& anchoring,
   struct Cell {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     Eigen::Vector3f rgb = Eigen::Vector3f::Zero();
+    Eigen::Vector4f votes = Eigen::Vector4f::Zero();
     int n = 0;
   };
   std::map<Key, Cell> cells;  // ordered: the output does not depend on the thread count
   std::set<Key> occupied;
   for (const auto& p : existing) occupied.insert(key(p));
   for (const auto& points : confirmed)
-    for (const auto& [p, rgb] : points) {
-      const Key k = key(p);
+    for (const Confirmed& p : points) {
+      const Key k = key(p.xyz);
       if (occupied.count(k)) continue;
       Cell& c = cells[k];
-      c.sum += p;
-      c.rgb += rgb;
+      c.sum += p.xyz;
+      c.rgb += p.rgb;
+      c.votes += p.votes;
       ++c.n;
     }
   PointCloud out;
+  if (classes) classes->clear();
   for (const auto& [k, c] : cells) {
     out.xyz.push_back(c.sum / c.n);
     out.rgb.push_back(c.rgb / static_cast<float>(c.n));
+    if (!classes) continue;
+    int best = -1;
+    for (int cls = 0; cls < kNumSemanticClasses; ++cls)
+      if (c.votes[cls] > 0 && (best < 0 || c.votes[cls] > c.votes[best])) best = cls;
+    classes->push_back(best);
   }
   return out;
 }

@@ -78,8 +78,10 @@ struct PriorCloudOptions {
 
 // Points back-projected from the anchored targets that another anchored frame confirms, one per
 // cell (the mean of the cell's points and of their image colours), skipping cells that hold a point
-// of `existing`. No tracks.
+// of `existing`. No tracks. `classes` (may be null) receives each point's class: the argmax of the
+// confidence-weighted semantic probabilities of its pixels (-1 without semantic priors).
 PointCloud PriorDepthCloud(const Dataset& dataset, const DepthAnchoring& anchoring,
-                           const std::vector<Eigen::Vector3d>& existing, const PriorCloudOptions& options);
+                           const std::vector<Eigen::Vector3d>& existing, const PriorCloudOptions& options,
+                           std::vector<int>* classes = nullptr);
 
 }  // namespace atlasgs

@@ -33,19 +33,25 @@ StructurePrior::StructurePrior(const TrainOptions& options, const Dataset& datas
   params_.Add(kParam, torch::tensor({0.f, 0.f, 1.f, 0.f, 0.f}), 0);
 }
 
-void StructurePrior::Initialize() {
+void StructurePrior::Initialize(const LabelledPoints* supplement) {
   const StructureOptions& o = options_.structure;
   AtlantaStructure s;
   source_ = "default [0, 0, 1, 0, 0]";
+  floor_measured_ = ceiling_measured_ = false;
   if (dataset_.structure) {
     s = *dataset_.structure;
     source_ = "dataset (sparse/structure_normal.txt)";
+    floor_measured_ = true;
+    ceiling_measured_ = s.has_ceiling;
   } else if (o.enabled && dataset_.points.size() > 0) {
     try {
-      const StructureEstimate est = EstimateStructure(dataset_, LiftSemantics(dataset_));
+      const StructureEstimate est = EstimateStructure(dataset_, LiftSemantics(dataset_), {}, supplement);
       for (const auto& w : est.warnings) LogWarning("structure estimation: ", w);
       s = est.structure;
-      source_ = StrCat("estimated from the SfM cloud (gravity from ", est.gravity_source, ")");
+      floor_measured_ = est.floor_measured;
+      ceiling_measured_ = s.has_ceiling;
+      source_ = StrCat("estimated from the SfM cloud (gravity from ", est.gravity_source,
+                       s.has_ceiling ? StrCat("; ceiling from ", est.ceiling_source) : std::string(), ")");
     } catch (const Error& e) {
       LogWarning("structure estimation failed (", e.what(), "): using the default [0, 0, 1, 0, 0]");
     }
@@ -118,13 +124,18 @@ std::string StructurePrior::Update(int it, const ModelDriver& model) {
   const StructureOptions& o = options_.structure;
   if (!Enabled()) return "";
   const int refit_it = RefitIteration();
-  const bool refit = o.refit && it == refit_it;
+  const bool keep_floor = o.refit_only_missing && floor_measured_;
+  const bool keep_ceiling = o.refit_only_missing && ceiling_measured_;
+  const bool refit = o.refit && it == refit_it && !(keep_floor && keep_ceiling);
+  std::string line;
+  if (o.refit && it == refit_it && !refit)
+    line = StrCat("structure re-fit at iteration ", it, " skipped: floor and ceiling were measured at the start ",
+                  "(structure.refit_only_missing): ", atlasgs::Describe(Current()));
   const int every = std::max(1, options_.At(o.wall_directions_interval));
   const bool cluster = o.wall_directions && it >= refit_it && (it - refit_it) % every == 0;
-  if (!refit && !cluster) return "";
+  if (!refit && !cluster) return line;
   torch::NoGradGuard g;
   const DecodedSurfels all = model.DecodeAll();
-  std::string line;
   if (refit) {
     StructureRefitOptions r;
     r.min_opacity = o.min_opacity_refit;
@@ -132,6 +143,7 @@ std::string StructurePrior::Update(int it, const ModelDriver& model) {
     r.min_ceiling_surfels = o.min_ceiling_surfels;
     r.min_floor_inlier_fraction = o.min_floor_inlier_fraction;
     r.update_full = o.update_full;
+    r.keep_floor = keep_floor;
     r.ransac.seed = options_.seed;
     const StructureRefit fit =
         all.size() > 0 ? RefitStructure(all.means, all.opacities, all.semantics, Current(), dataset_.CameraCentroid(), r)
@@ -141,20 +153,27 @@ std::string StructurePrior::Update(int it, const ModelDriver& model) {
     if (fit.refitted) {
       torch::NoGradGuard ng;
       torch::Tensor& p = params_.Param(kParam);
-      if (o.update_full) {
-        Set(fit.structure);
+      if (o.update_full && !keep_floor) {
+        AtlantaStructure next = fit.structure;
+        if (keep_ceiling) next.ceiling_offset = Current().ceiling_offset, next.has_ceiling = has_ceiling_;
+        Set(next);
       } else {
-        // Keep the raw normal (its scale too); only the offsets change.
-        p[3] = static_cast<float>(fit.structure.floor_offset);
-        p[4] = static_cast<float>(fit.structure.has_ceiling ? fit.structure.ceiling_offset : 0.0);
-        has_ceiling_ = fit.structure.has_ceiling;
+        // Keep the raw normal (its scale too); only the offsets change, and only those not measured at
+        // the start when structure.refit_only_missing is on.
+        if (!keep_floor) p[3] = static_cast<float>(fit.structure.floor_offset);
+        if (!keep_ceiling) {
+          p[4] = static_cast<float>(fit.structure.has_ceiling ? fit.structure.ceiling_offset : 0.0);
+          has_ceiling_ = fit.structure.has_ceiling;
+        }
         params_.ResetState(kParam);
       }
       const double change = std::acos(std::clamp(std::abs(fit.fitted_normal.dot(Current().gravity_normal)), 0.0, 1.0));
       line = StrCat("structure re-fit at iteration ", it, " from ", fit.floor_surfels, " floor surfels (",
                     fit.floor_inliers, " inliers", fit.floor_kept ? ", too few: floor kept" : "", "), ", fit.ceiling_surfels, " ceiling surfels: ",
                     atlasgs::Describe(Current()), "; fitted normal ", change * 180 / M_PI, " deg from it",
-                    o.update_full ? "" : " (normal kept: structure.update_full=false)");
+                    o.update_full && !keep_floor ? "" : " (normal kept)",
+                    keep_floor ? "; floor kept (measured at the start)" : "",
+                    keep_ceiling ? "; ceiling kept (measured at the start)" : "");
     } else {
       line = StrCat("structure re-fit at iteration ", it, " skipped: ", atlasgs::Describe(Current()));
     }
@@ -215,6 +234,7 @@ std::map<std::string, torch::Tensor> StructurePrior::Losses(int it, const Decode
 void StructurePrior::Save(torch::serialize::OutputArchive& a) const {
   params_.Save(a);
   a.write("structure/has_ceiling", torch::tensor(static_cast<int64_t>(has_ceiling_)));
+  a.write("structure/measured", torch::tensor({static_cast<int64_t>(floor_measured_), static_cast<int64_t>(ceiling_measured_)}));
   std::vector<double> d;
   for (const auto& e : wall_directions_) d.insert(d.end(), {e.x(), e.y(), e.z()});
   a.write("structure/wall_directions",
@@ -230,6 +250,13 @@ void StructurePrior::Load(torch::serialize::InputArchive& a) {
   }
   params_.Load(a);
   has_ceiling_ = ReadTensor(a, "structure/has_ceiling").item<int64_t>() != 0;
+  c10::IValue measured;
+  floor_measured_ = ceiling_measured_ = false;
+  if (a.try_read("structure/measured", measured)) {  // older checkpoints lack it: the re-fit treats both as missing
+    const torch::Tensor m = measured.toTensor();
+    floor_measured_ = m[0].item<int64_t>() != 0;
+    ceiling_measured_ = m[1].item<int64_t>() != 0;
+  }
   const torch::Tensor d = ReadTensor(a, "structure/wall_directions").to(torch::kFloat64).contiguous();
   wall_directions_.clear();
   for (int64_t i = 0; i < d.size(0); ++i)
@@ -252,7 +279,11 @@ std::vector<std::string> StructurePrior::Describe() const {
   line("structure L2D", o.l2d, "off (structure.l2d=false)",
        StrCat(", from it ", std::max(start, options_.At(o.l2d_from)) + 1));
   line("structure re-fit", o.refit, "off (structure.refit=false)",
-       StrCat(" at it ", RefitIteration(), o.update_full ? " (normal and offsets)" : " (offsets; normal kept)"));
+       StrCat(" at it ", RefitIteration(), o.update_full ? " (normal and offsets)" : " (offsets; normal kept)",
+              o.refit_only_missing ? StrCat("; only planes not measured at the start (floor ",
+                                            floor_measured_ ? "measured" : "missing", ", ceiling ",
+                                            ceiling_measured_ ? "measured" : "missing", ")")
+                                   : std::string()));
   line("structure planes learnable", o.learnable, "off (structure.learnable=false: fixed at the estimate)",
        StrCat(", lr ", o.lr.init, " -> ", o.lr.final, " from it ", start + 1));
   line("structure wall directions", o.wall_directions, "off (structure.wall_directions=false)",

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "atlasgs/atlanta/structure_estimation.h"
 #include "atlasgs/model/adam.h"
 #include "atlasgs/scene/dataset.h"
 #include "atlasgs/train/model_driver.h"
@@ -26,8 +27,9 @@ class StructurePrior {
   // `dataset` must outlive the prior.
   StructurePrior(const TrainOptions& options, const Dataset& dataset);
 
-  // Initial structure (fresh run); logs where it came from.
-  void Initialize();
+  // Initial structure (fresh run); logs where it came from. `supplement` (may be null): labelled
+  // points of the anchored depth priors, for a ceiling the SfM cloud lacks (structure.prior_ceiling).
+  void Initialize(const LabelledPoints* supplement = nullptr);
   // Replaces the value (normal normalised) and resets the Adam moments.
   void Set(const AtlantaStructure& structure);
   AtlantaStructure Current() const;      // unit normal; ceiling_offset 0 without a ceiling
@@ -66,6 +68,9 @@ class StructurePrior {
   const Dataset& dataset_;
   Adam params_;  // "structure": [5] float32
   bool has_ceiling_ = true;
+  // Which planes the initial estimate measured (floor RANSAC; ceiling from points): with
+  // structure.refit_only_missing the re-fit leaves them alone.
+  bool floor_measured_ = false, ceiling_measured_ = false;
   std::vector<Eigen::Vector3d> wall_directions_;
   std::string source_ = "default [0, 0, 1, 0, 0]";
 };

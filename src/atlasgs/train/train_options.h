@@ -99,6 +99,13 @@ struct StructureOptions {
   double start = 7000.0 / 40000;          // loss_structure_begin
   double l2d_from = 20000.0 / 40000;      // loss_structure_2D_begin
   bool refit = true;                      // update_structure_prior at it == start
+  // Beyond the reference: the re-fit replaces only the planes the initial estimate did not measure
+  // (a floor without a RANSAC fit to floor points, a missing ceiling): a plane triangulated by SfM is
+  // cm-accurate, one fitted to the surfels of a model a few hundred iterations old is not.
+  bool refit_only_missing = false;
+  // Beyond the reference: a ceiling the SfM cloud has too few points of is estimated from the
+  // ceiling-labelled points of the anchored depth priors (train/depth_anchoring.h).
+  bool prior_ceiling = false;
   bool update_full = false;               // the re-fit also replaces the normal
   bool learnable = true;                  // false: the planes stay at the SfM estimate (or the re-fit)
   double min_opacity_3d = 0.05;           // L_3D uses surfels with radii > 0 and opacity above this

@@ -36,6 +36,15 @@ std::vector<int> TensorToInts(const torch::Tensor& t) {
   return v;
 }
 
+// The prior cloud's grid: the growth's middle level (level 1 of anchor_growth.h), voxel x
+// init_factor / hierarchy_factor.
+PriorCloudOptions PriorCloudOptionsFor(const TrainOptions& t) {
+  PriorCloudOptions o;
+  o.stride_px = t.init.prior_stride_px;
+  o.cell_size = t.anchor.voxel_size * t.growth.init_factor / t.growth.hierarchy_factor;
+  return o;
+}
+
 }  // namespace
 
 void SplitViews(int n, bool eval, int llffhold, std::vector<int>* train, std::vector<int>* test) {
@@ -63,7 +72,9 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
   driver_ = MakeModelDriver(options_, camera_extent_);
   structure_ = std::make_unique<StructurePrior>(options_, dataset_);
   rng_.seed(options_.seed);
-  if (options_.loss.sfm_depth || options_.init.prior_points || options_.init.drop_depth_outliers) AnchorDepthPriors();
+  if (options_.loss.sfm_depth || options_.init.prior_points || options_.init.drop_depth_outliers ||
+      options_.structure.prior_ceiling)
+    AnchorDepthPriors();
 }
 
 void Trainer::AnchorDepthPriors() {
@@ -95,10 +106,7 @@ PointCloud Trainer::InitialCloud() const {
             options_.init_filter.neighbors, " neighbours, ", options_.init_filter.std_ratio, " sigma)");
   }
   if (options_.init.prior_points && !anchoring_.frames.empty()) {
-    PriorCloudOptions o;
-    o.stride_px = options_.init.prior_stride_px;
-    // The growth's middle level (level 1 of anchor_growth.h): voxel x init_factor / hierarchy_factor.
-    o.cell_size = options_.anchor.voxel_size * options_.growth.init_factor / options_.growth.hierarchy_factor;
+    const PriorCloudOptions o = PriorCloudOptionsFor(options_);
     const PointCloud prior = PriorDepthCloud(dataset_, anchoring_, points.xyz, o);
     points.xyz.insert(points.xyz.end(), prior.xyz.begin(), prior.xyz.end());
     if (points.rgb.size() + prior.size() == points.xyz.size())
@@ -115,7 +123,13 @@ void Trainer::Initialize() {
   const PointCloud points = InitialCloud();
   ATLASGS_CHECK(points.size() > 0, dataset_.root.string(), ": no point of the initial cloud is left");
   driver_->Initialize(points);
-  structure_->Initialize();
+  if (options_.structure.prior_ceiling && !anchoring_.frames.empty()) {
+    LabelledPoints labelled;
+    labelled.xyz = PriorDepthCloud(dataset_, anchoring_, {}, PriorCloudOptionsFor(options_), &labelled.classes).xyz;
+    structure_->Initialize(&labelled);
+  } else {
+    structure_->Initialize();
+  }
   iteration_ = 0;
   view_stack_.clear();
   rng_.seed(options_.seed);

@@ -4,6 +4,7 @@
 
 #include <map>
 
+#include "atlasgs/atlanta/structure_estimation.h"
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/train/losses.h"
@@ -206,6 +207,55 @@ TEST(Trainer, StructureTermsFollowTheScheduleAndTheAblationSwitches) {
     auto seen = TermIterations(t);
     EXPECT_FALSE(seen["l3d"].empty());
     EXPECT_EQ(t.structure().Raw(), before);
+  }
+}
+
+TEST(Trainer, RefitOnlyMissingKeepsMeasuredPlanesAndFillsAMissingCeiling) {
+  const Dataset ds = LoadDataset(SmallRoom());
+  TrainOptions o = PresetOptions("test");
+  o.iterations = 80;
+  ApplySetting(o, "structure.start=0.75");  // re-fit at 60
+  ApplySetting(o, "structure.learnable=false");
+  ApplySetting(o, "structure.refit_only_missing=true");
+  {
+    // The SfM cloud measures floor and ceiling: the re-fit is skipped and the planes stay.
+    Trainer t(o, ds);
+    t.Initialize();
+    EXPECT_TRUE(Mentions(t.DescribeLossTerms(), "only planes not measured at the start (floor measured, ceiling measured)"));
+    const auto before = t.structure().Raw();
+    TermIterations(t);
+    EXPECT_EQ(t.structure().Raw(), before);
+  }
+  {
+    // Without its ceiling points the SfM estimate has no ceiling; the re-fit runs for the ceiling and
+    // keeps the measured floor (atlanta.StructureRefit.KeepFloorRefitsOnlyTheCeiling checks the
+    // ceiling it finds on surfels of known planes).
+    Dataset no_ceiling = ds;
+    const std::vector<int> classes = LiftSemantics(ds);
+    PointCloud kept;
+    for (size_t i = 0; i < ds.points.size(); ++i) {
+      if (classes[i] == kCeiling) continue;
+      kept.xyz.push_back(ds.points.xyz[i]);
+      kept.rgb.push_back(ds.points.rgb[i]);
+      kept.tracks.push_back(ds.points.tracks[i]);
+    }
+    no_ceiling.points = kept;
+    Trainer t(o, no_ceiling);
+    t.Initialize();
+    ASSERT_FALSE(t.structure().Current().has_ceiling);
+    const auto before = t.structure().Raw();
+    auto seen = TermIterations(t);
+    EXPECT_EQ(seen["refit"], std::vector<int>{60});
+    const auto after = t.structure().Raw();
+    for (int i = 0; i < 4; ++i) EXPECT_EQ(after[i], before[i]) << i;
+    // With structure.prior_ceiling the ceiling comes from the anchored depth priors at the start.
+    TrainOptions prior = o;
+    ApplySetting(prior, "structure.prior_ceiling=true");
+    Trainer p(prior, no_ceiling);
+    p.Initialize();
+    ASSERT_TRUE(p.structure().Current().has_ceiling);
+    const AtlantaStructure gt = ReadStructureFile(ds.root / "gt" / "structure.txt");
+    EXPECT_NEAR(p.structure().Current().ceiling_offset, gt.ceiling_offset, 0.1);
   }
 }
 
