@@ -145,11 +145,29 @@ StructureEstimate EstimateStructure(const Dataset& ds, const std::vector<int>& c
   double d_f = 0;
   PlaneFit fit;
   if (est.floor_points >= opt.min_floor_points) fit = FitPlaneRansac(floor, opt.ransac);
+  const bool sfm_floor = fit.ok && fit.inliers >= opt.min_floor_points;
+  if (!sfm_floor && supplement) {
+    // Too few SfM floor points, or no plane among them: the floor-labelled points of the supplement.
+    std::vector<Eigen::Vector3d> more;
+    for (size_t i = 0; i < supplement->xyz.size(); ++i)
+      if (supplement->classes[i] == kFloor) more.push_back(supplement->xyz[i]);
+    PlaneFit prior_fit;
+    if (static_cast<int64_t>(more.size()) >= opt.min_floor_points) prior_fit = FitPlaneRansac(more, opt.ransac);
+    if (prior_fit.ok && prior_fit.inliers >= opt.min_floor_points) {
+      est.warnings.push_back(StrCat("only ", fit.ok ? fit.inliers : 0, " of ", est.floor_points,
+                                    " floor-labelled SfM points fit a plane: floor from ", prior_fit.inliers, " of ",
+                                    more.size(), " floor-labelled points of the depth priors"));
+      fit = prior_fit;
+      est.floor_points = static_cast<int64_t>(more.size());
+      est.floor_source = "depth priors";
+    }
+  }
   if (fit.ok && fit.inliers >= opt.min_floor_points) {
     n = fit.normal;
     d_f = -fit.offset;  // n . x = d_f on the floor
     est.floor_inliers = fit.inliers;
-    est.gravity_source = "floor RANSAC";
+    est.gravity_source = est.floor_source == "depth priors" ? "floor RANSAC on the depth priors" : "floor RANSAC";
+    if (est.floor_source.empty()) est.floor_source = "SfM points";
     est.floor_measured = true;
   } else {
     n = GravityFromCamerasAndWalls(ds, &est.gravity_source);

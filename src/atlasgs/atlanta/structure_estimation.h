@@ -29,7 +29,9 @@ struct StructureEstimate {
   AtlantaStructure structure;
   int64_t floor_points = 0, floor_inliers = 0, ceiling_points = 0, ceiling_inliers = 0;
   int64_t wall_points = 0, other_points = 0, unlabelled_points = 0;
-  std::string gravity_source;  // "floor RANSAC" | "wall normals + cameras" | "cameras"
+  // "floor RANSAC" | "floor RANSAC on the depth priors" | "wall normals + cameras" | "cameras"
+  std::string gravity_source;
+  std::string floor_source;    // "SfM points" | "depth priors" | "" (gravity fallback)
   std::string ceiling_source;  // "SfM points" | "depth priors" | "" (no ceiling)
   bool floor_measured = false;  // the floor (and gravity) come from a RANSAC fit to floor points
   std::vector<std::string> warnings;
@@ -45,8 +47,9 @@ struct LabelledPoints {
 // Sign rule: n_g points up, from the floor towards the cameras (mean camera centre above the
 // floor: n . c > d_f). The reference's sign(n . c) depends on where the origin is; every loss uses
 // |n . n_g| or |n . x - d|, so only the consistency of (n, d_f, d_c) matters, which this keeps.
-// `supplement` (may be null) gives the ceiling when the SfM cloud has fewer than min_ceiling_points
-// ceiling-labelled points: real captures triangulate next to nothing on a plain ceiling.
+// `supplement` (may be null) gives the floor when the SfM cloud's floor points fit no plane (fewer
+// than min_floor_points inliers), and the ceiling when it has fewer than min_ceiling_points
+// ceiling-labelled points: real captures triangulate little on plain surfaces.
 StructureEstimate EstimateStructure(const Dataset& dataset, const std::vector<int>& point_classes,
                                     const StructureEstimationOptions& options = {},
                                     const LabelledPoints* supplement = nullptr);

@@ -129,5 +129,34 @@ TEST(StructureEstimation, CeilingFromTheSupplementWhenTheSfmCloudHasNone) {
   EXPECT_TRUE(sfm.floor_measured);
 }
 
+TEST(StructureEstimation, FloorFromTheSupplementWhenTheSfmFloorFitsNoPlane) {
+  const fs::path dir = Scene("room_default", SynthSceneType::kRoom, PriorNoiseLevel::kDefault);
+  const Dataset ds = LoadDataset(dir);
+  const AtlantaStructure gt = ReadStructureFile(dir / "gt" / "structure.txt");
+  std::vector<int> classes = LiftSemantics(ds);
+  for (int& c : classes)
+    if (c == kFloor) c = kOther;
+  // Floor-labelled points of the depth priors: 300 on the floor with a 2 cm spread, 100 on furniture
+  // tops 0.4-0.8 m above it.
+  LabelledPoints more;
+  const Eigen::Vector3d n = gt.gravity_normal, u = n.unitOrthogonal(), v = n.cross(u);
+  std::mt19937 rng(6);
+  std::normal_distribution<double> spread(0, 0.02);
+  std::uniform_real_distribution<double> plane(-2, 2), above(0.4, 0.8);
+  for (int i = 0; i < 400; ++i) {
+    const double h = gt.floor_offset + (i < 300 ? spread(rng) : above(rng));
+    more.xyz.push_back(h * n + plane(rng) * u + plane(rng) * v);
+    more.classes.push_back(kFloor);
+  }
+  const StructureEstimate est = EstimateStructure(ds, classes, {}, &more);
+  EXPECT_TRUE(est.floor_measured);
+  EXPECT_EQ(est.floor_source, "depth priors");
+  EXPECT_EQ(est.gravity_source, "floor RANSAC on the depth priors");
+  EXPECT_LT(AngleDeg(est.structure.gravity_normal, gt.gravity_normal), 1.0);
+  EXPECT_NEAR(est.structure.floor_offset, gt.floor_offset, 0.01);
+  EXPECT_TRUE(est.structure.has_ceiling);  // from the SfM cloud's ceiling points
+  EXPECT_EQ(est.ceiling_source, "SfM points");
+}
+
 }  // namespace
 }  // namespace atlasgs

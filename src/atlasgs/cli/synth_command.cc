@@ -10,7 +10,7 @@ CommandRunner Setup(CLI::App& app) {
   auto* sub = app.add_subcommand("synth", "Generate a synthetic Atlanta-world dataset with exact ground truth");
   struct Args {
     std::string out, scene = "room", prior_noise = "default", realism = "none", image_noise = "none",
-                texture = "default", lighting = "simple", sfm = "simulated", colmap_matcher = "exhaustive";
+                texture = "default", lighting = "simple", sfm = "simulated", colmap_matcher = "exhaustive", trajectory = "loop";
     SynthOptions options;
   };
   auto args = std::make_shared<Args>();
@@ -24,7 +24,8 @@ CommandRunner Setup(CLI::App& app) {
   sub->add_option("--prior-noise", args->prior_noise, "none | default | strong")->capture_default_str();
   sub->add_option("--aa", args->options.aa_grid, "Anti-aliasing: aa x aa rays per pixel")->capture_default_str();
   sub->add_option("--realism", args->realism,
-                  "none | high (= --image-noise realistic --texture low --lighting soft --sfm colmap; those flags override it)")
+                  "none | high (= --image-noise realistic --texture low --lighting soft --sfm colmap --trajectory handheld; "
+                  "those flags override it)")
       ->capture_default_str();
   auto* image_noise = sub->add_option("--image-noise", args->image_noise,
                                       "none | realistic: camera model (exposure, white balance, vignetting, blur, "
@@ -39,11 +40,15 @@ CommandRunner Setup(CLI::App& app) {
                               "simulated | colmap: SfM points triangulated by COLMAP from the rendered images at the "
                               "known poses (sparse on plain surfaces, outliers kept; needs Debian's colmap)")
                   ->capture_default_str();
+  auto* trajectory = sub->add_option("--trajectory", args->trajectory,
+                                     "loop | handheld: room cameras also face walls from close by and look up at "
+                                     "the ceiling, as a handheld scan")
+                         ->capture_default_str();
   sub->add_option("--colmap-matcher", args->colmap_matcher, "exhaustive | sequential (with --sfm colmap)")
       ->capture_default_str();
   sub->add_option("--colmap-threads", args->options.colmap.num_threads, "COLMAP threads (-1 = all cores)")
       ->capture_default_str();
-  return [args, image_noise, texture, lighting, sfm] {
+  return [args, image_noise, texture, lighting, sfm, trajectory] {
     SynthOptions options = args->options;
     options.scene = ParseSynthSceneType(args->scene);
     options.prior_noise = ParsePriorNoiseLevel(args->prior_noise);
@@ -52,6 +57,7 @@ CommandRunner Setup(CLI::App& app) {
     if (texture->count() > 0) options.texture = ParseTextureDetail(args->texture);
     if (lighting->count() > 0) options.lighting = ParseLightingMode(args->lighting);
     if (sfm->count() > 0) options.sfm = ParseSfmSource(args->sfm);
+    if (trajectory->count() > 0) options.trajectory = ParseTrajectoryKind(args->trajectory);
     options.colmap.matcher = ParseSfmMatcher(args->colmap_matcher);
     // GenerateDataset logs the effective settings ("synth: realism high: image noise realistic, ...").
     const SynthSummary s = GenerateDataset(options, args->out);

@@ -50,7 +50,8 @@ nlohmann::json RealismJson(const SynthOptions& o, const SynthScene& scene, const
                       {"image_noise", ToString(o.image_noise)},
                       {"texture", ToString(o.texture)},
                       {"lighting", ToString(o.lighting)},
-                      {"sfm", ToString(o.sfm)}};
+                      {"sfm", ToString(o.sfm)},
+                      {"trajectory", ToString(o.trajectory)}};
   if (o.image_noise == ImageNoiseLevel::kRealistic) {
     const ImageNoiseModel& m = o.image_noise_model;
     j["camera_model"] = {{"exposure_base", m.exposure_base},
@@ -112,7 +113,8 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
   LogInfo("synth: ", ToString(options.scene), " scene, ", scene.NumFaces(), " triangles, ", n, " views at ", w, "x", h,
           ", seed ", options.seed, ", prior noise ", ToString(options.prior_noise));
   LogInfo("synth: realism ", ToString(options.realism), ": image noise ", ToString(options.image_noise), ", texture ",
-          ToString(options.texture), ", lighting ", ToString(options.lighting), ", SfM ", ToString(options.sfm));
+          ToString(options.texture), ", lighting ", ToString(options.lighting), ", SfM ", ToString(options.sfm), ", trajectory ",
+          ToString(options.trajectory));
   RenderSettings render_settings;
   render_settings.aa_grid = options.aa_grid;
   render_settings.lighting = options.lighting;
@@ -279,7 +281,8 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
                                         {"ceiling", st.points_per_label_within_5cm[2]},
                                         {"other", st.points_per_label_within_5cm[3]}};
   }
-  if (!options.IsIdealRender() || options.realism != RealismLevel::kNone || options.sfm != SfmSource::kSimulated)
+  if (!options.IsIdealRender() || options.realism != RealismLevel::kNone || options.sfm != SfmSource::kSimulated ||
+      options.trajectory != TrajectoryKind::kLoop)
     info["rendering"] = RealismJson(options, scene, names, camera_frames);
   // (No timings in scene.json: apart from zip timestamps inside the .npz files, the dataset is
   // byte-for-byte deterministic for a seed.)

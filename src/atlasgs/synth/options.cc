@@ -50,6 +50,14 @@ SfmSource ParseSfmSource(const std::string& name) {
   throw Error(StrCat("synth: unknown SfM source '", name, "' (expected simulated or colmap)"));
 }
 
+TrajectoryKind ParseTrajectoryKind(const std::string& name) {
+  if (name == "loop") return TrajectoryKind::kLoop;
+  if (name == "handheld") return TrajectoryKind::kHandheld;
+  throw Error(StrCat("synth: unknown trajectory '", name, "' (expected loop or handheld)"));
+}
+
+std::string ToString(TrajectoryKind kind) { return kind == TrajectoryKind::kLoop ? "loop" : "handheld"; }
+
 std::string ToString(SfmSource source) { return source == SfmSource::kSimulated ? "simulated" : "colmap"; }
 
 std::string ToString(RealismLevel level) { return level == RealismLevel::kNone ? "none" : "high"; }
@@ -111,6 +119,7 @@ void SynthOptions::ApplyRealism(RealismLevel level) {
   texture = high ? TextureDetail::kLow : TextureDetail::kDefault;
   lighting = high ? LightingMode::kSoft : LightingMode::kSimple;
   sfm = high ? SfmSource::kColmap : SfmSource::kSimulated;
+  trajectory = high ? TrajectoryKind::kHandheld : TrajectoryKind::kLoop;
 }
 
 bool SynthOptions::IsIdealRender() const {

@@ -30,11 +30,14 @@ enum class PriorNoiseLevel { kNone, kDefault, kStrong };
 enum class ImageNoiseLevel { kNone, kRealistic };  // camera model (synth/image_noise.h) or plain gamma 2.2
 enum class TextureDetail { kDefault, kLow };      // synth/low_texture.h
 enum class LightingMode { kSimple, kSoft };       // synth/lighting.h
-enum class RealismLevel { kNone, kHigh };         // high = realistic + low + soft + colmap
+enum class RealismLevel { kNone, kHigh };         // high = realistic + low + soft + colmap + handheld
 // Where the SfM cloud comes from: simulated from the GT (synth/sfm.h) or triangulated by COLMAP from
 // the rendered images at the known poses (sfm/colmap_triangulation.h), as real captures and the
 // reference's process_colmap.py get it.
 enum class SfmSource { kSimulated, kColmap };
+// Room camera path (synth/trajectory.h): one loop looking across the room, or a handheld scan that
+// also faces walls from close by and looks up at the ceiling. The street always uses its loop.
+enum class TrajectoryKind { kLoop, kHandheld };
 
 SynthSceneType ParseSynthSceneType(const std::string& name);  // "room" | "street"
 PriorNoiseLevel ParsePriorNoiseLevel(const std::string& name);  // "none" | "default" | "strong"
@@ -43,6 +46,7 @@ TextureDetail ParseTextureDetail(const std::string& name);      // "default" | "
 LightingMode ParseLightingMode(const std::string& name);        // "simple" | "soft"
 RealismLevel ParseRealismLevel(const std::string& name);        // "none" | "high"
 SfmSource ParseSfmSource(const std::string& name);              // "simulated" | "colmap"
+TrajectoryKind ParseTrajectoryKind(const std::string& name);    // "loop" | "handheld"
 std::string ToString(SynthSceneType type);
 std::string ToString(PriorNoiseLevel level);
 std::string ToString(ImageNoiseLevel level);
@@ -50,6 +54,7 @@ std::string ToString(TextureDetail detail);
 std::string ToString(LightingMode mode);
 std::string ToString(RealismLevel level);
 std::string ToString(SfmSource source);
+std::string ToString(TrajectoryKind kind);
 
 // Camera model of `--image-noise realistic` (stages and formulas in synth/image_noise.h). The values
 // resemble an indoor phone capture at high ISO; docs/synth.md says where each comes from.
@@ -103,6 +108,7 @@ struct SynthOptions {
   double horizontal_fov_deg = 65.0;  // pinhole, square pixels, centred principal point
   int aa_grid = 2;                   // RGB = mean of aa_grid^2 stratified jittered rays per pixel
   bool tilt_gravity = true;          // random rigid transform of the whole scene (up not +z)
+  TrajectoryKind trajectory = TrajectoryKind::kLoop;
   // Simulated SfM.
   int sfm_candidates_per_view = 600;     // keypoints sampled per image before track building
   double sfm_position_noise_m = 0.01;    // RMS 3D noise of the points
@@ -113,7 +119,7 @@ struct SynthOptions {
   SfmSource sfm = SfmSource::kSimulated;
   ColmapRunOptions colmap;
   // Rendering realism (defaults: today's idealised render, byte for byte).
-  RealismLevel realism = RealismLevel::kNone;  // what --realism said; ApplyRealism sets the four below
+  RealismLevel realism = RealismLevel::kNone;  // what --realism said; ApplyRealism sets these, sfm and trajectory
   ImageNoiseLevel image_noise = ImageNoiseLevel::kNone;
   TextureDetail texture = TextureDetail::kDefault;
   LightingMode lighting = LightingMode::kSimple;

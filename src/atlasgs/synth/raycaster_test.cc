@@ -95,12 +95,42 @@ namespace {
 
 // Over many seeds: every room camera stands in free space under the ceiling, away from walls and
 // furniture, and street cameras stand in the open.
+TEST(SynthTrajectory, HandheldViewsFaceWallsAndTheCeilingMoreThanTheLoop) {
+  // Per trajectory: the fraction of views whose centre ray hits a wall within 2.2 m, or the ceiling.
+  SynthOptions o;
+  o.num_views = 80;
+  const SynthScene scene = BuildScene(SynthSceneType::kRoom, 0);
+  const RayCaster caster(scene.vertices, scene.triangles);
+  auto fractions = [&](TrajectoryKind kind) {
+    o.trajectory = kind;
+    double close_wall = 0, ceiling = 0;
+    for (const Camera& cam : SynthTrajectory(scene, o)) {
+      const Eigen::Vector3d d = cam.cam_from_world.rotation.transpose() * Eigen::Vector3d::UnitZ();
+      const RayHit hit = caster.Intersect(cam.Center(), d);
+      if (!hit.Hit()) continue;
+      close_wall += scene.face_labels[hit.face] == kLabelWall && hit.t < 2.2;
+      ceiling += scene.face_labels[hit.face] == kLabelCeiling;
+    }
+    return std::make_pair(close_wall / o.num_views, ceiling / o.num_views);
+  };
+  const auto [loop_wall, loop_ceiling] = fractions(TrajectoryKind::kLoop);
+  const auto [hand_wall, hand_ceiling] = fractions(TrajectoryKind::kHandheld);
+  std::cout << "views facing a wall within 2.2 m: loop " << loop_wall << ", handheld " << hand_wall
+            << "; facing the ceiling: loop " << loop_ceiling << ", handheld " << hand_ceiling << "\n";
+  EXPECT_GT(hand_wall, loop_wall + 0.15);
+  EXPECT_GT(hand_ceiling, 0.1);
+  EXPECT_GE(hand_ceiling, loop_ceiling);
+}
+
 TEST(SynthTrajectory, CamerasStandInFreeSpaceForManySeeds) {
   SynthOptions o;
   o.num_views = 24;
   for (uint64_t seed = 0; seed < 25; ++seed) {
-    for (SynthSceneType type : {SynthSceneType::kRoom, SynthSceneType::kStreet}) {
+    for (int kind = 0; kind < 3; ++kind) {
+      const SynthSceneType type = kind == 2 ? SynthSceneType::kStreet : SynthSceneType::kRoom;
       o.scene = type;
+      o.trajectory = kind == 1 ? TrajectoryKind::kHandheld : TrajectoryKind::kLoop;
+      o.seed = seed;
       const SynthScene scene = BuildScene(type, seed);
       const RayCaster caster(scene.vertices, scene.triangles);
       for (const Camera& cam : SynthTrajectory(scene, o)) {
@@ -109,6 +139,9 @@ TEST(SynthTrajectory, CamerasStandInFreeSpaceForManySeeds) {
         if (type == SynthSceneType::kRoom) {
           ASSERT_TRUE(up.Hit());
           EXPECT_EQ(scene.face_labels[up.face], kLabelCeiling) << "seed " << seed << ": camera under furniture";
+          // Neither inside nor against a piece of furniture.
+          for (const SolidBox& b : scene.solids)
+            EXPECT_FALSE(b.Contains(scene.world_from_local.Inverse() * c)) << "seed " << seed << " kind " << kind;
         } else {
           EXPECT_FALSE(up.Hit()) << "seed " << seed << ": street camera under a roof";
         }
@@ -119,7 +152,7 @@ TEST(SynthTrajectory, CamerasStandInFreeSpaceForManySeeds) {
         for (const Eigen::Vector3d& d : dirs) {
           const RayHit hit = caster.Intersect(c, d);
           if (hit.Hit()) {
-            EXPECT_GT(hit.t, 0.3) << "seed " << seed;
+            EXPECT_GT(hit.t, 0.3) << "seed " << seed << " kind " << kind;
           }
         }
         const double height = scene.up_in_world.dot(c) - scene.floor_offset;

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "atlasgs/synth/noise.h"
 #include "atlasgs/util/error.h"
 
 namespace atlasgs {
@@ -45,6 +46,42 @@ double RayToPolygon(const std::vector<Vec2>& poly, const Vec2& origin, const Vec
   return best;
 }
 
+bool NearSolid(const SynthScene& scene, const Vec3& p, double margin) {
+  for (const SolidBox& b : scene.solids) {
+    SolidBox grown = b;
+    grown.hx += margin;
+    grown.hy += margin;
+    grown.z0 -= margin;
+    grown.z1 += margin;
+    if (grown.Contains(p)) return true;
+  }
+  return false;
+}
+
+// The handheld room trajectory (trajectory.h).
+Rigid3 HandheldRoomCamera(const SynthScene& scene, const Vec2& centroid, int i, int n, uint64_t seed) {
+  double ph[6];
+  for (int k = 0; k < 6; ++k) ph[k] = 2 * kPi * synth_noise::Unit(synth_noise::Hash(seed, 900, k));
+  const double s = static_cast<double>(i) / n;
+  const double phi = 2 * kPi * s + 0.3;
+  const Vec2 dir(std::cos(phi), std::sin(phi));
+  const double rb = RayToPolygon(scene.floor_polygon, centroid, dir);
+  ATLASGS_CHECK(rb < 1e29, "synth: trajectory origin outside the floor plan");
+  const double z = 1.45 + 0.2 * std::sin(2 * kPi * 2 * s + ph[0]);
+  double r = std::min((0.55 + 0.2 * std::sin(2 * kPi * 3 * s + ph[1])) * rb, rb - 0.8);
+  // Step back towards the centre until the camera stands clear of the furniture.
+  while (r > 0 && NearSolid(scene, Vec3(centroid.x() + r * dir.x(), centroid.y() + r * dir.y(), z), 0.35)) r -= 0.05;
+  r = std::max(r, 0.0);
+  const Vec2 p = centroid + r * dir;
+  // w = 1: looking across the room; w = 0: facing the wall behind the camera's own side.
+  const double w = 0.5 + 0.5 * std::sin(2 * kPi * 4 * s + ph[2]);
+  const double yaw = phi + kPi * w + 0.3 * std::sin(2 * kPi * 7 * s + ph[3]);
+  const double burst = std::pow(std::max(0.0, std::sin(2 * kPi * 3 * s + ph[4])), 2);
+  const double pitch = -0.2 + 0.45 * std::sin(2 * kPi * 5 * s + ph[5]) + 0.8 * burst;
+  const double roll = 0.05 * std::sin(2 * kPi * 6 * s);
+  return LookCamera(Vec3(p.x(), p.y(), z), yaw, std::min(pitch, 0.96), roll);
+}
+
 }  // namespace
 
 Intrinsics SynthIntrinsics(const SynthOptions& options) {
@@ -69,7 +106,9 @@ std::vector<Camera> SynthTrajectory(const SynthScene& scene, const SynthOptions&
     const double phi = 2 * kPi * s + 0.3;
     const Vec2 dir(std::cos(phi), std::sin(phi));
     Rigid3 cam_from_local;
-    if (scene.type == SynthSceneType::kRoom) {
+    if (scene.type == SynthSceneType::kRoom && options.trajectory == TrajectoryKind::kHandheld) {
+      cam_from_local = HandheldRoomCamera(scene, centroid, i, n, options.seed);
+    } else if (scene.type == SynthSceneType::kRoom) {
       const double rb = RayToPolygon(scene.floor_polygon, centroid, dir);
       ATLASGS_CHECK(rb < 1e29, "synth: trajectory origin outside the floor plan");
       const Vec2 p = centroid + 0.45 * rb * dir;

@@ -50,7 +50,7 @@ void StructurePrior::Initialize(const LabelledPoints* supplement) {
       s = est.structure;
       floor_measured_ = est.floor_measured;
       ceiling_measured_ = s.has_ceiling;
-      source_ = StrCat("estimated from the SfM cloud (gravity from ", est.gravity_source,
+      source_ = StrCat("estimated (gravity from ", est.gravity_source,
                        s.has_ceiling ? StrCat("; ceiling from ", est.ceiling_source) : std::string(), ")");
     } catch (const Error& e) {
       LogWarning("structure estimation failed (", e.what(), "): using the default [0, 0, 1, 0, 0]");

@@ -28,7 +28,7 @@ class StructurePrior {
   StructurePrior(const TrainOptions& options, const Dataset& dataset);
 
   // Initial structure (fresh run); logs where it came from. `supplement` (may be null): labelled
-  // points of the anchored depth priors, for a ceiling the SfM cloud lacks (structure.prior_ceiling).
+  // points of the anchored depth priors, for a floor or ceiling the SfM cloud lacks (structure.prior_planes).
   void Initialize(const LabelledPoints* supplement = nullptr);
   // Replaces the value (normal normalised) and resets the Adam moments.
   void Set(const AtlantaStructure& structure);

@@ -114,7 +114,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("structure.refit", st.refit);
   v("structure.update_full", st.update_full);
   v("structure.refit_only_missing", st.refit_only_missing);
-  v("structure.prior_ceiling", st.prior_ceiling);
+  v("structure.prior_planes", st.prior_planes);
   v("structure.learnable", st.learnable);
   v("structure.min_opacity_3d", st.min_opacity_3d);
   v("structure.min_opacity_refit", st.min_opacity_refit);

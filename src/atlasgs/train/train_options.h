@@ -103,9 +103,9 @@ struct StructureOptions {
   // (a floor without a RANSAC fit to floor points, a missing ceiling): a plane triangulated by SfM is
   // cm-accurate, one fitted to the surfels of a model a few hundred iterations old is not.
   bool refit_only_missing = false;
-  // Beyond the reference: a ceiling the SfM cloud has too few points of is estimated from the
-  // ceiling-labelled points of the anchored depth priors (train/depth_anchoring.h).
-  bool prior_ceiling = false;
+  // Beyond the reference: a floor or ceiling the SfM cloud has too few points of is estimated from the
+  // floor- or ceiling-labelled points of the anchored depth priors (train/depth_anchoring.h).
+  bool prior_planes = false;
   bool update_full = false;               // the re-fit also replaces the normal
   bool learnable = true;                  // false: the planes stay at the SfM estimate (or the re-fit)
   double min_opacity_3d = 0.05;           // L_3D uses surfels with radii > 0 and opacity above this

@@ -73,7 +73,7 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
   structure_ = std::make_unique<StructurePrior>(options_, dataset_);
   rng_.seed(options_.seed);
   if (options_.loss.sfm_depth || options_.init.prior_points || options_.init.drop_depth_outliers ||
-      options_.structure.prior_ceiling)
+      options_.structure.prior_planes)
     AnchorDepthPriors();
 }
 
@@ -123,7 +123,7 @@ void Trainer::Initialize() {
   const PointCloud points = InitialCloud();
   ATLASGS_CHECK(points.size() > 0, dataset_.root.string(), ": no point of the initial cloud is left");
   driver_->Initialize(points);
-  if (options_.structure.prior_ceiling && !anchoring_.frames.empty()) {
+  if (options_.structure.prior_planes && !anchoring_.frames.empty()) {
     LabelledPoints labelled;
     labelled.xyz = PriorDepthCloud(dataset_, anchoring_, {}, PriorCloudOptionsFor(options_), &labelled.classes).xyz;
     structure_->Initialize(&labelled);

@@ -248,9 +248,9 @@ TEST(Trainer, RefitOnlyMissingKeepsMeasuredPlanesAndFillsAMissingCeiling) {
     EXPECT_EQ(seen["refit"], std::vector<int>{60});
     const auto after = t.structure().Raw();
     for (int i = 0; i < 4; ++i) EXPECT_EQ(after[i], before[i]) << i;
-    // With structure.prior_ceiling the ceiling comes from the anchored depth priors at the start.
+    // With structure.prior_planes the ceiling comes from the anchored depth priors at the start.
     TrainOptions prior = o;
-    ApplySetting(prior, "structure.prior_ceiling=true");
+    ApplySetting(prior, "structure.prior_planes=true");
     Trainer p(prior, no_ceiling);
     p.Initialize();
     ASSERT_TRUE(p.structure().Current().has_ceiling);
