@@ -305,7 +305,11 @@ TEST(SynthRealism, HighRealismIsDeterministicForAnyThreadCountAndChangesOnlyTheI
   EXPECT_EQ(high.texture, TextureDetail::kLow);
   EXPECT_EQ(high.lighting, LightingMode::kSoft);
   EXPECT_EQ(high.sfm, SfmSource::kColmap);
+  EXPECT_EQ(high.trajectory, TrajectoryKind::kHandheld);
   high.sfm = SfmSource::kSimulated;  // COLMAP on 4 images of 64x48 finds nothing (synth_colmap_test.cc runs it)
+  // The handheld path moves the cameras (its own test, raycaster_test.cc); on the loop everything but the
+  // images must stay byte-identical to the default.
+  high.trajectory = TrajectoryKind::kLoop;
   const fs::path root = MakeTestDir();
   const int threads = omp_get_max_threads();
   omp_set_num_threads(1);
