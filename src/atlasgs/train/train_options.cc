@@ -34,6 +34,9 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("init.prior_points", o.init.prior_points);
   v("init.prior_stride_px", o.init.prior_stride_px);
   v("init.drop_depth_outliers", o.init.drop_depth_outliers);
+  v("exposure.enabled", o.exposure.enabled);
+  v("exposure.lr.init", o.exposure.lr.init);
+  v("exposure.lr.final", o.exposure.lr.final);
   v("growth.grad_threshold", o.growth.grad_threshold);
   v("growth.update_depth", o.growth.update_depth);
   v("growth.hierarchy_factor", o.growth.hierarchy_factor);
@@ -195,6 +198,10 @@ void InitCloudOptions::Validate() const {
   ATLASGS_CHECK(prior_stride_px >= 1, "init.prior_stride_px must be >= 1, got ", prior_stride_px);
 }
 
+void ExposureOptions::Validate() const {
+  ATLASGS_CHECK(lr.init > 0 && lr.final > 0, "exposure.lr.init and exposure.lr.final must be > 0");
+}
+
 int TrainOptions::At(double fraction) const {
   return std::max(0, static_cast<int>(std::lround(fraction * iterations)));
 }
@@ -212,6 +219,7 @@ void TrainOptions::Validate() const {
   ATLASGS_CHECK(loss.sfm_depth_min_points >= 3, "loss.sfm_depth_min_points must be >= 3");
   init_filter.Validate();
   init.Validate();
+  exposure.Validate();
   anchor.Validate();
   growth.Validate();
   surfels.Validate();

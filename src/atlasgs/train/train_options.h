@@ -150,6 +150,13 @@ struct InitCloudOptions {
   void Validate() const;
 };
 
+// Per-view affine colour transform in the RGB loss (train/exposure.h; not in the reference).
+struct ExposureOptions {
+  bool enabled = false;
+  LrSchedule lr{0.01, 0.001};  // log-linear over the run, 3DGS's exposure schedule
+  void Validate() const;
+};
+
 struct TrainOptions {
   std::string preset = "paper";
   std::string model = "atlasgs";  // "atlasgs" (anchors) or "2dgs" (explicit surfels, ablation row 1)
@@ -174,6 +181,7 @@ struct TrainOptions {
   LearningRates lr;
   LossOptions loss;
   StructureOptions structure;
+  ExposureOptions exposure;
   bool detach_semantics = true;
 
   // Absolute iteration of a fraction of the run (rounded, >= 0).

@@ -71,6 +71,7 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
   camera_extent_ = std::max(dataset_.CameraExtent(), 1e-6);
   driver_ = MakeModelDriver(options_, camera_extent_);
   structure_ = std::make_unique<StructurePrior>(options_, dataset_);
+  exposure_ = ExposureCompensation(options_.exposure, static_cast<int>(dataset_.frames.size()), train_views_);
   rng_.seed(options_.seed);
   if (options_.loss.sfm_depth || options_.init.prior_points || options_.init.drop_depth_outliers ||
       options_.structure.prior_planes)
@@ -154,7 +155,7 @@ std::vector<std::string> Trainer::DescribeLossTerms() const {
     else s << "on" << (have < n ? StrCat(" (", have, "/", n, " frames have the prior)") : "") << detail;
     lines.push_back(s.str());
   };
-  term("rgb", l.rgb, n, "");
+  term("rgb", l.rgb, n, exposure_.enabled() ? ", through a per-view colour transform (exposure.enabled)" : "");
   term("depth prior", l.depth, dataset_.NumWithDepth(), StrCat(", from it ", options_.At(l.depth_from)));
   term("normal prior", l.normal_prior, dataset_.NumWithNormal(), "");
   term("normal consistency", l.normal_consistency, n, StrCat(", from it ", options_.At(l.normal_consistency_from)));
@@ -185,6 +186,7 @@ StepReport Trainer::Step() {
   rep.iteration = it;
   driver_->Prepare(it);
   structure_->Prepare(it);
+  exposure_.Prepare(progress);
   if (const std::string line = structure_->Update(it, *driver_); !line.empty()) {
     LogInfo(line);
     const auto raw = structure_->Raw();
@@ -213,7 +215,8 @@ StepReport Trainer::Step() {
       loss = loss + weight * value;
       rep.terms[name] = weight * value.item<double>();
     };
-    if (l.rgb) add("rgb", 1.0, RgbLoss(maps.color, frame.image, l.lambda_dssim));
+    const torch::Tensor color = exposure_.Apply(view, maps.color);
+    if (l.rgb) add("rgb", 1.0, RgbLoss(color, frame.image, l.lambda_dssim));
     // Pixels where a depth target is positive and the frame's mask (if any) keeps them.
     auto depth_mask = [&](const torch::Tensor& target) {
       torch::Tensor mask = target > 0;
@@ -238,7 +241,7 @@ StepReport Trainer::Step() {
     auto t3 = Clock::now();
     rep.timings.losses = Seconds(t2, t3);
     rep.loss = loss.item<double>();
-    rep.psnr = Psnr(maps.color.detach(), frame.image);
+    rep.psnr = Psnr(color.detach(), frame.image);
     if (loss.requires_grad()) loss.backward();
     auto t4 = Clock::now();
     rep.timings.backward = Seconds(t3, t4);
@@ -258,9 +261,11 @@ StepReport Trainer::Step() {
   if (it < options_.iterations) {  // the reference takes no step at the last iteration
     driver_->params().Step();
     structure_->params().Step();
+    exposure_.Step();
   }
   driver_->params().ZeroGrad();
   structure_->params().ZeroGrad();
+  exposure_.params().ZeroGrad();
   rep.timings.optimizer = Seconds(t6, Clock::now());
   return rep;
 }
@@ -269,6 +274,7 @@ void Trainer::SaveCheckpoint(const std::filesystem::path& path) const {
   torch::serialize::OutputArchive a;
   driver_->Save(a);
   structure_->Save(a);
+  exposure_.Save(a);
   a.write("trainer/iteration", torch::tensor(static_cast<int64_t>(iteration_)));
   std::ostringstream rng_state;
   rng_state << rng_;
@@ -290,6 +296,7 @@ void Trainer::LoadCheckpoint(const std::filesystem::path& path) {
   }
   driver_->Load(a);
   structure_->Load(a);
+  exposure_.Load(a);
   iteration_ = static_cast<int>(ReadTensor(a, "trainer/iteration").item<int64_t>());
   std::istringstream rng_state(TensorToString(ReadTensor(a, "trainer/rng")));
   rng_state >> rng_;

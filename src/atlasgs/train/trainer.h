@@ -14,6 +14,7 @@
 #include "atlasgs/raster/render.h"
 #include "atlasgs/scene/dataset.h"
 #include "atlasgs/train/depth_anchoring.h"
+#include "atlasgs/train/exposure.h"
 #include "atlasgs/train/model_driver.h"
 #include "atlasgs/train/structure_prior.h"
 #include "atlasgs/train/train_options.h"
@@ -57,6 +58,7 @@ class Trainer {
   const TrainOptions& options() const { return options_; }
   // The Atlanta structure being learned (atlasgs-reference.md §5).
   const StructurePrior& structure() const { return *structure_; }
+  const ExposureCompensation& exposure() const { return exposure_; }
   RasterSettings raster_settings() const;
 
   // Runs iteration_ + 1.
@@ -77,6 +79,7 @@ class Trainer {
   const Dataset& dataset_;
   std::unique_ptr<ModelDriver> driver_;
   std::unique_ptr<StructurePrior> structure_;
+  ExposureCompensation exposure_;  // per-view colour transforms of the RGB loss (exposure.enabled)
   std::vector<int> train_views_, test_views_, view_stack_;
   DepthAnchoring anchoring_;  // metric depth targets per frame; empty when no option needs them
   std::mt19937_64 rng_;
