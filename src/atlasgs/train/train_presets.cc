@@ -26,6 +26,18 @@
 // 0.92-0.99 at it 525 (facades 0.99-1.00). With the distortion loss off instead: 0.52-0.62, so it is
 // not the cause. Synth room (1 thread, observable GT, replica): F 92.4 %, Acc 1.96 cm at 1.0,
 // against 89.1 %, Acc 2.38 cm at 0.2.
+// fast: the depth priors reach what the SfM cloud misses (depth_anchoring.h, structure_prior.h; none
+// in the reference): loss.sfm_depth_propagate anchors the frames with too few SfM points from the
+// anchored ones, init.prior_points seeds anchors on surfaces without SfM points, init.drop_depth_outliers
+// leaves out the far SfM outliers, structure.prior_planes fits a floor or ceiling the SfM cloud lacks
+// to the labelled prior points, structure.refit_only_missing keeps the planes measured at the start
+// through the re-fit. Each acts where the SfM cloud is short (on the clean room the prior points
+// still fill the 8 cm cells without an SfM point: 21k beside 43k SfM points). Realistic 80-view room (synth
+// --realism high: 1751 COLMAP points, 4 on the ceiling, 45 of 70 frames with >= 20 points), 384x288,
+// eval split, 1 thread, replica protocol: F 70.0 -> 82.8 % (P 76.4 -> 91.0, R 64.6 -> 75.9; ceiling
+// P/R 68.1/67.9 -> 97.4/94.8, walls 71.8/63.3 -> 88.6/79.1; test PSNR 23.9 -> 25.6 dB); the fused GT
+// depth of its training views scores 90.9 %. Clean 80-view room (synth --views 80 --width 384
+// --height 288): F 91.1 -> 94.1 % (walls P/R 94.2/89.6 -> 95.7/92.2; fused GT depth 95.6 %).
 #include <map>
 
 #include "atlasgs/train/train_options.h"
@@ -39,7 +51,10 @@ const char* const kPresets = R"json({
   "fast": {
     "iterations": 3000,
     "anchor": {"voxel_size": 0.02},
-    "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0},
+    "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0,
+             "sfm_depth_propagate": true},
+    "init": {"prior_points": true, "drop_depth_outliers": true},
+    "structure": {"prior_planes": true, "refit_only_missing": true},
     "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
     "log_every": 25
   },
