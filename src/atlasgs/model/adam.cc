@@ -99,6 +99,11 @@ void Adam::Save(torch::serialize::OutputArchive& archive) const {
   }
 }
 
+bool Adam::Saved(torch::serialize::InputArchive& archive, const std::string& name) {
+  c10::IValue probe;
+  return archive.try_read("adam/" + name + "/param", probe);
+}
+
 void Adam::Load(torch::serialize::InputArchive& archive) {
   for (auto& [name, s] : slots_) {
     const std::string prefix = "adam/" + name + "/";

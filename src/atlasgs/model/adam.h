@@ -45,6 +45,8 @@ class Adam {
   // Checkpointing: parameters, moments, steps and learning rates.
   void Save(torch::serialize::OutputArchive& archive) const;
   void Load(torch::serialize::InputArchive& archive);
+  // Whether `archive` holds a saved parameter `name` (older checkpoints may lack a group).
+  static bool Saved(torch::serialize::InputArchive& archive, const std::string& name);
 
  private:
   struct Slot {

@@ -61,6 +61,8 @@ TEST(Adam, SaveLoadRoundTrip) {
   torch::serialize::InputArchive in;
   std::istringstream ibuf(buf.str());
   in.load_from(ibuf);
+  EXPECT_TRUE(Adam::Saved(in, "p"));
+  EXPECT_FALSE(Adam::Saved(in, "q"));
   b.Load(in);
   EXPECT_TRUE(b.Param("p").equal(a.Param("p")));
   EXPECT_DOUBLE_EQ(b.Lr("p"), 0.01);

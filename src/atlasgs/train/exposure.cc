@@ -45,8 +45,8 @@ void ExposureCompensation::Step() {
   params_.Step();
   torch::NoGradGuard no_grad;
   torch::Tensor& deviation = params_.Param(kParam);
-  const torch::Tensor mean = deviation.index_select(0, train_frames_).mean(0, /*keepdim=*/true);
-  deviation.index_copy_(0, train_frames_, deviation.index_select(0, train_frames_) - mean);
+  const torch::Tensor train = deviation.index_select(0, train_frames_);
+  deviation.index_copy_(0, train_frames_, train - train.mean(0, /*keepdim=*/true));
 }
 
 void ExposureCompensation::Save(torch::serialize::OutputArchive& archive) const {
@@ -55,8 +55,7 @@ void ExposureCompensation::Save(torch::serialize::OutputArchive& archive) const 
 
 void ExposureCompensation::Load(torch::serialize::InputArchive& archive) {
   if (!options_.enabled) return;
-  torch::Tensor probe;
-  if (!archive.try_read(std::string("adam/") + kParam + "/param", probe)) {
+  if (!Adam::Saved(archive, kParam)) {
     LogWarning("the checkpoint has no per-view exposure transforms; they start at the identity");
     return;
   }

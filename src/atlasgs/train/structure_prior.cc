@@ -242,8 +242,7 @@ void StructurePrior::Save(torch::serialize::OutputArchive& a) const {
 }
 
 void StructurePrior::Load(torch::serialize::InputArchive& a) {
-  c10::IValue probe;
-  if (!a.try_read("adam/structure/param", probe)) {
+  if (!Adam::Saved(a, kParam)) {
     LogWarning("the checkpoint has no Atlanta structure (older run): initialising it");
     Initialize();
     return;

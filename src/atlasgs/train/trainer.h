@@ -58,7 +58,6 @@ class Trainer {
   const TrainOptions& options() const { return options_; }
   // The Atlanta structure being learned (atlasgs-reference.md §5).
   const StructurePrior& structure() const { return *structure_; }
-  const ExposureCompensation& exposure() const { return exposure_; }
   RasterSettings raster_settings() const;
 
   // Runs iteration_ + 1.
