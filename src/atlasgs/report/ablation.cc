@@ -62,10 +62,15 @@ TrainOptions RowOptions(const AblationOptions& o, const AblationRow& row) {
 
 std::vector<AblationRow> DefaultAblationRows() {
   return {
-      {"2dgs", {"model=2dgs", "structure.l3d=false", "structure.l2d=false"}, "explicit 2DGS surfels with priors, no Atlanta losses"},
-      {"structured", {"structure.l3d=false", "structure.l2d=false"}, "anchors + priors, no Atlanta losses"},
-      {"+l3d", {"structure.l2d=false"}, "structured + L3D"},
-      {"full", {}, "AtlasGS (L3D + L2D)"},
+      // The wall planes (structure.wall_planes*, beyond the reference) are Atlanta terms too: off in
+      // every row but `full`, so that the rows before it are the reference's.
+      {"2dgs", {"model=2dgs", "structure.l3d=false", "structure.l2d=false", "structure.wall_planes=false",
+                "structure.wall_planes_2d=false"}, "explicit 2DGS surfels with priors, no Atlanta losses"},
+      {"structured", {"structure.l3d=false", "structure.l2d=false", "structure.wall_planes=false",
+                      "structure.wall_planes_2d=false"}, "anchors + priors, no Atlanta losses"},
+      {"+l3d", {"structure.l2d=false", "structure.wall_planes=false", "structure.wall_planes_2d=false"},
+       "structured + L3D"},
+      {"full", {}, "AtlasGS (L3D + L2D, and the preset's wall planes)"},
   };
 }
 

@@ -87,7 +87,10 @@ TEST(Ablation, TwoRowsProduceTablesAndResume) {
   ASSERT_EQ(j["rows"].size(), 2u);
   EXPECT_EQ(j["rows"][0]["row"], "2dgs");
   const std::string md = Slurp(r.markdown);
-  EXPECT_NE(md.find("| 2dgs | model=2dgs structure.l3d=false structure.l2d=false | 30 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 2dgs | model=2dgs structure.l3d=false structure.l2d=false structure.wall_planes=false "
+                    "structure.wall_planes_2d=false | 30 |"),
+            std::string::npos)
+      << md;
   EXPECT_NE(md.find("| full | - | 30 |"), std::string::npos) << md;
   EXPECT_NE(md.find("CD [cm]"), std::string::npos);
   EXPECT_NE(md.find("| row | wall P | wall R | wall F | floor P |"), std::string::npos) << md;

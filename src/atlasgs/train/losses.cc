@@ -72,12 +72,16 @@ torch::Tensor ScaleShiftInvariantDepthLoss(const torch::Tensor& depth, const tor
   return data + alpha * grad;
 }
 
-torch::Tensor DepthToNormal(const torch::Tensor& depth, const Intrinsics& k) {
+torch::Tensor DepthToCameraPoints(const torch::Tensor& depth, const Intrinsics& k) {
   const int64_t h = depth.size(0), w = depth.size(1);
   auto opts = depth.options();
   const torch::Tensor xs = (torch::arange(w, opts) + 0.5 - k.cx) / k.fx;
   const torch::Tensor ys = (torch::arange(h, opts) + 0.5 - k.cy) / k.fy;
-  const torch::Tensor pts = torch::stack({depth * xs.unsqueeze(0), depth * ys.unsqueeze(1), depth}, -1);  // [H,W,3]
+  return torch::stack({depth * xs.unsqueeze(0), depth * ys.unsqueeze(1), depth}, -1);
+}
+
+torch::Tensor DepthToNormal(const torch::Tensor& depth, const Intrinsics& k) {
+  const torch::Tensor pts = DepthToCameraPoints(depth, k);  // [H,W,3]
   const torch::Tensor dy = pts.slice(0, 2).slice(1, 1, -1) - pts.slice(0, 0, -2).slice(1, 1, -1);
   const torch::Tensor dx = pts.slice(0, 1, -1).slice(1, 2) - pts.slice(0, 1, -1).slice(1, 0, -2);
   const torch::Tensor n = F::normalize(torch::cross(dy, dx, -1), F::NormalizeFuncOptions().dim(-1));

@@ -21,6 +21,9 @@ torch::Tensor RgbLoss(const torch::Tensor& image, const torch::Tensor& target, d
 torch::Tensor ScaleShiftInvariantDepthLoss(const torch::Tensor& depth, const torch::Tensor& target,
                                            const torch::Tensor& mask, double alpha = 0.5, int scales = 4);
 
+// Camera-frame points [H,W,3] of a z-depth map [H,W] at atlasgs' pixel centres (x + 0.5, y + 0.5).
+torch::Tensor DepthToCameraPoints(const torch::Tensor& depth, const Intrinsics& intrinsics);
+
 // Normals of the surface given by a z-depth map, camera frame, from central differences of the
 // back-projected points: normalize((X[y+1,x] - X[y-1,x]) x (X[y,x+1] - X[y,x-1])), 1-px border = 0.
 // Uses the camera's own principal point with atlasgs' pixel centres (the reference builds these

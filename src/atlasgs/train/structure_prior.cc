@@ -8,6 +8,8 @@
 #include "atlasgs/atlanta/structure_estimation.h"
 #include "atlasgs/atlanta/structure_losses.h"
 #include "atlasgs/atlanta/structure_refit.h"
+#include "atlasgs/atlanta/wall_planes.h"
+#include "atlasgs/train/losses.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
 #include "atlasgs/util/serialize.h"
@@ -58,6 +60,7 @@ void StructurePrior::Initialize(const LabelledPoints* supplement) {
   }
   Set(s);
   wall_directions_.clear();
+  wall_planes_.clear();
   if (o.enabled) LogInfo("structure: ", source_, ": ", atlasgs::Describe(Current()));
 }
 
@@ -101,26 +104,92 @@ bool StructurePrior::WallDirectionsActive(int it) const {
   return Enabled() && options_.structure.wall_directions && it > options_.At(options_.structure.start) &&
          !wall_directions_.empty();
 }
+bool StructurePrior::WallPlanesActive(int it) const {
+  const StructureOptions& o = options_.structure;
+  return Enabled() && (o.wall_planes || o.wall_planes_2d) && it > options_.At(o.start) && !wall_planes_.empty();
+}
+bool StructurePrior::ClusteringWalls() const {
+  const StructureOptions& o = options_.structure;
+  return o.wall_directions || o.wall_planes || o.wall_planes_2d;
+}
 
 void StructurePrior::Prepare(int it) {
   const double progress = static_cast<double>(it) / options_.iterations;
   params_.SetLr(kParam, Enabled() && options_.structure.learnable ? options_.structure.Lr().At(progress) : 0.0);
 }
 
-void StructurePrior::ClusterWalls(const DecodedSurfels& all) {
+void StructurePrior::ClusterWalls(const DecodedSurfels& all, const WallViews& views) {
   const StructureOptions& o = options_.structure;
   torch::NoGradGuard g;
-  const torch::Tensor walls =
-      ((all.opacities.reshape({-1}) > o.min_opacity_refit) & (all.semantics.argmax(1) == kWall)).nonzero().squeeze(1);
   WallDirectionOptions w;
   w.max_directions = o.max_wall_directions;
   w.assign_deg = o.wall_directions_assign_deg;
-  wall_directions_ = ClusterWallDirections(SurfelNormals(all.quats.index_select(0, walls)),
-                                           all.opacities.reshape({-1}).index_select(0, walls),
-                                           Current().gravity_normal, w);
+  wall_planes_.clear();
+  if (!(o.wall_planes || o.wall_planes_2d)) {
+    const torch::Tensor walls =
+        ((all.opacities.reshape({-1}) > o.min_opacity_refit) & (all.semantics.argmax(1) == kWall)).nonzero().squeeze(1);
+    wall_directions_ = ClusterWallDirections(SurfelNormals(all.quats.index_select(0, walls)),
+                                             all.opacities.reshape({-1}).index_select(0, walls),
+                                             Current().gravity_normal, w);
+    return;
+  }
+  // Planes (and then the directions too) from the rendered wall surface of the training views, not
+  // from the decoded surfels: the anchors decode many surfels behind and around the surface a view
+  // sees (realistic room: median |n . n_g| 0.33 over the wall surfels), and their offsets scatter
+  // beyond any wall's width (every plane's tolerance at its 15 cm cap, 2-3 % support each), while the
+  // rendered depth is what the mesh fuses.
+  torch::Tensor points, normals, areas;
+  WallSurfacePoints(views, &points, &normals, &areas);
+  wall_directions_ = ClusterWallDirections(normals, areas, Current().gravity_normal, w);
+  WallPlaneOptions p;
+  p.assign_deg = o.wall_directions_assign_deg;
+  p.max_distance_m = o.wall_plane_max_distance;
+  p.min_support = o.wall_plane_min_support;
+  p.seed = options_.seed;
+  wall_planes_ = ClusterWallPlanes(points, normals, areas, Current().gravity_normal, p);
 }
 
-std::string StructurePrior::Update(int it, const ModelDriver& model) {
+void StructurePrior::WallSurfacePoints(const WallViews& views, torch::Tensor* points, torch::Tensor* normals,
+                                       torch::Tensor* areas) const {
+  std::vector<torch::Tensor> pts, nrm, area;
+  const int n = static_cast<int>(views.views.size());
+  const int count = std::min(n, kWallClusterViews);
+  for (int i = 0; i < count; ++i) {
+    const Camera& camera = dataset_.frames[views.views[static_cast<size_t>(i) * n / count]].camera;
+    const ViewMaps maps = RenderView(views.model->DecodeForView(camera), camera, views.settings);
+    const torch::Tensor wall = ((maps.semantics.argmax(2) == kWall) & (maps.alpha > 0.5) & (maps.depth > 0))
+                                   .slice(0, 0, {}, kWallClusterStride).slice(1, 0, {}, kWallClusterStride)
+                                   .reshape({-1}).nonzero().squeeze(1);
+    auto sub = [&](const torch::Tensor& m) {
+      return m.slice(0, 0, {}, kWallClusterStride).slice(1, 0, {}, kWallClusterStride).reshape({-1, 3}).index_select(0, wall);
+    };
+    const Eigen::Matrix3d& r = camera.cam_from_world.rotation;
+    const Eigen::Vector3d& t = camera.cam_from_world.translation;
+    const double rows[12] = {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2),
+                             t.x(), t.y(), t.z()};
+    const torch::Tensor rt = torch::from_blob(const_cast<double*>(rows), {12}, torch::kFloat64).clone();
+    const torch::Tensor rot = rt.slice(0, 0, 9).view({3, 3}), tr = rt.slice(0, 9, 12);
+    // x_world = R^T (x_cam - t), rows: (x_cam - t) R; normals n_world = R^T n_cam.
+    pts.push_back(torch::matmul(sub(DepthToCameraPoints(maps.depth, camera.intrinsics)).to(torch::kFloat64) - tr, rot));
+    nrm.push_back(torch::matmul(sub(maps.normal).to(torch::kFloat64), rot));
+    const torch::Tensor z = maps.depth.slice(0, 0, {}, kWallClusterStride).slice(1, 0, {}, kWallClusterStride)
+                                .reshape({-1}).index_select(0, wall).to(torch::kFloat64);
+    area.push_back(z / std::sqrt(camera.intrinsics.fx * camera.intrinsics.fy));
+  }
+  // A pixel covers z^2 / (fx fy) of a fronto-parallel surface: close views do not outvote far ones.
+  // z is capped at twice the median: a floater far behind the room must not outweigh its walls.
+  if (area.empty()) {
+    *areas = torch::zeros({0}, torch::kFloat64);
+  } else {
+    const torch::Tensor side = torch::cat(area);
+    const torch::Tensor capped = side.clamp_max(2 * side.median().item<double>());
+    *areas = capped * capped;
+  }
+  *points = pts.empty() ? torch::zeros({0, 3}, torch::kFloat64) : torch::cat(pts);
+  *normals = nrm.empty() ? torch::zeros({0, 3}, torch::kFloat64) : torch::cat(nrm);
+}
+
+std::string StructurePrior::Update(int it, const ModelDriver& model, const WallViews& views) {
   const StructureOptions& o = options_.structure;
   if (!Enabled()) return "";
   const int refit_it = RefitIteration();
@@ -132,7 +201,7 @@ std::string StructurePrior::Update(int it, const ModelDriver& model) {
     line = StrCat("structure re-fit at iteration ", it, " skipped: floor and ceiling were measured at the start ",
                   "(structure.refit_only_missing): ", atlasgs::Describe(Current()));
   const int every = std::max(1, options_.At(o.wall_directions_interval));
-  const bool cluster = o.wall_directions && it >= refit_it && (it - refit_it) % every == 0;
+  const bool cluster = ClusteringWalls() && it >= refit_it && (it - refit_it) % every == 0;
   if (!refit && !cluster) return line;
   torch::NoGradGuard g;
   const DecodedSurfels all = model.DecodeAll();
@@ -179,10 +248,14 @@ std::string StructurePrior::Update(int it, const ModelDriver& model) {
     }
   }
   if (cluster) {
-    ClusterWalls(all);
+    ClusterWalls(all, views);
     std::ostringstream s;
     s << std::setprecision(4) << (line.empty() ? "" : "; ") << wall_directions_.size() << " wall directions";
     for (const auto& d : wall_directions_) s << " (" << d.x() << ", " << d.y() << ", " << d.z() << ")";
+    if (o.wall_planes || o.wall_planes_2d) {
+      s << "; " << wall_planes_.size() << " wall planes (offset/tolerance/support)";
+      for (const auto& p : wall_planes_) s << " " << p.offset << "/" << p.tolerance << "/" << p.support;
+    }
     line += s.str();
   }
   return line;
@@ -193,8 +266,8 @@ std::map<std::string, torch::Tensor> StructurePrior::Losses(int it, const Decode
   const StructureOptions& o = options_.structure;
   std::map<std::string, torch::Tensor> out;
   const torch::Tensor& st = params_.Param(kParam);
-  const bool l3d = L3dActive(it), walls = WallDirectionsActive(it);
-  if ((l3d || walls) && s.size() > 0) {
+  const bool l3d = L3dActive(it), walls = WallDirectionsActive(it), planes = WallPlanesActive(it);
+  if ((l3d || walls || (planes && o.wall_planes)) && s.size() > 0) {
     torch::Tensor select;
     {
       torch::NoGradGuard g;
@@ -209,12 +282,17 @@ std::map<std::string, torch::Tensor> StructurePrior::Losses(int it, const Decode
     l3d_options.weight_walls = o.weight_walls;
     if (l3d)
       out["l3d"] = o.lambda * Structure3dLoss(s.means, s.quats, sem, select, st, has_ceiling_, l3d_options).Total();
+    torch::Tensor idx;
+    if (walls || planes) {
+      torch::NoGradGuard g;
+      idx = (select & (s.semantics.argmax(1) == kWall)).nonzero().squeeze(1);
+    }
+    if (planes && o.wall_planes)
+      out["wall_plane"] = o.lambda * o.lambda_wall_planes *
+                          WallPlaneLoss3d(s.means.index_select(0, idx), SurfelNormals(s.quats.index_select(0, idx)),
+                                          WallPlaneTensor(wall_planes_, s.means.scalar_type()),
+                                          o.wall_directions_assign_deg);
     if (walls) {
-      torch::Tensor idx;
-      {
-        torch::NoGradGuard g;
-        idx = (select & (s.semantics.argmax(1) == kWall)).nonzero().squeeze(1);
-      }
       std::vector<float> d;
       for (const auto& e : wall_directions_) d.insert(d.end(), {float(e.x()), float(e.y()), float(e.z())});
       const torch::Tensor dirs =
@@ -222,6 +300,19 @@ std::map<std::string, torch::Tensor> StructurePrior::Losses(int it, const Decode
       out["wall_dir"] = o.lambda_wall_directions *
                         WallDirectionLoss(SurfelNormals(s.quats.index_select(0, idx)), dirs, o.wall_directions_assign_deg);
     }
+  }
+  if (planes && o.wall_planes_2d) {
+    torch::Tensor wall;
+    {
+      torch::NoGradGuard g;
+      wall = (maps.semantics.argmax(2) == kWall) & (maps.alpha > 0.5);
+    }
+    const torch::Tensor world = WallPlaneTensor(wall_planes_, maps.depth.scalar_type());
+    out["wall_plane_2d"] =
+        o.lambda * o.lambda_wall_planes_2d *
+        WallPlaneLoss2d(DepthToCameraPoints(maps.depth, camera.intrinsics), maps.normal, wall,
+                        WallPlanesInCamera(world, camera.cam_from_world.rotation, camera.cam_from_world.translation),
+                        o.wall_directions_assign_deg, o.wall_plane_depth_tolerance ? depth_tolerance_ : 0.0);
   }
   if (L2dActive(it)) {
     const torch::Tensor g = GravityInCamera(st, camera.cam_from_world.rotation);
@@ -239,6 +330,11 @@ void StructurePrior::Save(torch::serialize::OutputArchive& a) const {
   for (const auto& e : wall_directions_) d.insert(d.end(), {e.x(), e.y(), e.z()});
   a.write("structure/wall_directions",
           torch::tensor(d, torch::kFloat64).view({static_cast<int64_t>(wall_directions_.size()), 3}));
+  std::vector<double> p;
+  for (const auto& e : wall_planes_)
+    p.insert(p.end(), {e.normal.x(), e.normal.y(), e.normal.z(), e.offset, e.tolerance, e.support});
+  a.write("structure/wall_planes",
+          torch::tensor(p, torch::kFloat64).view({static_cast<int64_t>(wall_planes_.size()), 6}));
 }
 
 void StructurePrior::Load(torch::serialize::InputArchive& a) {
@@ -260,6 +356,18 @@ void StructurePrior::Load(torch::serialize::InputArchive& a) {
   wall_directions_.clear();
   for (int64_t i = 0; i < d.size(0); ++i)
     wall_directions_.emplace_back(d[i][0].item<double>(), d[i][1].item<double>(), d[i][2].item<double>());
+  wall_planes_.clear();
+  c10::IValue planes;
+  if (a.try_read("structure/wall_planes", planes)) {  // older checkpoints lack it: re-clustered when due
+    const torch::Tensor t = planes.toTensor().to(torch::kFloat64).contiguous();
+    auto acc = t.accessor<double, 2>();
+    for (int64_t i = 0; i < t.size(0); ++i) {
+      WallPlane e;
+      e.normal = Eigen::Vector3d(acc[i][0], acc[i][1], acc[i][2]);
+      e.offset = acc[i][3], e.tolerance = acc[i][4], e.support = acc[i][5];
+      wall_planes_.push_back(e);
+    }
+  }
   source_ = "checkpoint";
 }
 
@@ -288,6 +396,10 @@ std::vector<std::string> StructurePrior::Describe() const {
   line("structure wall directions", o.wall_directions, "off (structure.wall_directions=false)",
        StrCat(", clustered from it ", RefitIteration(), " every ", std::max(1, options_.At(o.wall_directions_interval)),
               " its"));
+  line("structure wall planes", o.wall_planes || o.wall_planes_2d,
+       "off (structure.wall_planes=false, structure.wall_planes_2d=false)",
+       StrCat(o.wall_planes ? " (3D" : " (", o.wall_planes && o.wall_planes_2d ? ", " : "", o.wall_planes_2d ? "2D" : "",
+              "), clustered with the wall directions"));
   return lines;
 }
 

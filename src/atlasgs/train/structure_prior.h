@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "atlasgs/atlanta/structure_estimation.h"
+#include "atlasgs/atlanta/wall_planes.h"
 #include "atlasgs/model/adam.h"
 #include "atlasgs/scene/dataset.h"
 #include "atlasgs/train/model_driver.h"
@@ -21,6 +22,13 @@
 #include "atlasgs/train/view_render.h"
 
 namespace atlasgs {
+
+// What the wall-plane clustering renders: the model, the training views, the raster settings.
+struct WallViews {
+  const ModelDriver* model = nullptr;
+  std::vector<int> views;
+  RasterSettings settings;
+};
 
 class StructurePrior {
  public:
@@ -36,19 +44,27 @@ class StructurePrior {
   std::array<double, 5> Raw() const;     // the learnable vector as the reference stores it (structure.txt)
   const std::string& source() const { return source_; }
   const std::vector<Eigen::Vector3d>& wall_directions() const { return wall_directions_; }
+  const std::vector<WallPlane>& wall_planes() const { return wall_planes_; }
 
   bool Enabled() const;                  // enabled and the dataset has semantic priors
   int RefitIteration() const;            // it == this: re-fit (structure.start, >= 1)
   bool L3dActive(int it) const;
   bool L2dActive(int it) const;
   bool WallDirectionsActive(int it) const;
+  bool WallPlanesActive(int it) const;
+  // The anchored depth targets' relative uncertainty (DepthAnchoring::relative_tolerance): with
+  // structure.wall_plane_depth_tolerance the 2D wall-plane term also takes pixels within this
+  // fraction of their depth of a plane.
+  void SetDepthTolerance(double relative) { depth_tolerance_ = relative; }
 
   // Learning rate of iteration `it`.
   void Prepare(int it);
   // Before the step of `it`: the re-fit at RefitIteration() and the wall-direction clustering when
-  // due, from all surfels of the model. Returns a log line ("" when nothing ran).
-  std::string Update(int it, const ModelDriver& model);
-  // Weighted loss terms of `it` on one rendered view, by name ("l3d", "l2d", "wall_dir").
+  // due, from all surfels of the model (the wall planes: from up to kWallClusterViews of `views`
+  // rendered). Returns a log line ("" when nothing ran).
+  std::string Update(int it, const ModelDriver& model, const WallViews& views);
+  // Weighted loss terms of `it` on one rendered view, by name ("l3d", "l2d", "wall_dir", "wall_plane",
+  // "wall_plane_2d").
   std::map<std::string, torch::Tensor> Losses(int it, const DecodedSurfels& surfels, const ViewMaps& maps,
                                               const Camera& camera) const;
 
@@ -62,7 +78,12 @@ class StructurePrior {
   std::vector<std::string> Describe() const;
 
  private:
-  void ClusterWalls(const DecodedSurfels& all);
+  static constexpr int kWallClusterViews = 16, kWallClusterStride = 2;  // views rendered, pixel stride
+  void ClusterWalls(const DecodedSurfels& all, const WallViews& views);
+  // World points, normals and surface areas of the rendered wall pixels (label wall, alpha > 0.5).
+  void WallSurfacePoints(const WallViews& views, torch::Tensor* points, torch::Tensor* normals,
+                         torch::Tensor* areas) const;
+  bool ClusteringWalls() const;  // a wall-direction or wall-plane term is on
 
   TrainOptions options_;
   const Dataset& dataset_;
@@ -72,6 +93,8 @@ class StructurePrior {
   // structure.refit_only_missing the re-fit leaves them alone.
   bool floor_measured_ = false, ceiling_measured_ = false;
   std::vector<Eigen::Vector3d> wall_directions_;
+  std::vector<WallPlane> wall_planes_;
+  double depth_tolerance_ = 0;
   std::string source_ = "default [0, 0, 1, 0, 0]";
 };
 

@@ -134,6 +134,13 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("structure.wall_directions_interval", st.wall_directions_interval);
   v("structure.max_wall_directions", st.max_wall_directions);
   v("structure.wall_directions_assign_deg", st.wall_directions_assign_deg);
+  v("structure.wall_planes", st.wall_planes);
+  v("structure.wall_planes_2d", st.wall_planes_2d);
+  v("structure.lambda_wall_planes", st.lambda_wall_planes);
+  v("structure.lambda_wall_planes_2d", st.lambda_wall_planes_2d);
+  v("structure.wall_plane_max_distance", st.wall_plane_max_distance);
+  v("structure.wall_plane_min_support", st.wall_plane_min_support);
+  v("structure.wall_plane_depth_tolerance", st.wall_plane_depth_tolerance);
 }
 
 void SetPath(nlohmann::json& j, const std::string& dotted, const nlohmann::json& value) {
@@ -192,6 +199,10 @@ void StructureOptions::Validate() const {
   ATLASGS_CHECK(max_wall_directions >= 1, "structure.max_wall_directions must be >= 1");
   ATLASGS_CHECK(wall_directions_assign_deg > 0 && wall_directions_assign_deg <= 90,
                 "structure.wall_directions_assign_deg must be in (0, 90]");
+  ATLASGS_CHECK(lambda_wall_planes >= 0 && lambda_wall_planes_2d >= 0, "structure: wall plane weights must be >= 0");
+  ATLASGS_CHECK(wall_plane_max_distance > 0, "structure.wall_plane_max_distance must be > 0 (metres)");
+  ATLASGS_CHECK(wall_plane_min_support >= 0 && wall_plane_min_support <= 1,
+                "structure.wall_plane_min_support must be in [0, 1]");
 }
 
 void InitCloudOptions::Validate() const {

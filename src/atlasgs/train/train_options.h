@@ -134,6 +134,21 @@ struct StructureOptions {
   double wall_directions_interval = 0.05;
   int max_wall_directions = 4;
   double wall_directions_assign_deg = 30;
+  // Wall planes (beyond the reference, off by default; atlanta/wall_planes.h): vertical planes found
+  // by sequential RANSAC in the rendered wall surface of up to 16 training views, from the re-fit
+  // on every wall_directions_interval; wall surfels (wall_planes, 3D: orientation + distance, as the
+  // floor term) and rendered wall pixels (wall_planes_2d: relative distance of the expected-depth
+  // point) near a plane are pulled onto it.
+  // Both weights are multiplied by `lambda`; 2D at 10 x 0.1 = 1 weighs as loss.lambda_sfm_depth's
+  // default of the fast preset, whose bends of the depth prior it is there to undo.
+  bool wall_planes = false, wall_planes_2d = false;
+  double lambda_wall_planes = 1.0, lambda_wall_planes_2d = 10.0;
+  double wall_plane_max_distance = 0.15;  // [m] refinement window and largest assignment tolerance
+  double wall_plane_min_support = 0.02;   // fraction of the wall area a plane needs
+  // The 2D term also takes pixels within the anchored depth targets' relative uncertainty
+  // (DepthAnchoring::relative_tolerance x depth) of a plane. Realistic room: F 86.5 -> 84.7 % (walls
+  // P/R 96.5/86.5 -> 92.5/83.1): it reaches 10-20 cm and pulls in what is not that wall. Off.
+  bool wall_plane_depth_tolerance = false;
 
   LrSchedule Lr() const { return {lr.init, lr.final, start}; }
   void Validate() const;

@@ -38,6 +38,15 @@
 // P/R 68.1/67.9 -> 97.4/94.8, walls 71.8/63.3 -> 88.6/79.1; test PSNR 23.9 -> 25.6 dB); the fused GT
 // depth of its training views scores 90.9 %. Clean 80-view room (synth --views 80 --width 384
 // --height 288): F 91.1 -> 94.1 % (walls P/R 94.2/89.6 -> 95.7/92.2; fused GT depth 95.6 %).
+// fast: wall planes (structure.wall_planes, structure.wall_planes_2d; atlanta/wall_planes.h, not in
+// the reference). With the options above the realistic room's remaining error was on the walls:
+// 13 % of the wall pixels of the training views more than 5 cm off (mean -2.3 cm, towards the
+// cameras; up to -5 cm in a run of close-up views that propagation anchored), walls P/R 89.5/79.9.
+// Same room and protocol: F 83.4 -> 86.5 % (P 91.8 -> 95.4, R 76.4 -> 79.2; walls 89.5/79.9 ->
+// 96.5/86.5; test PSNR 25.5 -> 25.8 dB); the 2D term alone 86.1 %. Planes clustered from the decoded
+// surfels instead of the rendered surface scored 74.8 %: the anchors decode surfels around and
+// behind the surface, so every plane's tolerance sat at its 15 cm cap and the planes jumped between
+// clusterings.
 #include <map>
 
 #include "atlasgs/train/train_options.h"
@@ -54,7 +63,7 @@ const char* const kPresets = R"json({
     "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0,
              "sfm_depth_propagate": true},
     "init": {"prior_points": true, "drop_depth_outliers": true},
-    "structure": {"prior_planes": true, "refit_only_missing": true},
+    "structure": {"prior_planes": true, "refit_only_missing": true, "wall_planes": true, "wall_planes_2d": true},
     "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
     "log_every": 25
   },

@@ -83,6 +83,7 @@ void Trainer::AnchorDepthPriors() {
   o.min_points = options_.loss.sfm_depth_min_points;
   o.propagate = options_.loss.sfm_depth_propagate;
   anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o);
+  structure_->SetDepthTolerance(anchoring_.relative_tolerance);
   LogInfo("depth anchoring: ", anchoring_.Summary());
 }
 
@@ -187,7 +188,8 @@ StepReport Trainer::Step() {
   driver_->Prepare(it);
   structure_->Prepare(it);
   exposure_.Prepare(progress);
-  if (const std::string line = structure_->Update(it, *driver_); !line.empty()) {
+  if (const std::string line = structure_->Update(it, *driver_, {driver_.get(), train_views_, raster_settings()});
+      !line.empty()) {
     LogInfo(line);
     const auto raw = structure_->Raw();
     rep.structure.assign(raw.begin(), raw.end());

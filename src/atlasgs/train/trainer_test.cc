@@ -96,47 +96,94 @@ TEST(Trainer, ExplicitSurfelBaselineTrains) {
   EXPECT_LT(last.depth_error, first.depth_error);
 }
 
-TEST(Trainer, ResumeEqualsUninterruptedTraining) {
-  const fs::path room = SmallRoom();
-  const fs::path dir = room.parent_path();
+// Trains `train` (40 iterations, one checkpoint at the end) on `room` straight into <name>_straight,
+// and stopped after `stop` steps then resumed into <name>_interrupted, beside the room; returns both
+// run folders.
+std::pair<fs::path, fs::path> StraightAndResumed(const fs::path& room, TrainOptions train, const std::string& name,
+                                                 int stop) {
   TrainRunOptions a;
   a.scene = room;
-  a.train = PresetOptions("test");
+  a.train = std::move(train);
   a.train.iterations = 40;
   a.train.checkpoints = {1.0};
-  a.run_dir = dir / "straight";
+  a.run_dir = room.parent_path() / (name + "_straight");
   RunTraining(a, nullptr, nullptr);
-
   TrainRunOptions b = a;
-  b.run_dir = dir / "interrupted";
-  b.max_steps = 23;  // crosses a densification step on the way (test preset: every 2 its)
+  b.run_dir = room.parent_path() / (name + "_interrupted");
+  b.max_steps = stop;
   const TrainRunResult part = RunTraining(b, nullptr, nullptr);
   EXPECT_TRUE(part.stopped_early);
-  EXPECT_EQ(part.final_iteration, 23);
+  EXPECT_EQ(part.final_iteration, stop);
   b.max_steps = 0;
   b.resume = true;
   RunTraining(b, nullptr, nullptr);
+  return {a.run_dir, b.run_dir};
+}
 
-  const Dataset ds = LoadDataset(room);
-  Trainer ta(a.train, ds), tb(a.train, ds);
-  ta.LoadCheckpoint(LatestCheckpoint(a.run_dir));
-  tb.LoadCheckpoint(LatestCheckpoint(b.run_dir));
-  EXPECT_EQ(ta.iteration(), 40);
-  EXPECT_EQ(tb.iteration(), 40);
+void ExpectSameModel(const Trainer& ta, const Trainer& tb) {
   ASSERT_EQ(ta.model().NumPrimitives(), tb.model().NumPrimitives());
   for (const auto& name : ta.model().params().Names())
     EXPECT_TRUE(ta.model().params().Param(name).equal(tb.model().params().Param(name))) << name;
+}
+
+TEST(Trainer, ResumeEqualsUninterruptedTraining) {
+  const TrainOptions options = PresetOptions("test");
+  // 23 crosses a densification step on the way (test preset: every 2 its).
+  const fs::path room = SmallRoom();  // once: each call starts the test's folder afresh
+  const auto [straight, interrupted] = StraightAndResumed(room, options, "plain", 23);
+  const Dataset ds = LoadDataset(room);
+  Trainer ta(options, ds), tb(options, ds);
+  ta.LoadCheckpoint(LatestCheckpoint(straight));
+  tb.LoadCheckpoint(LatestCheckpoint(interrupted));
+  EXPECT_EQ(ta.iteration(), 40);
+  EXPECT_EQ(tb.iteration(), 40);
+  ExpectSameModel(ta, tb);
   // The structure (re-fitted at it 7, learned by L3D from 8 and L2D from 20; the interruption at 23
   // falls after both) resumes bit for bit too, and it did move.
   EXPECT_EQ(ta.structure().Raw(), tb.structure().Raw());
   EXPECT_TRUE(ta.structure().params().Param("structure").equal(tb.structure().params().Param("structure")));
-  Trainer fresh(a.train, ds);
+  Trainer fresh(options, ds);
   fresh.Initialize();
   EXPECT_NE(ta.structure().Raw(), fresh.structure().Raw());
-  EXPECT_TRUE(fs::exists(a.run_dir / "structure.txt"));
-  const AtlantaStructure exported = ReadStructureFile(a.run_dir / "structure.txt");
+  EXPECT_TRUE(fs::exists(straight / "structure.txt"));
+  const AtlantaStructure exported = ReadStructureFile(straight / "structure.txt");
   EXPECT_LT((exported.gravity_normal - ta.structure().Current().gravity_normal).norm(), 1e-6);
   EXPECT_NEAR(exported.floor_offset, ta.structure().Current().floor_offset, 1e-6);
+}
+
+// The structure loss terms on the first training view at the last iteration (when every term is on).
+std::map<std::string, torch::Tensor> LastIterationStructureTerms(Trainer& t, const Dataset& ds);
+
+// Wall planes (clustered from it 7, every 2 its) are part of the checkpoint: an interrupted run
+// resumes onto the same planes, and both plane terms reach the decoded geometry.
+TEST(Trainer, WallPlanesResumeAndReachTheGeometry) {
+  TrainOptions options = PresetOptions("test");
+  for (const char* s : {"structure.wall_planes=true", "structure.wall_planes_2d=true", "structure.wall_plane_min_support=0"})
+    ApplySetting(options, s);
+  const fs::path room = SmallRoom();
+  const auto [straight, interrupted] = StraightAndResumed(room, options, "planes", 24);
+  const Dataset ds = LoadDataset(room);
+  Trainer ta(options, ds), tb(options, ds);
+  ta.LoadCheckpoint(LatestCheckpoint(straight));
+  tb.LoadCheckpoint(LatestCheckpoint(interrupted));
+  ASSERT_FALSE(ta.structure().wall_planes().empty());
+  ASSERT_EQ(ta.structure().wall_planes().size(), tb.structure().wall_planes().size());
+  for (size_t i = 0; i < ta.structure().wall_planes().size(); ++i) {
+    EXPECT_EQ(ta.structure().wall_planes()[i].offset, tb.structure().wall_planes()[i].offset);
+    EXPECT_EQ(ta.structure().wall_planes()[i].normal, tb.structure().wall_planes()[i].normal);
+  }
+  ExpectSameModel(ta, tb);
+
+  for (const char* term : {"wall_plane", "wall_plane_2d"}) {
+    ta.model().params().ZeroGrad();
+    const auto terms = LastIterationStructureTerms(ta, ds);
+    ASSERT_EQ(terms.count(term), 1u) << term;
+    ASSERT_GT(terms.at(term).item<double>(), 0) << term;
+    terms.at(term).backward();
+    const torch::Tensor& g = ta.model().params().Param("offset").grad();
+    ASSERT_TRUE(g.defined()) << term;
+    EXPECT_GT(g.abs().sum().item<double>(), 0) << term;
+  }
 }
 
 // Steps through `iterations` and returns, per term name, the iterations where it was reported.
