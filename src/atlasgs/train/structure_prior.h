@@ -2,8 +2,8 @@
 // learnable 5-vector [n_raw(3), d_f, d_c] in its own Adam group (lr 0 before structure.start, then
 // 0.005 -> 0.001 log-linear to the end), initialised from the dataset's structure (else estimated
 // from its SfM cloud, else the estimation module's fallback), re-fitted from the model's own
-// surfels at it == start, and the loss terms of one view (L_3D, L_2D and the optional true-Atlanta
-// wall-direction term). The pure loss and re-fit functions live in atlanta/; this class is the
+// surfels at it == start, and the loss terms of one view (L_3D, L_2D, the optional true-Atlanta
+// wall-direction term and the wall planes, found in the rendered wall surface). The pure loss and re-fit functions live in atlanta/; this class is the
 // schedule and state glue, saved in checkpoints so that resuming stays bit for bit.
 #pragma once
 
