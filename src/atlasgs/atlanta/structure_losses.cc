@@ -20,13 +20,15 @@ torch::Tensor SurfelNormals(const torch::Tensor& quats) {
   return torch::stack({2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)}, 1);
 }
 
+torch::Tensor MatrixTensor(const Eigen::Matrix3d& m, torch::Dtype dtype) {
+  // Row-major copy: t[i][j] = m(i, j).
+  const double rows[9] = {m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1), m(2, 2)};
+  // clone: autograd may keep the tensor for the backward, it must not point at this stack array.
+  return torch::from_blob(const_cast<double*>(rows), {3, 3}, torch::kFloat64).to(dtype).clone();
+}
+
 torch::Tensor GravityInCamera(const torch::Tensor& structure, const Eigen::Matrix3d& r) {
-  // Row-major copy of r: t[i][j] = r(i, j).
-  const double rows[9] = {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)};
-  // clone: autograd keeps `rot` for the backward, it must not point at this stack array.
-  const torch::Tensor rot =
-      torch::from_blob(const_cast<double*>(rows), {3, 3}, torch::kFloat64).to(structure.dtype()).clone();
-  return torch::matmul(rot, GravityNormal(structure));
+  return torch::matmul(MatrixTensor(r, structure.scalar_type()), GravityNormal(structure));
 }
 
 Structure3dTerms Structure3dLoss(const torch::Tensor& means, const torch::Tensor& quats, const torch::Tensor& semantics,

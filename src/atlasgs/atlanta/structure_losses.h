@@ -31,6 +31,8 @@ namespace atlasgs {
 torch::Tensor GravityNormal(const torch::Tensor& structure);
 // Surfel normals: third column of R(q / |q|), q = (w, x, y, z), [N,4] -> [N,3].
 torch::Tensor SurfelNormals(const torch::Tensor& quats);
+// A 3x3 matrix as a [3,3] tensor of `dtype` (owning its data).
+torch::Tensor MatrixTensor(const Eigen::Matrix3d& m, torch::Dtype dtype);
 // The gravity normal in a camera frame: R_cam_from_world n_g, [3] (for the camera-frame normal maps).
 torch::Tensor GravityInCamera(const torch::Tensor& structure, const Eigen::Matrix3d& cam_from_world_rotation);
 

@@ -7,6 +7,7 @@
 #include <numeric>
 #include <random>
 
+#include "atlasgs/atlanta/structure_losses.h"  // MatrixTensor
 #include "atlasgs/util/error.h"
 
 namespace atlasgs {
@@ -172,8 +173,7 @@ torch::Tensor WallPlaneTensor(const std::vector<WallPlane>& planes, torch::Dtype
 
 torch::Tensor WallPlanesInCamera(const torch::Tensor& planes, const Eigen::Matrix3d& r, const Eigen::Vector3d& t) {
   if (planes.size(0) == 0) return planes;
-  const double rows[9] = {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)};
-  const torch::Tensor rot = torch::from_blob(const_cast<double*>(rows), {3, 3}, torch::kFloat64).to(planes.dtype()).clone();
+  const torch::Tensor rot = MatrixTensor(r, planes.scalar_type());
   const torch::Tensor tr = torch::tensor({t.x(), t.y(), t.z()}, torch::kFloat64).to(planes.dtype());
   const torch::Tensor n_c = torch::matmul(planes.slice(1, 0, 3), rot.t());  // rows R n
   const torch::Tensor o_c = planes.select(1, 3) + torch::matmul(n_c, tr);

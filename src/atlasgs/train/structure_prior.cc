@@ -163,12 +163,9 @@ void StructurePrior::WallSurfacePoints(const WallViews& views, torch::Tensor* po
     auto sub = [&](const torch::Tensor& m) {
       return m.slice(0, 0, {}, kWallClusterStride).slice(1, 0, {}, kWallClusterStride).reshape({-1, 3}).index_select(0, wall);
     };
-    const Eigen::Matrix3d& r = camera.cam_from_world.rotation;
     const Eigen::Vector3d& t = camera.cam_from_world.translation;
-    const double rows[12] = {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2),
-                             t.x(), t.y(), t.z()};
-    const torch::Tensor rt = torch::from_blob(const_cast<double*>(rows), {12}, torch::kFloat64).clone();
-    const torch::Tensor rot = rt.slice(0, 0, 9).view({3, 3}), tr = rt.slice(0, 9, 12);
+    const torch::Tensor rot = MatrixTensor(camera.cam_from_world.rotation, torch::kFloat64);
+    const torch::Tensor tr = torch::tensor({t.x(), t.y(), t.z()}, torch::kFloat64);
     // x_world = R^T (x_cam - t), rows: (x_cam - t) R; normals n_world = R^T n_cam.
     pts.push_back(torch::matmul(sub(DepthToCameraPoints(maps.depth, camera.intrinsics)).to(torch::kFloat64) - tr, rot));
     nrm.push_back(torch::matmul(sub(maps.normal).to(torch::kFloat64), rot));
@@ -204,7 +201,10 @@ std::string StructurePrior::Update(int it, const ModelDriver& model, const WallV
   const bool cluster = ClusteringWalls() && it >= refit_it && (it - refit_it) % every == 0;
   if (!refit && !cluster) return line;
   torch::NoGradGuard g;
-  const DecodedSurfels all = model.DecodeAll();
+  // Every surfel of the model, for the re-fit and the surfel-based wall directions only: the wall
+  // planes render views instead, and decoding the whole model is not free.
+  const bool planes = o.wall_planes || o.wall_planes_2d;
+  const DecodedSurfels all = refit || (cluster && !planes) ? model.DecodeAll() : DecodedSurfels{};
   if (refit) {
     StructureRefitOptions r;
     r.min_opacity = o.min_opacity_refit;
@@ -252,7 +252,7 @@ std::string StructurePrior::Update(int it, const ModelDriver& model, const WallV
     std::ostringstream s;
     s << std::setprecision(4) << (line.empty() ? "" : "; ") << wall_directions_.size() << " wall directions";
     for (const auto& d : wall_directions_) s << " (" << d.x() << ", " << d.y() << ", " << d.z() << ")";
-    if (o.wall_planes || o.wall_planes_2d) {
+    if (planes) {
       s << "; " << wall_planes_.size() << " wall planes (offset/tolerance/support)";
       for (const auto& p : wall_planes_) s << " " << p.offset << "/" << p.tolerance << "/" << p.support;
     }
