@@ -15,3 +15,7 @@ set_target_properties(atlasgs PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY
 if(ATLASGS_BUILD_TESTS)
   add_test(NAME cli.ErrorsAndHappyPath COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:atlasgs>)
 endif()
+if(ATLASGS_BUILD_TESTS)
+  add_test(NAME cli.KilledRunsResumeBitForBit COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:atlasgs>)
+  set_tests_properties(cli.KilledRunsResumeBitForBit PROPERTIES TIMEOUT 600)
+endif()

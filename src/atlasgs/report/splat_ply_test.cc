@@ -7,6 +7,7 @@
 #include "atlasgs/model/anchor_model.h"
 #include "atlasgs/model/surfel_model.h"
 #include "atlasgs/report/test_util.h"
+#include "atlasgs/train/checkpoint_store.h"
 #include "atlasgs/scene/ply_io.h"
 #include "atlasgs/util/testing.h"
 
@@ -132,7 +133,9 @@ TEST(SplatPly, SurfelRunExportsParametersWithFullSh) {
     rest.copy_(torch::arange(rest.numel(), torch::kFloat32).reshape(rest.sizes()) * 1e-3);
     torch::serialize::OutputArchive out;
     model.Save(out);
-    out.save_to(LatestCheckpoint(dir / "run").string());
+    const fs::path ckpt = LatestCheckpoint(dir / "run");
+    out.save_to(ckpt.string());
+    WriteCheckpointFingerprint(ckpt);
   }
   const SplatCloud s = SplatsFromRun(dir / "run");
   ASSERT_EQ(int64_t(s.size()), model.NumSurfels());

@@ -19,8 +19,10 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("eval", o.eval);
   v("llffhold", o.llffhold);
   v("checkpoints", o.checkpoints);
+  v("checkpoint_minutes", o.checkpoint_minutes);
   v("log_every", o.log_every);
   v("num_threads", o.num_threads);
+  v("max_bad_steps", o.max_bad_steps);
   v("detach_semantics", o.detach_semantics);
   v("anchor.voxel_size", o.anchor.voxel_size);
   v("anchor.num_offsets", o.anchor.num_offsets);
@@ -225,6 +227,8 @@ void TrainOptions::Validate() const {
   ATLASGS_CHECK(log_every > 0, "log_every must be > 0");
   ATLASGS_CHECK(At(growth_schedule.interval) >= 1, "growth.interval x iterations must be >= 1 iteration");
   for (double c : checkpoints) ATLASGS_CHECK(c > 0 && c <= 1, "checkpoints are fractions in (0, 1], got ", c);
+  ATLASGS_CHECK(max_bad_steps >= 1, "max_bad_steps must be >= 1, got ", max_bad_steps);
+  ATLASGS_CHECK(checkpoint_minutes >= 0, "checkpoint_minutes must be >= 0, got ", checkpoint_minutes);
   ATLASGS_CHECK(loss.lambda_sfm_depth >= 0 && loss.sfm_depth_from >= 0 && loss.sfm_depth_from <= 1,
                 "loss.lambda_sfm_depth must be >= 0 and loss.sfm_depth_from a fraction in [0, 1]");
   ATLASGS_CHECK(loss.sfm_depth_min_points >= 3, "loss.sfm_depth_min_points must be >= 3");

@@ -181,8 +181,14 @@ struct TrainOptions {
   bool eval = false;              // hold out every 8th view (sorted by name), as --eval
   int llffhold = 8;
   std::vector<double> checkpoints = {1500.0 / 40000, 7000.0 / 40000, 20000.0 / 40000, 30000.0 / 40000, 1.0};
+  // Also checkpoint every this many minutes of wall time (0 = only at `checkpoints`), keeping the two
+  // newest of those besides the scheduled ones, so that a kill loses at most this much work.
+  double checkpoint_minutes = 5.0;
   int log_every = 10;             // iterations between progress lines
   int num_threads = 0;            // 0 = all cores
+  // A step whose loss or gradients are not finite is skipped (no update); this many in a row stop
+  // the run with an error, leaving the last good checkpoint.
+  int max_bad_steps = 20;
 
   // Statistical outlier removal on the SfM cloud before the model is initialised from it (not in the
   // reference; see scene/point_filter.h).

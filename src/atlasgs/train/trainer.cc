@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <sstream>
 
@@ -244,11 +245,20 @@ StepReport Trainer::Step() {
     rep.timings.losses = Seconds(t2, t3);
     rep.loss = loss.item<double>();
     rep.psnr = Psnr(color.detach(), frame.image);
-    if (loss.requires_grad()) loss.backward();
+    for (const auto& [name, value] : rep.terms) {
+      if (!std::isfinite(value)) {
+        rep.skipped = "loss term " + name;
+        break;
+      }
+    }
+    if (rep.skipped.empty() && loss.requires_grad()) {
+      loss.backward();
+      rep.skipped = NonFiniteGradient();
+    }
     auto t4 = Clock::now();
     rep.timings.backward = Seconds(t3, t4);
 
-    driver_->Accumulate(it, surfels, maps.raw);
+    if (rep.skipped.empty()) driver_->Accumulate(it, surfels, maps.raw);
   } else {
     LogWarning("iteration ", it, ": no surfel is visible from view ", frame.name);
   }
@@ -260,7 +270,8 @@ StepReport Trainer::Step() {
   }
   auto t6 = Clock::now();
   rep.timings.densify = Seconds(t5, t6);
-  if (it < options_.iterations) {  // the reference takes no step at the last iteration
+  CountBadStep(rep, frame);
+  if (it < options_.iterations && rep.skipped.empty()) {  // the reference takes no step at the last iteration
     driver_->params().Step();
     structure_->params().Step();
     exposure_.Step();
@@ -270,6 +281,32 @@ StepReport Trainer::Step() {
   exposure_.params().ZeroGrad();
   rep.timings.optimizer = Seconds(t6, Clock::now());
   return rep;
+}
+
+std::string Trainer::NonFiniteGradient() {
+  torch::NoGradGuard no_grad;
+  for (const Adam* params : {&driver_->params(), &structure_->params(), &exposure_.params()}) {
+    for (const std::string& name : params->Names()) {
+      const torch::Tensor& g = params->Param(name).grad();
+      // One pass, no temporary: a double sum of floats cannot overflow, and NaN/inf propagate.
+      if (g.defined() && !std::isfinite(g.sum(torch::kDouble).item<double>())) return "gradient of " + name;
+    }
+  }
+  return "";
+}
+
+void Trainer::CountBadStep(StepReport& rep, const Frame& frame) {
+  if (rep.skipped.empty()) {
+    consecutive_bad_steps_ = 0;
+  } else {
+    ++bad_steps_;
+    ++consecutive_bad_steps_;
+    LogWarning("iteration ", rep.iteration, " (view ", frame.name, "): non-finite ", rep.skipped, "; step skipped");
+    ATLASGS_CHECK(consecutive_bad_steps_ < options_.max_bad_steps, "training diverged: ", consecutive_bad_steps_,
+                  " steps in a row with a non-finite loss or gradient (the last at iteration ", rep.iteration,
+                  ", view ", frame.name, ": ", rep.skipped, "); the last good checkpoint is kept (max_bad_steps)");
+  }
+  rep.skipped_total = bad_steps_;
 }
 
 void Trainer::SaveCheckpoint(const std::filesystem::path& path) const {
@@ -283,9 +320,11 @@ void Trainer::SaveCheckpoint(const std::filesystem::path& path) const {
   a.write("trainer/rng", StringToTensor(rng_state.str()));
   a.write("trainer/view_stack", IntsToTensor(view_stack_));
   a.write("trainer/options", StringToTensor(ToJson(options_).dump()));
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  a.save_to(tmp.string());
-  std::filesystem::rename(tmp, path);
+  try {
+    a.save_to(path.string());
+  } catch (const c10::Error& e) {
+    throw Error(StrCat(path.string(), ": cannot write the checkpoint (disk full or folder not writable?)"));
+  }
 }
 
 void Trainer::LoadCheckpoint(const std::filesystem::path& path) {

@@ -34,6 +34,10 @@ struct StepReport {
   StepTimings timings;
   bool densified = false;
   std::vector<double> structure;  // the raw structure vector after a re-fit at this iteration, else empty
+  // Non-empty when the step was skipped: what was not finite ("loss term depth", "gradient of
+  // anchor/offsets"); no parameter, moment or densification statistic changed.
+  std::string skipped;
+  int64_t skipped_total = 0;  // steps skipped so far in this trainer's life
 };
 
 class Trainer {
@@ -63,6 +67,7 @@ class Trainer {
   // Runs iteration_ + 1.
   StepReport Step();
 
+  // Writes the whole training state to `path` (in place: CheckpointStore supplies a temporary name).
   void SaveCheckpoint(const std::filesystem::path& path) const;
   void LoadCheckpoint(const std::filesystem::path& path);
 
@@ -71,6 +76,9 @@ class Trainer {
 
  private:
   int NextView();
+  std::string NonFiniteGradient();  // "gradient of <parameter>" or ""
+  // Counts a skipped step (warning; throws after max_bad_steps in a row).
+  void CountBadStep(StepReport& rep, const Frame& frame);
   void AnchorDepthPriors();  // fills anchoring_ (loss.sfm_depth, init.prior_points, init.drop_depth_outliers)
   PointCloud InitialCloud() const;
 
@@ -83,6 +91,8 @@ class Trainer {
   DepthAnchoring anchoring_;  // metric depth targets per frame; empty when no option needs them
   std::mt19937_64 rng_;
   int iteration_ = 0;
+  int consecutive_bad_steps_ = 0;
+  int64_t bad_steps_ = 0;
   double camera_extent_ = 1;
 };
 

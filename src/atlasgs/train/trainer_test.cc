@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 
 #include "atlasgs/atlanta/structure_estimation.h"
@@ -156,6 +157,53 @@ std::map<std::string, torch::Tensor> LastIterationStructureTerms(Trainer& t, con
 
 // Wall planes (clustered from it 7, every 2 its) are part of the checkpoint: an interrupted run
 // resumes onto the same planes, and both plane terms reach the decoded geometry.
+// The model's parameters, cloned.
+std::map<std::string, torch::Tensor> Snapshot(const Trainer& t) {
+  std::map<std::string, torch::Tensor> out;
+  for (const auto& name : t.model().params().Names()) out[name] = t.model().params().Param(name).detach().clone();
+  return out;
+}
+
+TEST(Trainer, NonFiniteStepsAreSkippedAndTooManyInARowStopTheRun) {
+  Dataset ds = LoadDataset(SmallRoom());  // not const: the test poisons its images
+  TrainOptions options = PresetOptions("test");
+  options.growth_schedule.densify_from = 0.5;  // no growth in the window below, which would change the model
+  options.max_bad_steps = 3;
+  Trainer trainer(options, ds);
+  trainer.Initialize();
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(trainer.Step().skipped.empty());
+  auto poison = [&] {  // one NaN pixel in every image: the rgb loss is NaN whichever view comes
+    for (Frame& f : ds.frames) f.image.index_put_({0, 0, 0}, std::nanf(""));
+  };
+  auto heal = [&] {
+    for (Frame& f : ds.frames) f.image.index_put_({0, 0, 0}, 0.5f);
+  };
+  poison();
+  const auto before = Snapshot(trainer);
+  const StepReport bad = trainer.Step();
+  EXPECT_EQ(bad.skipped, "loss term rgb");
+  EXPECT_EQ(bad.skipped_total, 1);
+  EXPECT_EQ(trainer.iteration(), 6);
+  for (const auto& [name, value] : Snapshot(trainer)) EXPECT_TRUE(value.equal(before.at(name))) << name;
+  heal();
+  const StepReport good = trainer.Step();
+  EXPECT_TRUE(good.skipped.empty());
+  EXPECT_EQ(good.skipped_total, 1);
+  EXPECT_FALSE(Snapshot(trainer).at("anchor_feat").equal(before.at("anchor_feat")));
+  // max_bad_steps = 3 in a row: two are skipped, the third stops with an error naming the term.
+  poison();
+  EXPECT_EQ(trainer.Step().skipped, "loss term rgb");
+  EXPECT_EQ(trainer.Step().skipped_total, 3);
+  try {
+    trainer.Step();
+    FAIL() << "no error after 3 bad steps in a row";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("3 steps in a row"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("loss term rgb"), std::string::npos) << e.what();
+  }
+  heal();
+}
+
 TEST(Trainer, WallPlanesResumeAndReachTheGeometry) {
   TrainOptions options = PresetOptions("test");
   for (const char* s : {"structure.wall_planes=true", "structure.wall_planes_2d=true", "structure.wall_plane_min_support=0"})

@@ -4,7 +4,9 @@
 #include <fstream>
 
 #include "atlasgs/scene/dataset_readers.h"
+#include "atlasgs/train/checkpoint_store.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 #include "atlasgs/util/log.h"
 
 namespace atlasgs {
@@ -12,20 +14,19 @@ namespace fs = std::filesystem;
 
 namespace {
 
-void WriteTextAtomic(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp);
-    ATLASGS_CHECK(out.good(), tmp.string(), ": cannot write");
-    out << text;
+// Drops the log lines of iterations after `iteration` (those of a killed invocation that the resumed
+// run repeats) and a partial last line, so that log.jsonl reads as one run.
+void TruncateLog(const fs::path& path, int iteration) {
+  std::ifstream in(path);
+  if (!in.good()) return;
+  std::string kept, line;
+  while (std::getline(in, line)) {
+    const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_discarded() || !j.contains("iteration") || !j["iteration"].is_number_integer()) continue;
+    if (j["iteration"].get<int>() <= iteration) kept += line + "\n";
   }
-  fs::rename(tmp, path);
-}
-
-std::string CheckpointName(int iteration) {
-  char buf[32];
-  snprintf(buf, sizeof(buf), "ckpt_%06d.pt", iteration);
-  return buf;
+  in.close();
+  WriteTextFileDurable(path, kept);
 }
 
 nlohmann::json ReportJson(const StepReport& r, double seconds) {
@@ -34,6 +35,8 @@ nlohmann::json ReportJson(const StepReport& r, double seconds) {
                       {"time", seconds},          {"densified", r.densified}};
   j["terms"] = r.terms;
   if (!r.structure.empty()) j["structure"] = r.structure;
+  if (!r.skipped.empty()) j["skipped"] = r.skipped;
+  j["skipped_steps"] = r.skipped_total;
   j["timings_ms"] = {{"decode", 1e3 * r.timings.decode},       {"render_forward", 1e3 * r.timings.render},
                      {"losses", 1e3 * r.timings.losses},       {"backward", 1e3 * r.timings.backward},
                      {"densify", 1e3 * r.timings.densify},     {"optimizer", 1e3 * r.timings.optimizer}};
@@ -43,14 +46,7 @@ nlohmann::json ReportJson(const StepReport& r, double seconds) {
 }  // namespace
 
 fs::path LatestCheckpoint(const fs::path& run_dir) {
-  const fs::path latest = run_dir / "checkpoints" / "latest";
-  ATLASGS_CHECK(fs::exists(latest), latest.string(), ": no checkpoint in this run folder");
-  std::ifstream in(latest);
-  std::string name;
-  in >> name;
-  const fs::path path = run_dir / "checkpoints" / name;
-  ATLASGS_CHECK(fs::exists(path), latest.string(), ": names ", name, " which does not exist");
-  return path;
+  return CheckpointStore(run_dir).LoadNewestGood([](const fs::path&) {});
 }
 
 TrainedRun OpenTrainedRun(const fs::path& run_dir, bool load_priors, const fs::path& scene) {
@@ -64,7 +60,8 @@ TrainedRun OpenTrainedRun(const fs::path& run_dir, bool load_priors, const fs::p
   dopt.load_priors = load_priors;
   run.dataset = std::make_unique<Dataset>(LoadDataset(run.config.scene, dopt));
   run.trainer = std::make_unique<Trainer>(run.config.train, *run.dataset);
-  run.trainer->LoadCheckpoint(LatestCheckpoint(run_dir));
+  Trainer& trainer = *run.trainer;
+  CheckpointStore(run_dir).LoadNewestGood([&](const fs::path& p) { trainer.LoadCheckpoint(p); });
   return run;
 }
 
@@ -86,31 +83,38 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
                            const ProgressCallback& progress) {
   const auto t_start = std::chrono::steady_clock::now();
   TrainOptions train = options.train;
-  const fs::path ckpt_dir = options.run_dir / "checkpoints";
-  if (options.resume) {
+  CheckpointStore store(options.run_dir);
+  bool resume = options.resume;
+  if (resume) {
     // The run's own configuration wins: a resumed run must be the same run.
     const TrainRunOptions saved = LoadRunConfig(options.run_dir);
     train = saved.train;
+    if (store.Candidates().empty()) {
+      LogWarning(options.run_dir.string(), ": no checkpoint written yet; starting the run from the beginning");
+      resume = false;
+    }
   } else {
-    ATLASGS_CHECK(!fs::exists(ckpt_dir / "latest"), options.run_dir.string(),
+    ATLASGS_CHECK(store.Candidates().empty(), options.run_dir.string(),
                   ": already holds a run; pass --resume to continue it or choose another folder");
   }
   train.Validate();
-  fs::create_directories(ckpt_dir);
+  fs::create_directories(store.folder());
+  store.RemoveLeftovers();
 
   DatasetOptions dopt;
   dopt.resolution = train.resolution;
   LogInfo("loading ", options.scene.string(), " (resolution factor ", train.resolution, ")");
   const Dataset dataset = LoadDataset(options.scene, dopt);
   Trainer trainer(train, dataset);
-  if (options.resume) {
-    const fs::path ckpt = LatestCheckpoint(options.run_dir);
-    trainer.LoadCheckpoint(ckpt);
+  if (resume) {
+    const fs::path ckpt = store.LoadNewestGood([&](const fs::path& p) { trainer.LoadCheckpoint(p); });
     LogInfo("resumed from ", ckpt.string(), " at iteration ", trainer.iteration());
+    TruncateLog(options.run_dir / "log.jsonl", trainer.iteration());
   } else {
     trainer.Initialize();
     nlohmann::json cfg = {{"scene", fs::absolute(options.scene).string()}, {"options", ToJson(train)}};
-    WriteTextAtomic(options.run_dir / "config.json", cfg.dump(2) + "\n");
+    WriteTextFileDurable(options.run_dir / "config.json", cfg.dump(2) + "\n");
+    fs::remove(options.run_dir / "log.jsonl");
     LogInfo(dataset.frames.size(), " frames (", trainer.train_views().size(), " train, ", trainer.test_views().size(),
             " test), ", dataset.points.size(), " points -> ", trainer.model().NumPrimitives(), " anchors");
   }
@@ -120,12 +124,18 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
   std::vector<int> checkpoint_its;
   for (double f : train.checkpoints) checkpoint_its.push_back(train.At(f));
   int saved_at = -1;
+  auto last_save = std::chrono::steady_clock::now();
   auto save = [&] {
     saved_at = trainer.iteration();
-    const std::string name = CheckpointName(trainer.iteration());
-    trainer.SaveCheckpoint(ckpt_dir / name);
-    WriteTextAtomic(ckpt_dir / "latest", name + "\n");
+    store.Write(trainer.iteration(), [&](const fs::path& tmp) { trainer.SaveCheckpoint(tmp); });
+    store.Prune(checkpoint_its, 2);
     WriteRawStructure(options.run_dir / "structure.txt", trainer.structure().Raw());
+    last_save = std::chrono::steady_clock::now();
+  };
+  auto save_due = [&](int iteration) {
+    if (std::find(checkpoint_its.begin(), checkpoint_its.end(), iteration) != checkpoint_its.end()) return true;
+    const double minutes = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_save).count() / 60;
+    return train.checkpoint_minutes > 0 && minutes >= train.checkpoint_minutes;
   };
 
   TrainRunResult result;
@@ -142,7 +152,8 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
     result.last_psnr = rep.psnr;
     result.surfels = rep.surfels;
     const bool last = trainer.Done();
-    if (rep.iteration % train.log_every == 0 || last || rep.iteration == 1 || !rep.structure.empty()) {
+    if (rep.iteration % train.log_every == 0 || last || rep.iteration == 1 || !rep.structure.empty() ||
+        !rep.skipped.empty()) {
       const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_loop).count();
       const double ips = (trainer.iteration() - start_it) / std::max(elapsed, 1e-9);
       const double eta = (train.iterations - trainer.iteration()) / std::max(ips, 1e-9);
@@ -150,7 +161,7 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
       log.flush();
       if (progress) progress(rep, ips, eta);
     }
-    if (std::find(checkpoint_its.begin(), checkpoint_its.end(), rep.iteration) != checkpoint_its.end()) save();
+    if (save_due(rep.iteration)) save();
   }
   if (saved_at != trainer.iteration() && trainer.iteration() > start_it) save();
   result.final_iteration = trainer.iteration();

@@ -1,0 +1,32 @@
+// Durable file writes and file fingerprints. A durable write goes to a temporary name, is flushed
+// to the disk (fsync), then renamed over the final name and the folder flushed, so that a reader —
+// or a run resumed after a kill or a power loss — finds the old file or the new one, never a part.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+namespace atlasgs {
+
+// The temporary name a durable write of `path` uses: same folder, so the rename stays atomic.
+std::filesystem::path TemporaryPathFor(const std::filesystem::path& path);
+
+// Flushes `tmp` (complete) to the disk and renames it to `path`; throws naming the file on failure
+// (a full disk, an unwritable folder), removing `tmp`.
+void CommitFile(const std::filesystem::path& tmp, const std::filesystem::path& path);
+
+// Writes `text` to `path` durably (TemporaryPathFor + CommitFile).
+void WriteTextFileDurable(const std::filesystem::path& path, const std::string& text);
+
+// FNV-1a 64 of the file's bytes, and its size; throws naming the file when it cannot be read.
+struct FileFingerprint {
+  uint64_t fnv1a64 = 0;
+  uint64_t bytes = 0;
+  bool operator==(const FileFingerprint& o) const { return fnv1a64 == o.fnv1a64 && bytes == o.bytes; }
+};
+FileFingerprint FingerprintFile(const std::filesystem::path& path);
+std::string ToString(const FileFingerprint& f);             // "fnv1a64 <16 hex digits> <bytes>"
+bool ParseFingerprint(const std::string& text, FileFingerprint* f);
+
+}  // namespace atlasgs
