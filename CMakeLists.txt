@@ -14,6 +14,13 @@ if(CCACHE_PROGRAM)
 endif()
 
 option(ATLASGS_BUILD_TESTS "Build unit tests" ON)
+# AddressSanitizer + UndefinedBehaviorSanitizer for our own code (`./run test --sanitize`, its own
+# build folder); the libraries (torch, Open3D) stay uninstrumented.
+option(ATLASGS_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(ATLASGS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Torch REQUIRED)
 find_package(Open3D REQUIRED)

@@ -44,8 +44,12 @@ for ((i = 1; i <= rounds; i++)); do
   resume=(--resume)
   if grep -q ": skipped, " "$tmp/round$i.log"; then fail "round $i met a damaged checkpoint: $(grep ': skipped, ' "$tmp/round$i.log")"; fi
   if [ "$before" != none ]; then
-    grep -q "resumed from $run/checkpoints/$before at" "$tmp/round$i.log" ||
-      fail "round $i did not resume from $before: $(grep -E 'resumed|Error|error' "$tmp/round$i.log" | head -3)"
+    if grep -q "resumed from" "$tmp/round$i.log"; then
+      grep -q "resumed from $run/checkpoints/$before at" "$tmp/round$i.log" ||
+        fail "round $i did not resume from $before: $(grep -E 'resumed|error' "$tmp/round$i.log" | head -3)"
+    elif [ "$(latest_named "$run")" != "$before" ]; then  # killed while starting up: nothing may change
+      fail "round $i was killed before resuming, yet latest moved from $before"
+    fi
   elif [ -f "$run/config.json" ] && [ $i -gt 1 ]; then
     grep -q "starting the run from the beginning" "$tmp/round$i.log" || fail "round $i: no notice for a run without checkpoint"
   fi
@@ -80,6 +84,24 @@ train -o "$tmp/damaged" --resume >"$tmp/damaged.log" 2>&1 || { cat "$tmp/damaged
 grep -q "$newest: skipped, contents differ" "$tmp/damaged.log" || fail "no warning naming the damaged $newest: $(head -5 "$tmp/damaged.log")"
 cmp -s "$tmp/straight/checkpoints/$final" "$tmp/damaged/checkpoints/$final" ||
   fail "the run resumed past a damaged checkpoint differs from the uninterrupted one"
+
+# A full disk (a file-size limit below a checkpoint's size): a clear error naming the checkpoint,
+# exit != 0, the previous checkpoint intact and still the latest; without the limit the run ends
+# identical.
+train -o "$tmp/full" --max-steps 100 >"$tmp/full0.log" 2>&1 || { cat "$tmp/full0.log"; fail "run before the full disk"; }
+kept="$(cat "$tmp/full/checkpoints/latest")"
+limit_kb=$(($(stat -c %s "$tmp/full/checkpoints/$kept") / 2048))
+(ulimit -f "$limit_kb"; exec "$bin" train "$tmp/scene" "${opts[@]}" -o "$tmp/full" --resume) >"$tmp/full1.log" 2>&1
+rc=$?
+[ $rc -ne 0 ] || fail "a checkpoint write over the file-size limit exited 0"
+grep -q "error: .*ckpt_[0-9]*\.pt\.tmp: write error (disk full" "$tmp/full1.log" ||
+  fail "no clear error on a full disk: $(tail -2 "$tmp/full1.log")"
+[ "$(cat "$tmp/full/checkpoints/latest")" = "$kept" ] || fail "latest moved after the failed write"
+ls "$tmp/full/checkpoints" | grep -q '\.tmp$' && fail "a partial checkpoint was left behind"
+train -o "$tmp/full" --resume >"$tmp/full2.log" 2>&1 || { cat "$tmp/full2.log"; fail "resume after the full disk"; }
+grep -q "resumed from $tmp/full/checkpoints/$kept at" "$tmp/full2.log" || fail "did not resume from $kept after the full disk"
+cmp -s "$tmp/straight/checkpoints/$final" "$tmp/full/checkpoints/$final" || fail "the run after the full disk differs"
+echo "full disk: exit $rc, $(grep -o 'error: .*' "$tmp/full1.log" | head -1)"
 
 [ $failures -eq 0 ] && echo "all kill/resume checks passed" || echo "$failures failures"
 exit $((failures > 0))

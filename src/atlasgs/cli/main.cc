@@ -1,4 +1,5 @@
 // atlasgs: surface reconstruction with Atlanta-world structured 2D Gaussian surfels.
+#include <csignal>
 #include <iostream>
 
 #include "atlasgs/cli/command.h"
@@ -8,6 +9,9 @@
 
 int main(int argc, char** argv) {
   atlasgs::ConfigureHeapForLargeTensors();
+  // Over a file-size limit (ulimit -f) a write then fails with EFBIG and becomes an error naming
+  // the file, instead of SIGXFSZ killing the process mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"atlasgs: Atlanta-world structured 2D Gaussian surfels for indoor and urban surfaces"};
   app.require_subcommand(1);
   bool verbose = false;

@@ -1,8 +1,9 @@
 #include "atlasgs/scene/colmap_io.h"
 
+#include <cmath>
 #include <cstring>
-#include <limits>
 #include <fstream>
+#include <limits>
 #include <iomanip>
 #include <sstream>
 
@@ -124,6 +125,14 @@ void CheckCameraParams(const ColmapCamera& cam, const std::string& source) {
                 cam.model, ") has ", cam.params.size(), " parameters, expected ", n);
 }
 
+// A pose that cannot be a camera (a NaN from a broken export, a zero quaternion) would otherwise
+// train on NaN or on an arbitrary rotation.
+void CheckPose(const std::string& source, const ColmapImage& img) {
+  ATLASGS_CHECK(img.qvec.allFinite() && img.tvec.allFinite() && img.qvec.norm() > 1e-9, source, ": image ",
+                img.image_id, " ('", img.name, "') has a zero or non-finite pose (qvec ", img.qvec.transpose(),
+                ", tvec ", img.tvec.transpose(), ")");
+}
+
 void CheckCrossReferences(const ColmapModel& m, const std::string& source) {
   for (const auto& [id, img] : m.images) {
     ATLASGS_CHECK(m.cameras.count(img.camera_id), source, ": image ", id, " ('", img.name,
@@ -166,7 +175,8 @@ Intrinsics ColmapCameraToIntrinsics(const ColmapCamera& cam, const std::string& 
                        "; atlasgs needs undistorted images with a PINHOLE or SIMPLE_PINHOLE camera. Run "
                        "`colmap image_undistorter` first and point atlasgs at its output."));
   }
-  ATLASGS_CHECK(k.IsValid(), source, ": camera ", cam.camera_id, " has invalid size or focal length");
+  ATLASGS_CHECK(k.IsValid() && std::isfinite(k.fx) && std::isfinite(k.fy) && std::isfinite(k.cx) && std::isfinite(k.cy),
+                source, ": camera ", cam.camera_id, " has invalid size or focal length");
   return k;
 }
 
@@ -210,6 +220,7 @@ ColmapModel ReadColmapModelBinary(const fs::path& dir) {
         const uint64_t id = r.Read<uint64_t>();
         img.point3D_ids[p] = id == std::numeric_limits<uint64_t>::max() ? -1 : static_cast<int64_t>(id);
       }
+      CheckPose((dir / "images.bin").string(), img);
       model.images[img.image_id] = std::move(img);
     }
   }
@@ -282,6 +293,7 @@ ColmapModel ReadColmapModelText(const fs::path& dir) {
         if (!ps.eof()) ParseFail(path, lines[i].first, "expected POINTS2D[] as (X, Y, POINT3D_ID)");
         ++i;
       }
+      CheckPose(path.string(), img);
       model.images[img.image_id] = std::move(img);
     }
   }

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <limits>
 
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/npy.h"
@@ -80,6 +82,45 @@ TEST(ColmapIo, BinaryTextBinaryRoundTripIsExact) {
   ExpectEqual(m, from_txt);
   WriteColmapModelBinary(dir / "bin2", from_txt);
   ExpectEqual(m, ReadColmapModelBinary(dir / "bin2"));
+}
+
+// A NaN or zero rotation, a NaN translation: an error naming the file and the image, in both formats.
+TEST(ColmapIo, NonFinitePoseNamesTheImage) {
+  const auto dir = MakeTestDir();
+  const double nan = std::nan("");
+  for (int variant = 0; variant < 3; ++variant) {
+    ColmapModel m = MakeModel();
+    if (variant == 0) m.images[2].qvec[1] = nan;
+    if (variant == 1) m.images[2].qvec.setZero();
+    if (variant == 2) m.images[2].tvec[0] = std::numeric_limits<double>::infinity();
+    for (const char* format : {"bin", "txt"}) {
+      const std::filesystem::path d = dir / (std::string(format) + std::to_string(variant));
+      if (std::string(format) == "bin") WriteColmapModelBinary(d, m);
+      else WriteColmapModelText(d, m);
+      try {
+        ReadColmapModel(d);
+        ADD_FAILURE() << "no error for variant " << variant << " (" << format << ")";
+      } catch (const Error& e) {
+        const std::string msg = e.what();
+        EXPECT_NE(msg.find("images."), std::string::npos) << msg;
+        // The text reader already refuses "nan" and "inf" as numbers, naming the line.
+        const bool unparsable = std::string(format) == "txt" && variant != 1;
+        EXPECT_NE(msg.find(unparsable ? "images.txt:7: expected IMAGE_ID"
+                                      : "image 2 ('frame_2.png') has a zero or non-finite pose"),
+                  std::string::npos)
+            << msg;
+      }
+    }
+  }
+}
+
+TEST(ColmapIo, NonFiniteIntrinsicsAreInvalid) {
+  ColmapCamera cam{1, "PINHOLE", 64, 48, {50.5, 51.25, std::nan(""), 24.125}};
+  EXPECT_THROW(ColmapCameraToIntrinsics(cam, "cameras.bin"), Error);
+  cam.params = {std::numeric_limits<double>::infinity(), 51.25, 31.5, 24.125};
+  EXPECT_THROW(ColmapCameraToIntrinsics(cam, "cameras.bin"), Error);
+  cam.params = {50.5, 51.25, 31.5, 24.125};
+  EXPECT_NO_THROW(ColmapCameraToIntrinsics(cam, "cameras.bin"));
 }
 
 TEST(ColmapIo, TruncatedBinaryNamesFileAndSaysTruncated) {

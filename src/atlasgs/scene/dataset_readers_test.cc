@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <limits>
 
 #include "atlasgs/scene/colmap_io.h"
 #include "atlasgs/util/error.h"
@@ -160,6 +162,26 @@ TEST(AtlasGSReader, WrongPriorShapeNamesTheFile) {
   WriteNpy(root / "depths" / "000002.npy", NpyArray::FromFloat({kH, kW}, depth.data()));
   WriteNpz(root / "semantics" / "000000.npz", {{"probabilities", NpyArray::FromFloat({kH, kW, 3}, prob.data())}});
   ExpectErrorContaining([&] { LoadDataset(root); }, {"semantics/000000.npz", "(H, W, 4)"});
+}
+
+// NaN, infinite and negative depth-prior pixels become invalid (0), so no NaN reaches a loss.
+TEST(AtlasGSReader, NonFiniteDepthPixelsBecomeInvalid) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  std::vector<float> depth(kW * kH, 1.5f);
+  depth[0] = std::nanf("");
+  depth[1] = std::numeric_limits<float>::infinity();
+  depth[2] = -1.f;
+  WriteNpy(root / "depths" / "000002.npy", NpyArray::FromFloat({kH, kW}, depth.data()));
+  const Dataset ds = LoadDataset(root);
+  const torch::Tensor d = ds.frames.at(2).depth;
+  ASSERT_EQ(ds.frames.at(2).stem, "000002");
+  EXPECT_TRUE(torch::isfinite(d).all().item<bool>());
+  EXPECT_EQ(d[0][0].item<float>(), 0.f);
+  EXPECT_EQ(d[0][1].item<float>(), 0.f);
+  EXPECT_EQ(d[0][2].item<float>(), 0.f);
+  EXPECT_EQ(d[0][3].item<float>(), 1.5f);
+  EXPECT_EQ((d > 0).sum().item<int64_t>(), kW * kH - 3);
 }
 
 TEST(AtlasGSReader, DistortedCameraModelAsksForUndistortion) {

@@ -12,6 +12,7 @@
 #include "atlasgs/train/sfm_depth.h"
 #include "atlasgs/train/view_render.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 #include "atlasgs/util/serialize.h"
 #include "atlasgs/util/log.h"
 
@@ -320,11 +321,11 @@ void Trainer::SaveCheckpoint(const std::filesystem::path& path) const {
   a.write("trainer/rng", StringToTensor(rng_state.str()));
   a.write("trainer/view_stack", IntsToTensor(view_stack_));
   a.write("trainer/options", StringToTensor(ToJson(options_).dump()));
-  try {
-    a.save_to(path.string());
-  } catch (const c10::Error& e) {
-    throw Error(StrCat(path.string(), ": cannot write the checkpoint (disk full or folder not writable?)"));
-  }
+  // Serialised in memory, then written with checked writes: torch's own file writer aborts the
+  // process (an exception through its zip writer) when the disk fills up.
+  std::ostringstream bytes;
+  a.save_to(bytes);
+  WriteFileBytes(path, bytes.str());
 }
 
 void Trainer::LoadCheckpoint(const std::filesystem::path& path) {

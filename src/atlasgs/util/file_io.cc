@@ -49,20 +49,22 @@ void CommitFile(const fs::path& tmp, const fs::path& path) {
   Sync(dir, O_RDONLY | O_DIRECTORY);
 }
 
+void WriteFileBytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  ATLASGS_CHECK(out.good(), path.string(), ": cannot open for writing");
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.flush();
+  if (!out.good()) {
+    out.close();
+    std::error_code ec;
+    fs::remove(path, ec);
+    throw Error(StrCat(path.string(), ": write error (disk full or over the file-size limit?)"));
+  }
+}
+
 void WriteTextFileDurable(const fs::path& path, const std::string& text) {
   const fs::path tmp = TemporaryPathFor(path);
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    ATLASGS_CHECK(out.good(), tmp.string(), ": cannot open for writing");
-    out << text;
-    out.flush();
-    if (!out.good()) {
-      out.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw Error(StrCat(tmp.string(), ": write error (disk full?)"));
-    }
-  }
+  WriteFileBytes(tmp, text);
   CommitFile(tmp, path);
 }
 

@@ -16,6 +16,10 @@ std::filesystem::path TemporaryPathFor(const std::filesystem::path& path);
 // (a full disk, an unwritable folder), removing `tmp`.
 void CommitFile(const std::filesystem::path& tmp, const std::filesystem::path& path);
 
+// Writes `bytes` to `path` as they are (not durable by itself); throws naming the file when the
+// disk is full or the folder is not writable, leaving no partial file.
+void WriteFileBytes(const std::filesystem::path& path, const std::string& bytes);
+
 // Writes `text` to `path` durably (TemporaryPathFor + CommitFile).
 void WriteTextFileDurable(const std::filesystem::path& path, const std::string& text);
 
