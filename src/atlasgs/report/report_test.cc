@@ -5,7 +5,6 @@
 
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <sstream>
 
 #include "atlasgs/eval/protocol.h"
@@ -111,10 +110,18 @@ TEST(Report, EndToEndOnTinyRun) {
   std::snprintf(fscore, sizeof(fscore), "%.2f %%", 100 * er.metrics.fscore);
   EXPECT_NE(html.find(fscore), std::string::npos) << fscore;
   // Every embedded image decodes; the view maps have the training resolution, mesh renders 96 wide.
-  const std::regex uri("data:image/png;base64,([A-Za-z0-9+/=]+)\"");
+  // (Found with find(), not std::regex: libstdc++'s regex recurses once per character and overflows
+  // the stack on a long base64 run under AddressSanitizer.)
+  const std::string prefix = "data:image/png;base64,";
   int decoded = 0, mesh_sized = 0;
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), uri); it != std::sregex_iterator(); ++it) {
-    const std::vector<uint8_t> png = DecodeBase64((*it)[1].str());
+  for (size_t at = html.find(prefix); at != std::string::npos; at = html.find(prefix, at + 1)) {
+    const size_t begin = at + prefix.size();
+    const size_t end = html.find('"', begin);
+    ASSERT_NE(end, std::string::npos);
+    const std::string base64 = html.substr(begin, end - begin);
+    ASSERT_EQ(base64.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/="),
+              std::string::npos);
+    const std::vector<uint8_t> png = DecodeBase64(base64);
     int w = 0, h = 0, c = 0;
     ASSERT_EQ(stbi_info_from_memory(png.data(), int(png.size()), &w, &h, &c), 1);
     EXPECT_TRUE((w == 64 && h == 48) || w == 96) << w << "x" << h;
