@@ -49,10 +49,10 @@ void CommitFile(const fs::path& tmp, const fs::path& path) {
   Sync(dir, O_RDONLY | O_DIRECTORY);
 }
 
-void WriteFileBytes(const fs::path& path, const std::string& bytes) {
+void WriteFileBytes(const fs::path& path, const void* data, size_t size) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   ATLASGS_CHECK(out.good(), path.string(), ": cannot open for writing");
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
   out.flush();
   if (!out.good()) {
     out.close();

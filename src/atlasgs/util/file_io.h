@@ -3,6 +3,7 @@
 // or a run resumed after a kill or a power loss — finds the old file or the new one, never a part.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -18,7 +19,10 @@ void CommitFile(const std::filesystem::path& tmp, const std::filesystem::path& p
 
 // Writes `bytes` to `path` as they are (not durable by itself); throws naming the file when the
 // disk is full or the folder is not writable, leaving no partial file.
-void WriteFileBytes(const std::filesystem::path& path, const std::string& bytes);
+void WriteFileBytes(const std::filesystem::path& path, const void* data, size_t size);
+inline void WriteFileBytes(const std::filesystem::path& path, const std::string& bytes) {
+  WriteFileBytes(path, bytes.data(), bytes.size());
+}
 
 // Writes `text` to `path` durably (TemporaryPathFor + CommitFile).
 void WriteTextFileDurable(const std::filesystem::path& path, const std::string& text);

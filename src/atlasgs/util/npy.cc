@@ -9,6 +9,7 @@
 #include <numeric>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -221,13 +222,8 @@ std::vector<uint8_t> ReadFileBytes(const fs::path& path) {
 }
 
 void WriteFileBytesAtomic(const fs::path& path, const std::vector<uint8_t>& bytes) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    ATLASGS_CHECK(out.good(), tmp.string(), ": cannot open for writing");
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    ATLASGS_CHECK(out.good(), tmp.string(), ": write error");
-  }
+  const fs::path tmp = TemporaryPathFor(path);
+  WriteFileBytes(tmp, bytes.data(), bytes.size());
   fs::rename(tmp, path);
 }
 
