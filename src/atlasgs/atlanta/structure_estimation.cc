@@ -12,6 +12,8 @@ void StructureEstimationOptions::Validate() const {
   ransac.Validate();
   ATLASGS_CHECK(min_floor_points >= 3, "min_floor_points must be >= 3");
   ATLASGS_CHECK(ceiling_inlier_band > 0, "ceiling_inlier_band must be > 0");
+  ATLASGS_CHECK(min_cameras_below_ceiling >= 0 && min_cameras_below_ceiling <= 1,
+                "min_cameras_below_ceiling must be in [0, 1]");
 }
 
 namespace {
@@ -213,12 +215,19 @@ StructureEstimate EstimateStructure(const Dataset& ds, const std::vector<int>& c
   }
   if (est.ceiling_points >= opt.min_ceiling_points) {
     double offset = 0;
-    if (BandMeanOffset(ceiling, n, opt.ceiling_inlier_band, &offset, &est.ceiling_inliers) && offset > d_f) {
+    const bool found = BandMeanOffset(ceiling, n, opt.ceiling_inlier_band, &offset, &est.ceiling_inliers);
+    int64_t below = 0;
+    for (const Frame& f : ds.frames) below += n.dot(f.camera.Center()) < offset;
+    if (!found || offset <= d_f) {
+      est.warnings.push_back("ceiling points lie below the floor: ceiling ignored");
+    } else if (below < opt.min_cameras_below_ceiling * static_cast<double>(ds.frames.size())) {
+      est.warnings.push_back(StrCat("the ceiling-labelled ", source, " lie ", offset - d_f, " m above the floor, below ",
+                                    ds.frames.size() - below, " of ", ds.frames.size(),
+                                    " cameras: not a ceiling; no ceiling (outdoor mode)"));
+    } else {
       est.structure.ceiling_offset = offset;
       est.structure.has_ceiling = true;
       est.ceiling_source = source;
-    } else {
-      est.warnings.push_back("ceiling points lie below the floor: ceiling ignored");
     }
   } else {
     est.warnings.push_back(StrCat("only ", est.ceiling_points, " ceiling-labelled points: no ceiling (outdoor mode)"));

@@ -22,6 +22,9 @@ struct StructureEstimationOptions {
   int min_floor_points = 30;           // fewer -> gravity fallback
   int min_ceiling_points = 20;         // fewer -> no ceiling (outdoor mode)
   double ceiling_inlier_band = 0.05;   // m, around the median for the robust ceiling offset
+  // A ceiling lies above the cameras: one that fewer than this fraction of the camera centres are
+  // below is mislabelled points (outdoors: road or facade pixels labelled "ceiling"), and ignored.
+  double min_cameras_below_ceiling = 0.9;
   void Validate() const;
 };
 

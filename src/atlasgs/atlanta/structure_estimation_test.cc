@@ -129,6 +129,27 @@ TEST(StructureEstimation, CeilingFromTheSupplementWhenTheSfmCloudHasNone) {
   EXPECT_TRUE(sfm.floor_measured);
 }
 
+TEST(StructureEstimation, CeilingBelowTheCamerasIsNoCeiling) {
+  // A street whose depth priors label some road pixels "ceiling" (2-3 cm above the road): the
+  // cameras are above that plane, so it is not a ceiling.
+  const fs::path dir = Scene("street_default", SynthSceneType::kStreet, PriorNoiseLevel::kDefault);
+  const Dataset ds = LoadDataset(dir);
+  const AtlantaStructure gt = ReadStructureFile(dir / "gt" / "structure.txt");
+  const Eigen::Vector3d n = gt.gravity_normal, u = n.unitOrthogonal(), v = n.cross(u);
+  LabelledPoints more;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> plane(-5, 5);
+  for (int i = 0; i < 300; ++i) {
+    more.xyz.push_back((gt.floor_offset + 0.025) * n + plane(rng) * u + plane(rng) * v);
+    more.classes.push_back(kCeiling);
+  }
+  const StructureEstimate est = EstimateStructure(ds, LiftSemantics(ds), {}, &more);
+  EXPECT_FALSE(est.structure.has_ceiling);
+  bool warned = false;
+  for (const auto& w : est.warnings) warned |= w.find("not a ceiling") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
 TEST(StructureEstimation, FloorFromTheSupplementWhenTheSfmFloorFitsNoPlane) {
   const fs::path dir = Scene("room_default", SynthSceneType::kRoom, PriorNoiseLevel::kDefault);
   const Dataset ds = LoadDataset(dir);

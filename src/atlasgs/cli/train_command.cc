@@ -8,6 +8,7 @@
 #include "atlasgs/cli/command.h"
 #include "atlasgs/train/training_run.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/process_memory.h"
 
 namespace atlasgs {
 namespace {
@@ -60,9 +61,10 @@ CommandRunner Setup(CLI::App& app) {
     const int total = run.train.iterations;
     auto progress = [&](const StepReport& r, double ips, double eta) {
       char line[256];
-      snprintf(line, sizeof(line), "it %6d/%d  loss %.4f  psnr %5.2f  surfels %7lld  anchors %7lld  %5.2f it/s  eta %s",
+      snprintf(line, sizeof(line),
+               "it %6d/%d  loss %.4f  psnr %5.2f  surfels %7lld  anchors %7lld  %5.2f it/s  %5.2f GB  eta %s",
                r.iteration, total, r.loss, r.psnr, static_cast<long long>(r.surfels),
-               static_cast<long long>(r.anchors), ips, FormatDuration(eta).c_str());
+               static_cast<long long>(r.anchors), ips, ResidentBytes() / 1e9, FormatDuration(eta).c_str());
       if (tty) std::cout << "\r" << line << "\033[K" << std::flush;
       else std::cout << line << "\n" << std::flush;
     };

@@ -1,5 +1,6 @@
 #include "atlasgs/model/anchor_growth.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "atlasgs/util/error.h"
@@ -11,6 +12,7 @@ void AnchorGrowthOptions::Validate() const {
   ATLASGS_CHECK(update_depth >= 1 && update_depth <= 8, "growth.update_depth must be in [1, 8]");
   ATLASGS_CHECK(hierarchy_factor >= 2 && init_factor >= 1, "growth factors must be >= 2 / >= 1");
   ATLASGS_CHECK(interval > 0, "growth.interval must be > 0");
+  ATLASGS_CHECK(pixels_per_anchor > 0, "growth.pixels_per_anchor must be > 0");
 }
 
 void AnchorGrowthStats::Reset(int64_t n, int k) {
@@ -90,7 +92,19 @@ GrowthReport GrowAndPruneAnchors(AnchorModel& model, AnchorGrowthStats& stats, c
       const torch::Tensor cells = GridOf(positions.index_select(0, cand), cell);
       auto [unique_cells, inverse, counts] = torch::unique_dim(cells, 0, /*sorted=*/true, /*return_inverse=*/true);
       const torch::Tensor free = NotOccupied(unique_cells, GridOf(model.anchors(), cell));
-      const torch::Tensor keep = free.nonzero().squeeze(1);
+      torch::Tensor keep = free.nonzero().squeeze(1);
+      if (opt.max_anchors > 0) {
+        const int64_t room = std::max<int64_t>(0, opt.max_anchors - model.NumAnchors());
+        if (keep.size(0) > room) {
+          // Rank the free cells by the largest mean gradient among their candidates.
+          const torch::Tensor cell_grad =
+              torch::zeros({unique_cells.size(0)}, torch::kFloat64)
+                  .scatter_reduce(0, inverse, grads.index_select(0, cand), "amax", /*include_self=*/true)
+                  .index_select(0, keep);
+          report.over_budget += keep.size(0) - room;
+          keep = std::get<0>(torch::sort(keep.index_select(0, std::get<1>(torch::topk(cell_grad, room)))));
+        }
+      }
       added = keep.size(0);
       if (added > 0) {
         // Features of a new anchor: element-wise max over the candidates in its cell (scatter_max).

@@ -23,6 +23,13 @@ struct AnchorGrowthOptions {
   double max_base_log_scale = 0.05;  // clamp of the base surfel log-scale at every call
   // The reference (Scaffold-GS) skips levels 1.. when level 0 adds nothing; kept for fidelity.
   bool skip_finer_levels_if_coarse_empty = true;
+  // Anchor budget (not in the reference): growth stops adding anchors at this count, and when a call
+  // would pass it, the new cells whose candidates have the largest gradient are kept. 0 = no limit;
+  // < 0 = the trainer's default, one anchor per `pixels_per_anchor` training pixels (the anchors a
+  // scene needs scale with how much of it the images show; an outdoor scene without the budget grew
+  // 340k anchors into its sky and background).
+  int64_t max_anchors = -1;
+  double pixels_per_anchor = 64;
 
   void Validate() const;
 };
@@ -43,6 +50,7 @@ class AnchorGrowthStats {
 
 struct GrowthReport {
   int64_t added = 0, pruned = 0, anchors_after = 0;
+  int64_t over_budget = 0;  // new cells left out because of max_anchors
   int64_t added_per_level[8] = {0};
 };
 

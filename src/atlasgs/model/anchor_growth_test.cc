@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 namespace atlasgs {
 namespace {
 
@@ -55,6 +57,62 @@ TEST(AnchorGrowth, GrowsAtLevelZeroInFreeCellsOnly) {
   EXPECT_EQ(stats.offset_visits.size(0), 30);
   EXPECT_EQ(stats.offset_visits[0].item<double>(), 0.0);
   EXPECT_EQ(stats.offset_visits[2].item<double>(), 10.0);
+}
+
+// Anchor 0's ten offsets in ten free level-0 cells, slot j with mean gradient (j + 1) e-3.
+AnchorModel TenCandidates(AnchorGrowthStats* stats) {
+  AnchorModel model = TwoAnchors();
+  {
+    torch::NoGradGuard g;
+    auto off = model.params().Param("offset");
+    for (int j = 0; j < 10; ++j) off[0][j] = torch::tensor({0.0, 0.5 + 0.3 * j, 0.0});
+  }
+  stats->Reset(2, 10);
+  for (int j = 0; j < 10; ++j) {
+    stats->offset_grad_accum.index_put_({j}, 30 * (j + 1) * 1e-3);
+    stats->offset_visits.index_put_({j}, 30);
+  }
+  return model;
+}
+
+// The y coordinates of the anchors after the first two.
+std::vector<float> NewAnchorsY(const AnchorModel& model) {
+  std::vector<float> y;
+  for (int64_t i = 2; i < model.NumAnchors(); ++i) y.push_back(model.anchors()[i][1].item<float>());
+  return y;
+}
+
+TEST(AnchorGrowth, BudgetKeepsTheCellsWithTheLargestGradient) {
+  AnchorGrowthOptions opt;
+  opt.update_depth = 1;
+  AnchorGrowthStats free_stats, budget_stats;
+  AnchorModel unlimited = TenCandidates(&free_stats);
+  AnchorModel budgeted = TenCandidates(&budget_stats);
+  std::mt19937_64 rng_a(7), rng_b(7);  // the same random draws for both
+  const GrowthReport all = GrowAndPruneAnchors(unlimited, free_stats, opt, rng_a);
+  ASSERT_GE(all.added, 3) << "seed 7 draws fewer than 3 of the 10 candidates";
+  opt.max_anchors = 4;  // the two anchors + 2
+  const GrowthReport capped = GrowAndPruneAnchors(budgeted, budget_stats, opt, rng_b);
+  EXPECT_EQ(capped.added, 2);
+  EXPECT_EQ(capped.over_budget, all.added - 2);
+  EXPECT_EQ(budgeted.NumAnchors(), 4);
+  // Larger y = larger gradient: the budget keeps the two largest of the unlimited run's new cells.
+  std::vector<float> expected = NewAnchorsY(unlimited);
+  std::sort(expected.begin(), expected.end());
+  expected.erase(expected.begin(), expected.end() - 2);
+  std::vector<float> got = NewAnchorsY(budgeted);
+  std::sort(got.begin(), got.end());
+  EXPECT_EQ(got, expected);
+  // Statistics stay aligned with the anchors.
+  EXPECT_EQ(budget_stats.anchor_visits.size(0), 4);
+  EXPECT_EQ(budget_stats.offset_visits.size(0), 40);
+  // At the budget nothing more is added.
+  for (int j = 0; j < 10; ++j) {
+    budget_stats.offset_grad_accum.index_put_({j}, 30 * 1e-2);
+    budget_stats.offset_visits.index_put_({j}, 30);
+  }
+  EXPECT_EQ(GrowAndPruneAnchors(budgeted, budget_stats, opt, rng_b).added, 0);
+  EXPECT_EQ(budgeted.NumAnchors(), 4);
 }
 
 TEST(AnchorGrowth, CoarseLevelEmptySkipsFinerLevels) {

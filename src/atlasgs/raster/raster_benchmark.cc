@@ -16,6 +16,7 @@
 #include "atlasgs/raster/render.h"
 #include "atlasgs/raster/synthetic_surfels.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/process_memory.h"
 
 namespace atlasgs {
 namespace {
@@ -55,14 +56,6 @@ void RasterBenchmarkOptions::Validate() const {
   ATLASGS_CHECK(surfels >= 0, "bench raster: surfels must be >= 0");
   ATLASGS_CHECK(threads >= 0, "bench raster: threads must be >= 0");
   ATLASGS_CHECK(repeats > 0, "bench raster: repeats must be > 0");
-}
-
-int64_t PeakResidentBytes() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stoll(line.substr(6)) * 1024;  // kB
-  return 0;
 }
 
 nlohmann::json RasterBenchmarkResult::ToJson() const {

@@ -39,7 +39,4 @@ struct RasterBenchmarkResult {
 
 RasterBenchmarkResult RunRasterBenchmark(const RasterBenchmarkOptions& options);
 
-// VmHWM from /proc/self/status in bytes (0 if unavailable).
-int64_t PeakResidentBytes();
-
 }  // namespace atlasgs

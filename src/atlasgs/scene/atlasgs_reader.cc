@@ -36,7 +36,7 @@ fs::path FindPrior(const fs::path& dir, const std::string& stem, std::initialize
 }
 
 struct PriorFiles {
-  fs::path depth, normal, semantics, mask;
+  fs::path depth, normal, semantics, mask, sky;
 };
 
 }  // namespace
@@ -88,6 +88,7 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
       priors[i].normal = FindPrior(root / "normals", f.stem, {".png", ".npy"});
       priors[i].semantics = FindPrior(root / "semantics", f.stem, {".npz", ".png"});
       priors[i].mask = FindPrior(root / "masks", f.stem, {".png", ".npy"});
+      priors[i].sky = FindPrior(root / "sky", f.stem, {".png", ".npy"});
     }
   }
 
@@ -111,10 +112,12 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
       if (!options.load_images) continue;
       f.image = LoadRgb(image_path);
       const PriorFiles& p = priors[i];
-      if (!p.depth.empty()) f.depth = LoadDepthNpy(p.depth, w, h, options.max_depth);
+      if (!p.depth.empty()) f.depth = LoadDepthNpy(p.depth, w, h, options.max_depth, &f.depth_far);
       if (!p.normal.empty()) f.normal = LoadNormals(p.normal, w, h, NormalEncoding::kNegatedUnit);
-      if (!p.semantics.empty()) LoadSemantics(p.semantics, w, h, &f.semantic_prob, &f.semantic_conf);
+      if (!p.semantics.empty()) LoadSemantics(p.semantics, w, h, &f.semantic_prob, &f.semantic_conf, &f.sky);
       if (!p.mask.empty()) f.mask = LoadMask(p.mask, w, h);
+      // A sky mask file wins over a sky class of the semantics.
+      if (!p.sky.empty()) f.sky = LoadMask(p.sky, w, h);
     } catch (...) {
       errors[i] = std::current_exception();
     }
@@ -144,15 +147,18 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
       break;
     }
   }
-  int n_depth = 0, n_normal = 0, n_sem = 0, n_mask = 0;
+  int n_depth = 0, n_normal = 0, n_sem = 0, n_mask = 0, n_sky_files = 0, n_sky = 0;
+  for (const auto& f : ds.frames) n_sky += f.HasSky();
   for (const auto& p : priors) {
     n_depth += !p.depth.empty();
     n_normal += !p.normal.empty();
     n_sem += !p.semantics.empty();
     n_mask += !p.mask.empty();
+    n_sky_files += !p.sky.empty();
   }
   ds.metadata["sparse_dir"] = sparse.string();
-  ds.metadata["prior_files"] = {{"depth", n_depth}, {"normal", n_normal}, {"semantics", n_sem}, {"mask", n_mask}};
+  ds.metadata["prior_files"] = {{"depth", n_depth}, {"normal", n_normal}, {"semantics", n_sem}, {"mask", n_mask}, {"sky", n_sky_files}};
+  ds.metadata["frames_with_sky"] = n_sky;
   ds.metadata["depth_prior"] = "metric";  // the AtlasGS layout stores metric depth (Depth-Anything-V2 metric)
   ds.metadata["point_cloud"] = StrCat("COLMAP points3D (", ds.points.size(), " points)");
   return ds;

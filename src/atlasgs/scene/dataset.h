@@ -26,14 +26,19 @@ struct Frame {
   // All tensors are float32 on the CPU, H x W = camera.intrinsics.height x width.
   torch::Tensor image;          // [H,W,3] RGB in [0,1]
   torch::Tensor depth;          // [H,W] prior depth (z), 0 where invalid; undefined if absent
+  torch::Tensor depth_far;      // [H,W] 1 where the prior's depth was beyond max_depth; undefined if unknown
   torch::Tensor normal;         // [H,W,3] prior unit normal, camera frame, facing the camera; undefined if absent
   torch::Tensor semantic_prob;  // [H,W,4] class probabilities (SemanticClass order); undefined if absent
   torch::Tensor semantic_conf;  // [H,W] confidence in [0,1]; defined iff semantic_prob is
   torch::Tensor mask;           // [H,W] 1 = use pixel, 0 = ignore; undefined if absent
+  // [H,W] 1 = sky (nothing there: the model keeps it empty), from sky/<stem>.png|npy or a 5th "sky"
+  // class of the semantics; undefined if the priors say nothing about the sky.
+  torch::Tensor sky;
 
   bool HasDepth() const { return depth.defined(); }
   bool HasNormal() const { return normal.defined(); }
   bool HasSemantics() const { return semantic_prob.defined(); }
+  bool HasSky() const { return sky.defined(); }
 };
 
 struct PointCloud {

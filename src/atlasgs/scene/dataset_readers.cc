@@ -56,6 +56,8 @@ void Downscale(Frame& f, double factor) {
     f.semantic_conf = ResizeImage(f.semantic_conf.unsqueeze(-1), w, h).squeeze(-1);
   }
   if (f.mask.defined()) f.mask = ResizeMask(f.mask, w, h);
+  if (f.sky.defined()) f.sky = ResizeMask(f.sky, w, h);
+  if (f.depth_far.defined()) f.depth_far = ResizeMask(f.depth_far, w, h);
 }
 
 }  // namespace

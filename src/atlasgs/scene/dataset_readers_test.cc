@@ -96,6 +96,8 @@ TEST(AtlasGSReader, LoadsCamerasPriorsAndCloud) {
   EXPECT_EQ(f.image.sizes(), (std::vector<int64_t>{kH, kW, 3}));
   EXPECT_NEAR(f.image[0][1][0].item<float>(), 23.f / 255.f, 1e-6);  // byte 3 of frame 2: (3*7+2)%256
   EXPECT_FLOAT_EQ(f.depth[0][0].item<float>(), 0.f);  // 25 m is outside (0, 20)
+  EXPECT_FLOAT_EQ(f.depth_far[0][0].item<float>(), 1.f);  // ... and marked as beyond the cap, not as empty
+  EXPECT_FLOAT_EQ(f.depth_far[5][5].item<float>(), 0.f);
   EXPECT_FLOAT_EQ(f.depth[5][5].item<float>(), 4.5f);
   // Decoded normals agree with the encoded ones up to 8-bit quantisation (~0.5/255 per channel).
   const auto n = f.normal[3][4];
@@ -219,6 +221,53 @@ TEST(AtlasGSReader, LabelPngSemanticsAndStructureFile) {
   ASSERT_TRUE(ds.structure.has_value());
   EXPECT_DOUBLE_EQ(ds.structure->gravity_normal.z(), 1.0);
   EXPECT_DOUBLE_EQ(ds.structure->ceiling_offset, 1.2);
+}
+
+TEST(AtlasGSReader, SkyFromAFifthClassOrASkyMask) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  // Frame 0: label PNG with sky (4) in row 0; frame 1: 5-class npz with sky most probable in column 0;
+  // frame 2: a sky/ mask (nonzero = sky) on pixel (1, 1); the other frames' files have no sky.
+  fs::remove(root / "semantics" / "000000.npz");
+  ImageU8 labels{kW, kH, 1, std::vector<uint8_t>(kW * kH, 0)};
+  for (int x = 0; x < kW; ++x) labels.pixels[x] = 4;
+  WritePng(root / "semantics" / "000000.png", labels);
+  std::vector<float> prob(kW * kH * 5, 0.f), conf(kW * kH, 0.8f);
+  for (int p = 0; p < kW * kH; ++p) {
+    if (p % kW == 0) prob[p * 5 + 4] = 0.7f, prob[p * 5 + kFloor] = 0.3f;
+    else prob[p * 5 + kWall] = 0.6f, prob[p * 5 + kOther] = 0.2f, prob[p * 5 + 4] = 0.2f;
+  }
+  WriteNpz(root / "semantics" / "000001.npz", {{"probabilities", NpyArray::FromFloat({kH, kW, 5}, prob.data())},
+                                               {"confidence", NpyArray::FromFloat({kH, kW}, conf.data())}});
+  fs::create_directories(root / "sky");
+  ImageU8 sky{kW, kH, 1, std::vector<uint8_t>(kW * kH, 0)};
+  sky.pixels[1 * kW + 1] = 255;
+  WritePng(root / "sky" / "000002.png", sky);
+  const Dataset ds = LoadDataset(root);
+  EXPECT_EQ(ds.metadata["frames_with_sky"], 3);
+  const Frame& f0 = ds.frames[0];
+  ASSERT_TRUE(f0.HasSky());
+  EXPECT_EQ(f0.sky.sum().item<float>(), kW);
+  EXPECT_EQ(f0.sky[0][3].item<float>(), 1.f);
+  EXPECT_EQ(f0.semantic_prob.size(2), kNumSemanticClasses);
+  EXPECT_EQ(f0.semantic_conf[0][3].item<float>(), 0.f);  // no semantic loss on the sky
+  EXPECT_EQ(f0.semantic_conf[1][3].item<float>(), 1.f);
+  const Frame& f1 = ds.frames[1];
+  ASSERT_TRUE(f1.HasSky());
+  EXPECT_EQ(f1.sky.sum().item<float>(), kH);
+  EXPECT_EQ(f1.sky[2][0].item<float>(), 1.f);
+  EXPECT_FLOAT_EQ(f1.semantic_prob[2][0][kFloor].item<float>(), 1.f);  // the 4 classes renormalised
+  EXPECT_FLOAT_EQ(f1.semantic_prob[2][1][kWall].item<float>(), 0.75f);
+  EXPECT_FLOAT_EQ(f1.semantic_conf[2][0].item<float>(), 0.f);
+  EXPECT_FLOAT_EQ(f1.semantic_conf[2][1].item<float>(), 0.8f);
+  const Frame& f2 = ds.frames[2];
+  ASSERT_TRUE(f2.HasSky());
+  EXPECT_EQ(f2.sky.sum().item<float>(), 1.f);
+  EXPECT_EQ(f2.sky[1][1].item<float>(), 1.f);
+  // A label outside 0..4 names the file.
+  labels.pixels[0] = 5;
+  WritePng(root / "semantics" / "000000.png", labels);
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"000000.png", "0..4"});
 }
 
 TEST(AtlasGSReader, MissingPriorsAreOptional) {

@@ -47,7 +47,7 @@ torch::Tensor NpyToTensor(const NpyArray& array) {
   return torch::from_blob(v.data(), array.shape, torch::kFloat32).clone();
 }
 
-torch::Tensor LoadDepthNpy(const fs::path& path, int width, int height, double max_depth) {
+torch::Tensor LoadDepthNpy(const fs::path& path, int width, int height, double max_depth, torch::Tensor* far) {
   NpyArray a = ReadNpy(path);
   std::vector<int64_t> s = a.shape;
   if (s.size() == 3 && s[2] == 1) s = {s[0], s[1]};
@@ -57,6 +57,7 @@ torch::Tensor LoadDepthNpy(const fs::path& path, int width, int height, double m
   a.shape = s;
   torch::Tensor d = NpyToTensor(a);
   const auto valid = torch::isfinite(d) & (d > 0) & (d < max_depth);
+  if (far) *far = (torch::isfinite(d) & (d >= max_depth)).to(torch::kFloat32);
   return torch::where(valid, d, torch::zeros_like(d));
 }
 
@@ -83,16 +84,19 @@ torch::Tensor LoadNormals(const fs::path& path, int width, int height, NormalEnc
   return n.contiguous();
 }
 
-void LoadSemantics(const fs::path& path, int width, int height, torch::Tensor* prob, torch::Tensor* conf) {
+void LoadSemantics(const fs::path& path, int width, int height, torch::Tensor* prob, torch::Tensor* conf,
+                   torch::Tensor* sky) {
+  constexpr int kSky = kNumSemanticClasses;  // the optional 5th class
+  torch::Tensor p;
   if (path.extension() == ".npz") {
     auto arrays = ReadNpz(path);
     ATLASGS_CHECK(arrays.count("probabilities"), path.string(), ": npz has no 'probabilities' array");
-    const NpyArray& p = arrays.at("probabilities");
-    ATLASGS_CHECK(p.shape.size() == 3 && p.shape[2] == kNumSemanticClasses, path.string(),
-                  ": 'probabilities' must have shape (H, W, 4) [wall, floor, ceiling, other], got ",
-                  ShapeString(p.shape));
-    CheckSize(path, "'probabilities'", p.shape[1], p.shape[0], width, height);
-    *prob = NpyToTensor(p);
+    const NpyArray& a = arrays.at("probabilities");
+    ATLASGS_CHECK(a.shape.size() == 3 && (a.shape[2] == kNumSemanticClasses || a.shape[2] == kSky + 1), path.string(),
+                  ": 'probabilities' must have shape (H, W, 4) [wall, floor, ceiling, other] or (H, W, 5) [..., sky], got ",
+                  ShapeString(a.shape));
+    CheckSize(path, "'probabilities'", a.shape[1], a.shape[0], width, height);
+    p = NpyToTensor(a);
     if (arrays.count("confidence")) {
       const NpyArray& c = arrays.at("confidence");
       ATLASGS_CHECK(c.shape.size() == 2, path.string(), ": 'confidence' must have shape (H, W), got ",
@@ -102,19 +106,31 @@ void LoadSemantics(const fs::path& path, int width, int height, torch::Tensor* p
     } else {
       *conf = torch::ones({height, width});
     }
-    ATLASGS_CHECK(torch::isfinite(*prob).all().item<bool>() && torch::isfinite(*conf).all().item<bool>(),
+    ATLASGS_CHECK(torch::isfinite(p).all().item<bool>() && torch::isfinite(*conf).all().item<bool>(),
                   path.string(), ": semantic probabilities or confidence contain NaN/inf");
+  } else {
+    ImageU8 img = ReadImage(path, 1);
+    CheckSize(path, "semantic label image", img.width, img.height, width, height);
+    torch::Tensor labels = U8ToTensor(img).squeeze(-1).to(torch::kLong);
+    const torch::Tensor is_void = labels == 255;
+    ATLASGS_CHECK(((labels <= kSky) | is_void).all().item<bool>(), path.string(),
+                  ": semantic labels must be 0..4 (wall, floor, ceiling, other, sky) or 255 (void)");
+    const bool has_sky = (labels == kSky).any().item<bool>();
+    labels = torch::where(is_void, torch::full_like(labels, kOther), labels);
+    p = F::one_hot(labels, has_sky ? kSky + 1 : kNumSemanticClasses).to(torch::kFloat32);
+    *conf = torch::where(is_void, torch::full({height, width}, 0.1f), torch::ones({height, width}));
+  }
+  if (p.size(2) == kNumSemanticClasses) {
+    *prob = p;
     return;
   }
-  ImageU8 img = ReadImage(path, 1);
-  CheckSize(path, "semantic label image", img.width, img.height, width, height);
-  torch::Tensor labels = U8ToTensor(img).squeeze(-1).to(torch::kLong);
-  const torch::Tensor is_void = labels == 255;
-  ATLASGS_CHECK(((labels < kNumSemanticClasses) | is_void).all().item<bool>(), path.string(),
-                ": semantic labels must be 0..3 (wall, floor, ceiling, other) or 255 (void)");
-  labels = torch::where(is_void, torch::full_like(labels, kOther), labels);
-  *prob = F::one_hot(labels, kNumSemanticClasses).to(torch::kFloat32);
-  *conf = torch::where(is_void, torch::full({height, width}, 0.1f), torch::ones({height, width}));
+  const torch::Tensor is_sky = p.argmax(2) == kSky;
+  *sky = is_sky.to(torch::kFloat32);
+  *conf = torch::where(is_sky, torch::zeros_like(*conf), *conf);
+  // The structure classes renormalised (uniform where they carry no mass).
+  const torch::Tensor four = p.slice(2, 0, kNumSemanticClasses);
+  const torch::Tensor total = four.sum(2, true);
+  *prob = torch::where(total > 1e-6, four / total.clamp_min(1e-6), torch::full_like(four, 0.25f)).contiguous();
 }
 
 torch::Tensor LoadMask(const fs::path& path, int width, int height) {

@@ -157,9 +157,13 @@ Dataset LoadMonoSDFDataset(const fs::path& root, const DatasetOptions& options) 
       const fs::path depth = root / (f.stem + "_depth.npy");
       const fs::path normal = root / (f.stem + "_normal.npy");
       const fs::path mask = root / (f.stem + "_mask.npy");
-      if (fs::exists(depth)) f.depth = LoadDepthNpy(depth, w, h, options.max_depth);
+      if (fs::exists(depth)) f.depth = LoadDepthNpy(depth, w, h, options.max_depth, &f.depth_far);
       if (fs::exists(normal)) f.normal = LoadNormals(normal, w, h, NormalEncoding::kUnit);
       if (fs::exists(mask)) f.mask = LoadMask(mask, w, h);
+      for (const char* ext : {"_sky.npy", "_sky.png"}) {  // 1 = sky (beyond the MonoSDF layout)
+        const fs::path sky = root / (f.stem + ext);
+        if (!f.HasSky() && fs::exists(sky)) f.sky = LoadMask(sky, w, h);
+      }
     } catch (...) {
       errors[i] = std::current_exception();
     }

@@ -98,6 +98,16 @@ std::string SynthStem(int index) {
   return buf;
 }
 
+SynthOptions SmallSceneOptions(SynthSceneType scene) {
+  SynthOptions o;
+  o.scene = scene;
+  o.num_views = 10;
+  o.width = 80;
+  o.height = 60;
+  o.seed = 3;
+  return o;
+}
+
 SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_dir) {
   options.Validate();
   const auto t0 = Clock::now();

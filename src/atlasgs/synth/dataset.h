@@ -48,4 +48,7 @@ std::string SynthStem(int index);
 
 SynthSummary GenerateDataset(const SynthOptions& options, const std::filesystem::path& out_dir);
 
+// A scene a unit test trains on in seconds: 10 views of 80 x 60, seed 3.
+SynthOptions SmallSceneOptions(SynthSceneType scene);
+
 }  // namespace atlasgs

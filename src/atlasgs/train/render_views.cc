@@ -31,7 +31,8 @@ RenderViewsReport RenderViews(const fs::path& run_dir, const std::string& split,
   nlohmann::json per_view = nlohmann::json::array();
   for (size_t i = 0; i < views.size(); ++i) {
     const Frame& f = ds.frames[views[i]];
-    const ViewMaps m = RenderView(trainer.model().DecodeForView(f.camera), f.camera, trainer.raster_settings());
+    ViewMaps m = RenderView(trainer.model().DecodeForView(f.camera), f.camera, trainer.raster_settings());
+    m.color = trainer.sky().Composite(m.color, m.alpha, f.camera);
     RenderedView rv;
     rv.name = f.name;
     rv.psnr = Psnr(m.color, f.image);

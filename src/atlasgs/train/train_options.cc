@@ -36,6 +36,13 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("init.prior_points", o.init.prior_points);
   v("init.prior_stride_px", o.init.prior_stride_px);
   v("init.drop_depth_outliers", o.init.drop_depth_outliers);
+  v("sky.enabled", o.sky.enabled);
+  v("sky.detect", o.sky.detect);
+  v("sky.lambda", o.sky.lambda);
+  v("sky.min_elevation_deg", o.sky.min_elevation_deg);
+  v("sky.min_fraction", o.sky.min_fraction);
+  v("sky.lr.init", o.sky.lr.init);
+  v("sky.lr.final", o.sky.lr.final);
   v("exposure.enabled", o.exposure.enabled);
   v("exposure.lr.init", o.exposure.lr.init);
   v("exposure.lr.final", o.exposure.lr.final);
@@ -47,6 +54,8 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("growth.min_opacity", o.growth.min_opacity);
   v("growth.max_base_log_scale", o.growth.max_base_log_scale);
   v("growth.skip_finer_levels_if_coarse_empty", o.growth.skip_finer_levels_if_coarse_empty);
+  v("growth.max_anchors", o.growth.max_anchors);
+  v("growth.pixels_per_anchor", o.growth.pixels_per_anchor);
   v("growth.stats_from", o.growth_schedule.stats_from);
   v("growth.densify_from", o.growth_schedule.densify_from);
   v("growth.densify_until", o.growth_schedule.densify_until);
@@ -211,6 +220,14 @@ void InitCloudOptions::Validate() const {
   ATLASGS_CHECK(prior_stride_px >= 1, "init.prior_stride_px must be >= 1, got ", prior_stride_px);
 }
 
+void SkyOptions::Validate() const {
+  ATLASGS_CHECK(lambda >= 0, "sky.lambda must be >= 0, got ", lambda);
+  ATLASGS_CHECK(min_elevation_deg >= 0 && min_elevation_deg < 90, "sky.min_elevation_deg must be in [0, 90), got ",
+                min_elevation_deg);
+  ATLASGS_CHECK(min_fraction >= 0 && min_fraction < 1, "sky.min_fraction must be in [0, 1), got ", min_fraction);
+  ATLASGS_CHECK(lr.init > 0 && lr.final > 0, "sky.lr.init and sky.lr.final must be > 0");
+}
+
 void ExposureOptions::Validate() const {
   ATLASGS_CHECK(lr.init > 0 && lr.final > 0, "exposure.lr.init and exposure.lr.final must be > 0");
 }
@@ -237,6 +254,7 @@ void TrainOptions::Validate() const {
   exposure.Validate();
   anchor.Validate();
   growth.Validate();
+  sky.Validate();
   surfels.Validate();
   structure.Validate();
   if (model == "2dgs") ATLASGS_CHECK(At(surfel_schedule.interval) >= 1, "2dgs.interval x iterations must be >= 1");

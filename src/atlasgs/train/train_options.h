@@ -172,6 +172,17 @@ struct ExposureOptions {
   void Validate() const;
 };
 
+// The sky of outdoor captures (train/sky.h; not in the reference).
+struct SkyOptions {
+  bool enabled = true;      // on when some training frame has sky pixels (given or detected)
+  bool detect = true;       // without a sky mask or sky class: depth-prior holes above the horizon
+  double lambda = 0.1;      // weight of the mean rendered opacity over sky pixels
+  double min_elevation_deg = 1.0;  // detected sky lies at least this far above the horizon
+  double min_fraction = 0.002;     // a frame's detected sky smaller than this fraction is dropped
+  LrSchedule lr{0.01, 0.001};      // environment colour, log-linear over the run
+  void Validate() const;
+};
+
 struct TrainOptions {
   std::string preset = "paper";
   std::string model = "atlasgs";  // "atlasgs" (anchors) or "2dgs" (explicit surfels, ablation row 1)
@@ -203,6 +214,7 @@ struct TrainOptions {
   LossOptions loss;
   StructureOptions structure;
   ExposureOptions exposure;
+  SkyOptions sky;
   bool detach_semantics = true;
 
   // Absolute iteration of a fraction of the run (rounded, >= 0).

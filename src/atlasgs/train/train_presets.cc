@@ -47,6 +47,8 @@
 // surfels instead of the rendered surface scored 74.8 %: the anchors decode surfels around and
 // behind the surface, so every plane's tolerance sat at its 15 cm cap and the planes jumped between
 // clusterings.
+// test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
+// anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
 
 #include "atlasgs/train/train_options.h"
@@ -70,7 +72,7 @@ const char* const kPresets = R"json({
   "test": {
     "iterations": 120,
     "anchor": {"voxel_size": 0.05, "num_offsets": 5},
-    "growth": {"interval": 0.05},
+    "growth": {"interval": 0.05, "max_anchors": 0},
     "2dgs": {"interval": 0.05, "opacity_reset_interval": 1.0},
     "checkpoints": [0.5, 1.0],
     "log_every": 20

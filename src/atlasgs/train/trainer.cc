@@ -71,9 +71,20 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
   SplitViews(static_cast<int>(dataset_.frames.size()), options_.eval, options_.llffhold, &train_views_, &test_views_);
   ATLASGS_CHECK(!train_views_.empty(), dataset_.root.string(), ": no training views");
   camera_extent_ = std::max(dataset_.CameraExtent(), 1e-6);
-  driver_ = MakeModelDriver(options_, camera_extent_);
+  // The anchor budget's default scales with the training pixels (anchor_growth.h).
+  TrainOptions driver_options = options_;
+  if (driver_options.growth.max_anchors < 0) {
+    double pixels = 0;
+    for (int v : train_views_)
+      pixels += static_cast<double>(dataset_.frames[v].camera.intrinsics.width) * dataset_.frames[v].camera.intrinsics.height;
+    driver_options.growth.max_anchors = static_cast<int64_t>(pixels / driver_options.growth.pixels_per_anchor);
+  }
+  anchor_budget_ = driver_options.growth.max_anchors;
+  driver_ = MakeModelDriver(driver_options, camera_extent_);
   structure_ = std::make_unique<StructurePrior>(options_, dataset_);
   exposure_ = ExposureCompensation(options_.exposure, static_cast<int>(dataset_.frames.size()), train_views_);
+  sky_masks_ = SkyMasks(dataset_, options_.sky);
+  sky_ = SkyBackground(options_.sky, dataset_, sky_masks_, train_views_);
   rng_.seed(options_.seed);
   if (options_.loss.sfm_depth || options_.init.prior_points || options_.init.drop_depth_outliers ||
       options_.structure.prior_planes)
@@ -158,7 +169,12 @@ std::vector<std::string> Trainer::DescribeLossTerms() const {
     else s << "on" << (have < n ? StrCat(" (", have, "/", n, " frames have the prior)") : "") << detail;
     lines.push_back(s.str());
   };
-  term("rgb", l.rgb, n, exposure_.enabled() ? ", through a per-view colour transform (exposure.enabled)" : "");
+  term("rgb", l.rgb, n,
+       StrCat(exposure_.enabled() ? ", through a per-view colour transform (exposure.enabled)" : "",
+              sky_.active() ? ", over a learned sky colour" : ""));
+  lines.push_back(StrCat("sky: ", !options_.sky.enabled ? "off (disabled in the configuration)"
+                                  : sky_.active()        ? StrCat("on, opacity kept at 0 there (", sky_.Summary(), ")")
+                                                         : "off (no frame has sky pixels)"));
   term("depth prior", l.depth, dataset_.NumWithDepth(), StrCat(", from it ", options_.At(l.depth_from)));
   term("normal prior", l.normal_prior, dataset_.NumWithNormal(), "");
   term("normal consistency", l.normal_consistency, n, StrCat(", from it ", options_.At(l.normal_consistency_from)));
@@ -190,6 +206,7 @@ StepReport Trainer::Step() {
   driver_->Prepare(it);
   structure_->Prepare(it);
   exposure_.Prepare(progress);
+  sky_.Prepare(progress);
   if (const std::string line = structure_->Update(it, *driver_, {driver_.get(), train_views_, raster_settings()});
       !line.empty()) {
     LogInfo(line);
@@ -219,7 +236,11 @@ StepReport Trainer::Step() {
       loss = loss + weight * value;
       rep.terms[name] = weight * value.item<double>();
     };
-    const torch::Tensor color = exposure_.Apply(view, maps.color);
+    const torch::Tensor color = exposure_.Apply(view, sky_.Composite(maps.color, maps.alpha, frame.camera));
+    // Sky pixels: opacity to 0, and no normal term pulls surfels into them.
+    const torch::Tensor sky = sky_.active() ? sky_masks_[view] : torch::Tensor();
+    const torch::Tensor keep = sky.defined() ? (1 - sky).unsqueeze(-1) : torch::ones({1});
+    if (sky.defined()) add("sky", options_.sky.lambda, SkyBackground::OpacityLoss(maps.alpha, sky));
     if (l.rgb) add("rgb", 1.0, RgbLoss(color, frame.image, l.lambda_dssim));
     // Pixels where a depth target is positive and the frame's mask (if any) keeps them.
     auto depth_mask = [&](const torch::Tensor& target) {
@@ -234,9 +255,12 @@ StepReport Trainer::Step() {
         l.sfm_depth && it > options_.At(l.sfm_depth_from) && target.defined())
       add("sfm_depth", l.lambda_sfm_depth, AnchoredDepthLoss(maps.depth, target, depth_mask(target)));
     if (l.normal_prior && frame.HasNormal())
-      add("normal_prior", l.NormalPriorWeight(progress), NormalPriorLoss(frame.normal, maps.normal, maps.surface_normal, l.normal_prior_surface_weight));
+      add("normal_prior", l.NormalPriorWeight(progress),
+          NormalPriorLoss(sky.defined() ? frame.normal * keep : frame.normal, maps.normal, maps.surface_normal,
+                          l.normal_prior_surface_weight));
     if (l.normal_consistency && it > options_.At(l.normal_consistency_from))
-      add("normal_consistency", l.lambda_normal_consistency, NormalConsistencyLoss(maps.normal, maps.surface_normal));
+      add("normal_consistency", l.lambda_normal_consistency,
+          NormalConsistencyLoss(sky.defined() ? maps.normal * keep : maps.normal, maps.surface_normal));
     if (l.distortion && it > options_.At(l.distortion_from))
       add("distortion", l.lambda_distortion, maps.distortion.mean());
     if (l.semantic && frame.HasSemantics() && it > options_.At(l.semantic_from))
@@ -259,7 +283,15 @@ StepReport Trainer::Step() {
     auto t4 = Clock::now();
     rep.timings.backward = Seconds(t3, t4);
 
-    if (rep.skipped.empty()) driver_->Accumulate(it, surfels, maps.raw);
+    if (rep.skipped.empty()) {
+      if (sky.defined()) {  // surfels centred on the sky do not drive growth
+        RenderOutput raw = maps.raw;
+        raw.radii = raw.radii.masked_fill(SurfelsOverSky(surfels.means, frame.camera, sky), 0);
+        driver_->Accumulate(it, surfels, raw);
+      } else {
+        driver_->Accumulate(it, surfels, maps.raw);
+      }
+    }
   } else {
     LogWarning("iteration ", it, ": no surfel is visible from view ", frame.name);
   }
@@ -276,17 +308,19 @@ StepReport Trainer::Step() {
     driver_->params().Step();
     structure_->params().Step();
     exposure_.Step();
+    sky_.params().Step();
   }
   driver_->params().ZeroGrad();
   structure_->params().ZeroGrad();
   exposure_.params().ZeroGrad();
+  sky_.params().ZeroGrad();
   rep.timings.optimizer = Seconds(t6, Clock::now());
   return rep;
 }
 
 std::string Trainer::NonFiniteGradient() {
   torch::NoGradGuard no_grad;
-  for (const Adam* params : {&driver_->params(), &structure_->params(), &exposure_.params()}) {
+  for (const Adam* params : {&driver_->params(), &structure_->params(), &exposure_.params(), &sky_.params()}) {
     for (const std::string& name : params->Names()) {
       const torch::Tensor& g = params->Param(name).grad();
       // One pass, no temporary: a double sum of floats cannot overflow, and NaN/inf propagate.
@@ -315,6 +349,7 @@ void Trainer::SaveCheckpoint(const std::filesystem::path& path) const {
   driver_->Save(a);
   structure_->Save(a);
   exposure_.Save(a);
+  sky_.Save(a);
   a.write("trainer/iteration", torch::tensor(static_cast<int64_t>(iteration_)));
   std::ostringstream rng_state;
   rng_state << rng_;
@@ -339,6 +374,7 @@ void Trainer::LoadCheckpoint(const std::filesystem::path& path) {
   driver_->Load(a);
   structure_->Load(a);
   exposure_.Load(a);
+  sky_.Load(a);
   iteration_ = static_cast<int>(ReadTensor(a, "trainer/iteration").item<int64_t>());
   std::istringstream rng_state(TensorToString(ReadTensor(a, "trainer/rng")));
   rng_state >> rng_;

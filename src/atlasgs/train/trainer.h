@@ -16,6 +16,7 @@
 #include "atlasgs/train/depth_anchoring.h"
 #include "atlasgs/train/exposure.h"
 #include "atlasgs/train/model_driver.h"
+#include "atlasgs/train/sky.h"
 #include "atlasgs/train/structure_prior.h"
 #include "atlasgs/train/train_options.h"
 
@@ -63,6 +64,10 @@ class Trainer {
   // The Atlanta structure being learned (atlasgs-reference.md §5).
   const StructurePrior& structure() const { return *structure_; }
   RasterSettings raster_settings() const;
+  // The learned sky behind the surfels (inactive without sky pixels) and each frame's sky mask.
+  const SkyBackground& sky() const { return sky_; }
+  const std::vector<torch::Tensor>& sky_masks() const { return sky_masks_; }
+  int64_t anchor_budget() const { return anchor_budget_; }  // 0 = none
 
   // Runs iteration_ + 1.
   StepReport Step();
@@ -87,6 +92,9 @@ class Trainer {
   std::unique_ptr<ModelDriver> driver_;
   std::unique_ptr<StructurePrior> structure_;
   ExposureCompensation exposure_;  // per-view colour transforms of the RGB loss (exposure.enabled)
+  std::vector<torch::Tensor> sky_masks_;  // per frame, undefined = no sky (train/sky.h)
+  SkyBackground sky_;
+  int64_t anchor_budget_ = 0;
   std::vector<int> train_views_, test_views_, view_stack_;
   DepthAnchoring anchoring_;  // metric depth targets per frame; empty when no option needs them
   std::mt19937_64 rng_;

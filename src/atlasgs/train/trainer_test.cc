@@ -24,14 +24,7 @@ namespace fs = std::filesystem;
 // folder shared between tests would be rewritten under a running test.
 fs::path SmallRoom() {
   const fs::path d = MakeTestDir() / "small_room";
-  if (!fs::exists(d / "gt" / "scene.json")) {
-    SynthOptions o;
-    o.num_views = 10;
-    o.width = 80;
-    o.height = 60;
-    o.seed = 3;
-    GenerateDataset(o, d);
-  }
+  if (!fs::exists(d / "gt" / "scene.json")) GenerateDataset(SmallSceneOptions(SynthSceneType::kRoom), d);
   return d;
 }
 
@@ -444,13 +437,7 @@ TEST(Trainer, DetachedL3dProbabilityLeavesTheSemanticsAlone) {
 
 TEST(Trainer, StructureOutdoorSceneHasNoCeilingAndTrains) {
   const fs::path d = MakeTestDir() / "street";
-  SynthOptions so;
-  so.scene = SynthSceneType::kStreet;
-  so.num_views = 10;
-  so.width = 80;
-  so.height = 60;
-  so.seed = 3;
-  GenerateDataset(so, d);
+  GenerateDataset(SmallSceneOptions(SynthSceneType::kStreet), d);
   // The dataset's structure file without a ceiling (d_c = 0): outdoor mode. (Estimating it from
   // this tiny scene's 128 floor points is unreliable; the estimation has its own tests.)
   fs::copy_file(d / "gt" / "structure.txt", d / "sparse" / "structure_normal.txt");

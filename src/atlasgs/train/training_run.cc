@@ -8,6 +8,7 @@
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/file_io.h"
 #include "atlasgs/util/log.h"
+#include "atlasgs/util/process_memory.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -32,7 +33,8 @@ void TruncateLog(const fs::path& path, int iteration) {
 nlohmann::json ReportJson(const StepReport& r, double seconds) {
   nlohmann::json j = {{"iteration", r.iteration}, {"view", r.view},         {"loss", r.loss},
                       {"psnr", r.psnr},           {"surfels", r.surfels},   {"anchors", r.anchors},
-                      {"time", seconds},          {"densified", r.densified}};
+                      {"time", seconds},          {"densified", r.densified},
+                      {"rss_mb", ResidentBytes() / 1048576.0}};
   j["terms"] = r.terms;
   if (!r.structure.empty()) j["structure"] = r.structure;
   if (!r.skipped.empty()) j["skipped"] = r.skipped;
@@ -116,7 +118,11 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
     WriteTextFileDurable(options.run_dir / "config.json", cfg.dump(2) + "\n");
     fs::remove(options.run_dir / "log.jsonl");
     LogInfo(dataset.frames.size(), " frames (", trainer.train_views().size(), " train, ", trainer.test_views().size(),
-            " test), ", dataset.points.size(), " points -> ", trainer.model().NumPrimitives(), " anchors");
+            " test), ", dataset.points.size(), " points -> ", trainer.model().NumPrimitives(), " ",
+            trainer.model().Kind() == "2dgs" ? "surfels" : "anchors",
+            trainer.anchor_budget() > 0 && trainer.model().Kind() != "2dgs"
+                ? StrCat(" (budget ", trainer.anchor_budget(), ", growth.max_anchors)")
+                : std::string());
   }
   for (const auto& line : trainer.DescribeLossTerms()) LogInfo("loss ", line);
 
