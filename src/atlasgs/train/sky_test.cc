@@ -132,6 +132,7 @@ TEST(Sky, SynthStreetSkyIsDetectedAndKeptEmpty) {
   const Dataset ds = LoadDataset(d);
   // The synth street's priors mark the sky only by a missing depth and a void label: detected.
   TrainOptions o = PresetOptions("test");
+  o.num_threads = 1;  // one reduction order: the same figures on every run
   Trainer with_sky(o, ds);
   ASSERT_TRUE(with_sky.sky().active()) << with_sky.sky().Summary();
   // Against the GT: the detected sky is where the GT depth is empty (the scene's sky).
