@@ -361,6 +361,17 @@ TEST(MonoSDFReader, ReplicaStyleUncroppedIntrinsicsAreCropped) {
   EXPECT_NEAR(k.fx, 600.0 * 384 / 680, 1e-9);
 }
 
+TEST(MonoSDFReader, NonFiniteCameraMatrixNamesTheEntry) {
+  const auto root = MakeTestDir();
+  WriteTinyMonoSDF(root, Intrinsics{24, 20, 30.0, 31.0, 11.5, 9.25}, 24, 20, 2);
+  auto cams = ReadNpz(root / "cameras.npz");
+  std::vector<double> m = cams.at("world_mat_1").ToDouble();
+  m[5] = std::numeric_limits<double>::quiet_NaN();
+  cams["world_mat_1"] = NpyArray::FromDouble({4, 4}, m.data());
+  WriteNpz(root / "cameras.npz", cams);
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"cameras.npz:world_mat_1", "NaN or infinite"});
+}
+
 TEST(MonoSDFReader, CountMismatchIsAClearError) {
   const auto root = MakeTestDir();
   WriteTinyMonoSDF(root, Intrinsics{24, 20, 30.0, 31.0, 11.5, 9.25}, 24, 20, 2);

@@ -41,6 +41,7 @@ Eigen::Matrix4d ToMatrix4(const NpyArray& a, const std::string& source) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
   for (int r = 0; r < a.shape[0]; ++r)
     for (int c = 0; c < 4; ++c) m(r, c) = v[r * 4 + c];
+  ATLASGS_CHECK(m.allFinite(), source, ": has a NaN or infinite entry");
   return m;
 }
 
