@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include "atlasgs/train/losses.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
 
@@ -63,10 +64,8 @@ Eigen::Vector3d CameraUp(const std::vector<Frame>& frames) {
 
 torch::Tensor PixelRayDirections(const Camera& camera) {
   const Intrinsics& k = camera.intrinsics;
-  const torch::Tensor xs = (torch::arange(k.width, torch::kFloat64) + 0.5 - k.cx) / k.fx;
-  const torch::Tensor ys = (torch::arange(k.height, torch::kFloat64) + 0.5 - k.cy) / k.fy;
-  const auto grid = torch::meshgrid({ys, xs}, "ij");
-  const torch::Tensor cam = torch::stack({grid[1], grid[0], torch::ones_like(grid[0])}, -1);  // [H,W,3]
+  // The camera-frame points at unit depth: the rays (x, y, 1) through the pixel centres, [H,W,3].
+  const torch::Tensor cam = DepthToCameraPoints(torch::ones({k.height, k.width}, torch::kFloat64), k);
   const Eigen::Matrix3d& r = camera.cam_from_world.rotation;  // world = r^T cam: row vectors times r
   const torch::Tensor rt = torch::from_blob(const_cast<double*>(r.data()), {3, 3}, torch::kFloat64).clone();
   // Eigen is column-major: the blob read row-major is r^T, and cam (as rows) . r = (r^T cam)^T.

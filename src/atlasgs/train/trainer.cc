@@ -239,7 +239,7 @@ StepReport Trainer::Step() {
     const torch::Tensor color = exposure_.Apply(view, sky_.Composite(maps.color, maps.alpha, frame.camera));
     // Sky pixels: opacity to 0, and no normal term pulls surfels into them.
     const torch::Tensor sky = sky_.active() ? sky_masks_[view] : torch::Tensor();
-    const torch::Tensor keep = sky.defined() ? (1 - sky).unsqueeze(-1) : torch::ones({1});
+    const torch::Tensor keep = sky.defined() ? (1 - sky).unsqueeze(-1) : torch::Tensor();
     if (sky.defined()) add("sky", options_.sky.lambda, SkyBackground::OpacityLoss(maps.alpha, sky));
     if (l.rgb) add("rgb", 1.0, RgbLoss(color, frame.image, l.lambda_dssim));
     // Pixels where a depth target is positive and the frame's mask (if any) keeps them.
