@@ -22,6 +22,18 @@ if(ATLASGS_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# libFuzzer harnesses (`./run fuzz`, its own build folder, clang only): every source instrumented
+# for coverage and ASan+UBSan; only the harness targets (src/atlasgs/fuzz) are meant to be built.
+option(ATLASGS_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
+if(ATLASGS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "ATLASGS_FUZZ needs clang (libFuzzer): configure with CMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(Torch REQUIRED)
 find_package(Open3D REQUIRED)
 find_package(Eigen3 REQUIRED)

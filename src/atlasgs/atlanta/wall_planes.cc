@@ -164,6 +164,42 @@ std::vector<WallPlane> ClusterWallPlanes(const torch::Tensor& means, const torch
   return planes;
 }
 
+std::optional<double> HorizontalPlaneOffset(const torch::Tensor& means, const torch::Tensor& normals,
+                                            const torch::Tensor& weights, const Eigen::Vector3d& gravity,
+                                            double assign_deg, int min_rows) {
+  torch::NoGradGuard g;
+  if (means.size(0) == 0) return std::nullopt;
+  const Eigen::Vector3d up = gravity.normalized();
+  const torch::Tensor gt = torch::tensor({up.x(), up.y(), up.z()}, torch::kFloat64);
+  const torch::Tensor n = normals.to(torch::kFloat64);
+  const torch::Tensor cos_abs = (torch::matmul(n, gt) / n.norm(2, 1).clamp_min(1e-12)).abs();
+  const torch::Tensor keep = (cos_abs >= std::cos(assign_deg * M_PI / 180)).nonzero().squeeze(1);
+  if (keep.size(0) < min_rows) return std::nullopt;
+  const torch::Tensor off = torch::matmul(means.to(torch::kFloat64).index_select(0, keep), gt).contiguous();
+  const torch::Tensor w = weights.defined() && weights.numel() > 0
+                              ? weights.to(torch::kFloat64).index_select(0, keep).contiguous()
+                              : torch::ones({keep.size(0)}, torch::kFloat64);
+  std::vector<Vote> votes(static_cast<size_t>(keep.size(0)));
+  for (size_t i = 0; i < votes.size(); ++i) votes[i] = {off.data_ptr<double>()[i], w.data_ptr<double>()[i]};
+  auto by_offset = [](const Vote& a, const Vote& b) { return a.offset < b.offset; };
+  std::sort(votes.begin(), votes.end(), by_offset);
+  double offset = WeightedMedian(votes);
+  // One-sided outliers (table tops above a floor) shift a median by a fraction of the floor's own
+  // spread: re-take it twice over the rows within 3 robust sigmas (1.4826 MAD) of the last one.
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<Vote> dev;
+    for (const Vote& v : votes) dev.push_back({std::abs(v.offset - offset), v.weight});
+    std::sort(dev.begin(), dev.end(), by_offset);
+    const double window = 3 * 1.4826 * WeightedMedian(dev);
+    std::vector<Vote> near;
+    for (const Vote& v : votes)
+      if (std::abs(v.offset - offset) <= window) near.push_back(v);
+    if (near.empty()) break;
+    offset = WeightedMedian(near);
+  }
+  return offset;
+}
+
 torch::Tensor WallPlaneTensor(const std::vector<WallPlane>& planes, torch::Dtype dtype) {
   std::vector<double> v;
   for (const WallPlane& p : planes)

@@ -27,6 +27,7 @@
 #include <torch/torch.h>
 
 #include <Eigen/Core>
+#include <optional>
 #include <vector>
 
 namespace atlasgs {
@@ -72,6 +73,16 @@ torch::Tensor WallPlaneLoss3d(const torch::Tensor& means, const torch::Tensor& n
 // stays outside a flat wall's tolerance otherwise, and is never pulled back).
 torch::Tensor WallPlaneLoss2d(const torch::Tensor& points, const torch::Tensor& normals, const torch::Tensor& wall,
                               const torch::Tensor& planes, double assign_deg = 30, double relative_tolerance = 0);
+
+// The offset g . x of a horizontal plane (floor or ceiling) in a rendered surface: the weighted
+// median of g . x over the rows (means [M,3], normals [M,3], weights [M]) whose normal is within
+// assign_deg of +-gravity, taken again twice over the rows within 3 robust sigmas of the last one
+// (one-sided outliers bias a plain median). A median, not a mean or a plane fit: furniture tops and
+// mislabelled patches among the rows are outliers, and the normal is the gravity already. nullopt
+// when the rows that qualify are fewer than min_rows.
+std::optional<double> HorizontalPlaneOffset(const torch::Tensor& means, const torch::Tensor& normals,
+                                            const torch::Tensor& weights, const Eigen::Vector3d& gravity,
+                                            double assign_deg = 30, int min_rows = 100);
 
 // World planes [K,5] to a camera frame x_c = R x + t: n_c = R n, o_c = o + n_c . t.
 torch::Tensor WallPlanesInCamera(const torch::Tensor& planes, const Eigen::Matrix3d& rotation,

@@ -199,5 +199,45 @@ TEST(WallPlanes, Loss2dMeasuresTheRelativeDistanceOfTheDepthPointsInTheCameraFra
             1e-6);
 }
 
+// A floor seen in a rendered surface: 2,000 rows on the plane g . x = -1.2 (1 cm noise, normals up to
+// 10 deg off +-g), 1,200 on table tops 0.75 m higher with upward normals, 1,500 on walls with
+// horizontal normals, under a tilted gravity. The wall rows do not qualify, and the median, re-taken
+// near itself, skips the table tops: the floor comes back within 2 mm (a plain median of the
+// mixture lies 8 mm high, at the floor's 80th percentile). With the table tops outweighing the floor they win: the
+// weights are used.
+TEST(WallPlanes, HorizontalPlaneOffsetIsTheWeightedMedianOfTheHorizontalRows) {
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> gauss(0, 1);
+  std::uniform_real_distribution<double> uni(-1, 1);
+  const Eigen::Vector3d g = Eigen::Vector3d(0.1, -0.2, 1).normalized();
+  const Eigen::Vector3d a = g.cross(Eigen::Vector3d::UnitX()).normalized(), b = g.cross(a);
+  std::vector<double> m, n, w;
+  auto add = [&](double offset, double sigma, const Eigen::Vector3d& normal, double weight) {
+    const Eigen::Vector3d p = offset * g + 3 * uni(rng) * a + 3 * uni(rng) * b + sigma * gauss(rng) * g;
+    m.insert(m.end(), {p.x(), p.y(), p.z()});
+    n.insert(n.end(), {normal.x(), normal.y(), normal.z()});
+    w.push_back(weight);
+  };
+  const double tilt = std::tan(10 * kDeg);
+  for (int i = 0; i < 2000; ++i) add(-1.2, 0.01, (g * (i % 2 ? 1 : -1) + tilt * uni(rng) * a).normalized(), 1.0);
+  for (int i = 0; i < 1200; ++i) add(-0.45, 0.002, g, 1.0);
+  for (int i = 0; i < 1500; ++i) add(0.3 * uni(rng), 0.5, (a + 0.2 * uni(rng) * g).normalized(), 1.0);
+  auto tensor = [](const std::vector<double>& v, int64_t cols) {
+    return torch::tensor(v, kD).view({static_cast<int64_t>(v.size()) / cols, cols});
+  };
+  const torch::Tensor means = tensor(m, 3), normals = tensor(n, 3);
+  torch::Tensor weights = torch::tensor(w, kD);
+  const std::optional<double> floor = HorizontalPlaneOffset(means, normals, weights, g);
+  ASSERT_TRUE(floor.has_value());
+  EXPECT_NEAR(*floor, -1.2, 0.002);
+  EXPECT_NEAR(*HorizontalPlaneOffset(means, normals, weights, -g), 1.2, 0.002);  // the sign follows the gravity
+  weights.slice(0, 2000, 3200) *= 3;                                          // table tops: 3,600 against 2,000
+  EXPECT_NEAR(*HorizontalPlaneOffset(means, normals, weights, g), -0.45, 0.002);
+  // Too few qualifying rows, or none: no offset.
+  EXPECT_FALSE(HorizontalPlaneOffset(means.slice(0, 0, 50), normals.slice(0, 0, 50), {}, g).has_value());
+  EXPECT_FALSE(HorizontalPlaneOffset(means.slice(0, 3200), normals.slice(0, 3200), {}, g).has_value());
+  EXPECT_FALSE(HorizontalPlaneOffset(torch::zeros({0, 3}, kD), torch::zeros({0, 3}, kD), {}, g).has_value());
+}
+
 }  // namespace
 }  // namespace atlasgs

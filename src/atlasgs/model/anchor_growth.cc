@@ -90,7 +90,10 @@ GrowthReport GrowAndPruneAnchors(AnchorModel& model, AnchorGrowthStats& stats, c
     int64_t added = 0;
     if (cand.size(0) > 0 && cell > 0) {
       const torch::Tensor cells = GridOf(positions.index_select(0, cand), cell);
-      auto [unique_cells, inverse, counts] = torch::unique_dim(cells, 0, /*sorted=*/true, /*return_inverse=*/true);
+      // Not a structured binding: C++17 lambdas (scatter_max below) cannot capture one (clang rejects it).
+      const auto unique = torch::unique_dim(cells, 0, /*sorted=*/true, /*return_inverse=*/true);
+      const torch::Tensor& unique_cells = std::get<0>(unique);
+      const torch::Tensor& inverse = std::get<1>(unique);
       const torch::Tensor free = NotOccupied(unique_cells, GridOf(model.anchors(), cell));
       torch::Tensor keep = free.nonzero().squeeze(1);
       if (opt.max_anchors > 0) {

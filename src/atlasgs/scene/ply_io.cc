@@ -5,21 +5,21 @@
 #include <open3d/io/PointCloudIO.h>
 #include <open3d/io/TriangleMeshIO.h>
 
+#include "atlasgs/scene/ply_reader.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/npy.h"  // ReadFileBytes
 
 namespace atlasgs {
 namespace fs = std::filesystem;
 
 PointCloud ReadPointCloudPly(const fs::path& path) {
   ATLASGS_CHECK(fs::exists(path), path.string(), ": file not found");
-  open3d::geometry::PointCloud pc;
-  ATLASGS_CHECK(open3d::io::ReadPointCloud(path.string(), pc, {"ply", false, false, false}), path.string(),
-                ": cannot read point cloud PLY");
-  ATLASGS_CHECK(!pc.points_.empty(), path.string(), ": point cloud has no points");
+  const PlyContents ply = ParsePly(ReadFileBytes(path), path.string());
+  ATLASGS_CHECK(!ply.vertices.empty(), path.string(), ": point cloud has no points");
   PointCloud out;
-  out.xyz = pc.points_;
-  for (size_t i = 0; i < pc.points_.size(); ++i)
-    out.rgb.push_back(pc.HasColors() ? Eigen::Vector3f(pc.colors_[i].cast<float>()) : Eigen::Vector3f(0.5f, 0.5f, 0.5f));
+  out.xyz = ply.vertices;
+  for (size_t i = 0; i < ply.vertices.size(); ++i)
+    out.rgb.push_back(ply.colors.empty() ? Eigen::Vector3f(0.5f, 0.5f, 0.5f) : Eigen::Vector3f(ply.colors[i].cast<float>()));
   return out;
 }
 
@@ -33,10 +33,9 @@ void WritePointCloudPly(const fs::path& path, const PointCloud& cloud) {
 
 TriangleMesh ReadMeshPly(const fs::path& path) {
   ATLASGS_CHECK(fs::exists(path), path.string(), ": file not found");
-  open3d::geometry::TriangleMesh m;
-  ATLASGS_CHECK(open3d::io::ReadTriangleMesh(path.string(), m), path.string(), ": cannot read mesh");
-  ATLASGS_CHECK(!m.triangles_.empty(), path.string(), ": mesh has no triangles");
-  return {m.vertices_, m.triangles_, m.vertex_colors_};
+  PlyContents ply = ParsePly(ReadFileBytes(path), path.string());
+  ATLASGS_CHECK(!ply.triangles.empty(), path.string(), ": mesh has no triangles");
+  return {std::move(ply.vertices), std::move(ply.triangles), std::move(ply.colors)};
 }
 
 void WriteMeshPly(const fs::path& path, const TriangleMesh& mesh) {

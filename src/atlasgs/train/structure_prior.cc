@@ -115,10 +115,11 @@ bool StructurePrior::ClusteringWalls() const {
 
 void StructurePrior::Prepare(int it) {
   const double progress = static_cast<double>(it) / options_.iterations;
-  params_.SetLr(kParam, Enabled() && options_.structure.learnable ? options_.structure.Lr().At(progress) : 0.0);
+  const StructureOptions& o = options_.structure;
+  params_.SetLr(kParam, Enabled() && o.learnable && !o.planes_from_render ? o.Lr().At(progress) : 0.0);
 }
 
-void StructurePrior::ClusterWalls(const DecodedSurfels& all, const WallViews& views) {
+void StructurePrior::ClusterWalls(const DecodedSurfels& all, const RenderedSurface& surface) {
   const StructureOptions& o = options_.structure;
   torch::NoGradGuard g;
   WallDirectionOptions w;
@@ -138,52 +139,80 @@ void StructurePrior::ClusterWalls(const DecodedSurfels& all, const WallViews& vi
   // sees (realistic room: median |n . n_g| 0.33 over the wall surfels), and their offsets scatter
   // beyond any wall's width (every plane's tolerance at its 15 cm cap, 2-3 % support each), while the
   // rendered depth is what the mesh fuses.
-  torch::Tensor points, normals, areas;
-  WallSurfacePoints(views, &points, &normals, &areas);
-  wall_directions_ = ClusterWallDirections(normals, areas, Current().gravity_normal, w);
+  const RenderedSurface walls = surface.Select(kWall);
+  wall_directions_ = ClusterWallDirections(walls.normals, walls.areas, Current().gravity_normal, w);
   WallPlaneOptions p;
   p.assign_deg = o.wall_directions_assign_deg;
   p.max_distance_m = o.wall_plane_max_distance;
   p.min_support = o.wall_plane_min_support;
   p.seed = options_.seed;
-  wall_planes_ = ClusterWallPlanes(points, normals, areas, Current().gravity_normal, p);
+  wall_planes_ = ClusterWallPlanes(walls.points, walls.normals, walls.areas, Current().gravity_normal, p);
 }
 
-void StructurePrior::WallSurfacePoints(const WallViews& views, torch::Tensor* points, torch::Tensor* normals,
-                                       torch::Tensor* areas) const {
-  std::vector<torch::Tensor> pts, nrm, area;
+std::string StructurePrior::FollowRenderedPlanes(const RenderedSurface& surface) {
+  const StructureOptions& o = options_.structure;
+  torch::NoGradGuard g;
+  const Eigen::Vector3d n = Current().gravity_normal;
+  std::ostringstream s;
+  s << std::setprecision(5);
+  auto follow = [&](int label, int index, const char* name) {
+    const RenderedSurface rows = surface.Select(label);
+    const std::optional<double> offset = HorizontalPlaneOffset(rows.points, rows.normals, rows.areas, n,
+                                                               o.wall_directions_assign_deg, kMinHorizontalPlaneRows);
+    torch::Tensor& p = params_.Param(kParam);
+    if (!offset) {
+      s << "; " << name << " kept at " << p[index].item<double>() << " (fewer than " << kMinHorizontalPlaneRows
+        << " rendered " << name << " pixels)";
+      return;
+    }
+    s << "; " << name << " " << p[index].item<double>() << " -> " << *offset << " (rendered surface)";
+    p[index] = static_cast<float>(*offset);
+  };
+  follow(kFloor, 3, "floor");
+  if (has_ceiling_) follow(kCeiling, 4, "ceiling");
+  params_.ResetState(kParam);
+  return s.str();
+}
+
+StructurePrior::RenderedSurface StructurePrior::RenderedSurface::Select(int label) const {
+  const torch::Tensor idx = (labels == label).nonzero().squeeze(1);
+  RenderedSurface s{points.index_select(0, idx), normals.index_select(0, idx), sides.index_select(0, idx),
+                    labels.index_select(0, idx), {}};
+  // A pixel covers z^2 / (fx fy) of a fronto-parallel surface: close views do not outvote far ones.
+  // z is capped at twice the class's median: a floater far behind the room must not outweigh its walls.
+  const torch::Tensor capped = s.sides.numel() > 0 ? s.sides.clamp_max(2 * s.sides.median().item<double>()) : s.sides;
+  s.areas = capped * capped;
+  return s;
+}
+
+StructurePrior::RenderedSurface StructurePrior::RenderSurface(const WallViews& views) const {
+  std::vector<torch::Tensor> pts, nrm, area, lab;  // area: the side z / sqrt(fx fy) of a pixel
   const int n = static_cast<int>(views.views.size());
   const int count = std::min(n, kWallClusterViews);
   for (int i = 0; i < count; ++i) {
     const Camera& camera = dataset_.frames[views.views[static_cast<size_t>(i) * n / count]].camera;
     const ViewMaps maps = RenderView(views.model->DecodeForView(camera), camera, views.settings);
-    const torch::Tensor wall = ((maps.semantics.argmax(2) == kWall) & (maps.alpha > 0.5) & (maps.depth > 0))
-                                   .slice(0, 0, {}, kWallClusterStride).slice(1, 0, {}, kWallClusterStride)
-                                   .reshape({-1}).nonzero().squeeze(1);
-    auto sub = [&](const torch::Tensor& m) {
-      return m.slice(0, 0, {}, kWallClusterStride).slice(1, 0, {}, kWallClusterStride).reshape({-1, 3}).index_select(0, wall);
+    auto stride = [](const torch::Tensor& m) {
+      return m.slice(0, 0, {}, kWallClusterStride).slice(1, 0, {}, kWallClusterStride);
     };
+    const torch::Tensor keep = stride((maps.alpha > 0.5) & (maps.depth > 0)).reshape({-1}).nonzero().squeeze(1);
+    auto sub = [&](const torch::Tensor& m) { return stride(m).reshape({-1, 3}).index_select(0, keep); };
     const Eigen::Vector3d& t = camera.cam_from_world.translation;
     const torch::Tensor rot = MatrixTensor(camera.cam_from_world.rotation, torch::kFloat64);
     const torch::Tensor tr = torch::tensor({t.x(), t.y(), t.z()}, torch::kFloat64);
     // x_world = R^T (x_cam - t), rows: (x_cam - t) R; normals n_world = R^T n_cam.
     pts.push_back(torch::matmul(sub(DepthToCameraPoints(maps.depth, camera.intrinsics)).to(torch::kFloat64) - tr, rot));
     nrm.push_back(torch::matmul(sub(maps.normal).to(torch::kFloat64), rot));
-    const torch::Tensor z = maps.depth.slice(0, 0, {}, kWallClusterStride).slice(1, 0, {}, kWallClusterStride)
-                                .reshape({-1}).index_select(0, wall).to(torch::kFloat64);
+    lab.push_back(stride(maps.semantics.argmax(2)).reshape({-1}).index_select(0, keep));
+    const torch::Tensor z = stride(maps.depth).reshape({-1}).index_select(0, keep).to(torch::kFloat64);
     area.push_back(z / std::sqrt(camera.intrinsics.fx * camera.intrinsics.fy));
   }
-  // A pixel covers z^2 / (fx fy) of a fronto-parallel surface: close views do not outvote far ones.
-  // z is capped at twice the median: a floater far behind the room must not outweigh its walls.
-  if (area.empty()) {
-    *areas = torch::zeros({0}, torch::kFloat64);
-  } else {
-    const torch::Tensor side = torch::cat(area);
-    const torch::Tensor capped = side.clamp_max(2 * side.median().item<double>());
-    *areas = capped * capped;
-  }
-  *points = pts.empty() ? torch::zeros({0, 3}, torch::kFloat64) : torch::cat(pts);
-  *normals = nrm.empty() ? torch::zeros({0, 3}, torch::kFloat64) : torch::cat(nrm);
+  RenderedSurface s;
+  s.sides = area.empty() ? torch::zeros({0}, torch::kFloat64) : torch::cat(area);
+  s.points = pts.empty() ? torch::zeros({0, 3}, torch::kFloat64) : torch::cat(pts);
+  s.normals = nrm.empty() ? torch::zeros({0, 3}, torch::kFloat64) : torch::cat(nrm);
+  s.labels = lab.empty() ? torch::zeros({0}, torch::kLong) : torch::cat(lab);
+  return s;
 }
 
 std::string StructurePrior::Update(int it, const ModelDriver& model, const WallViews& views) {
@@ -198,13 +227,17 @@ std::string StructurePrior::Update(int it, const ModelDriver& model, const WallV
     line = StrCat("structure re-fit at iteration ", it, " skipped: floor and ceiling were measured at the start ",
                   "(structure.refit_only_missing): ", atlasgs::Describe(Current()));
   const int every = std::max(1, options_.At(o.wall_directions_interval));
-  const bool cluster = ClusteringWalls() && it >= refit_it && (it - refit_it) % every == 0;
-  if (!refit && !cluster) return line;
+  const bool due = it >= refit_it && (it - refit_it) % every == 0;
+  const bool cluster = ClusteringWalls() && due;
+  const bool follow = o.planes_from_render && due;
+  if (!refit && !cluster && !follow) return line;
   torch::NoGradGuard g;
   // Every surfel of the model, for the re-fit and the surfel-based wall directions only: the wall
-  // planes render views instead, and decoding the whole model is not free.
+  // planes and the planes that follow the rendered surface render views instead, and decoding the
+  // whole model is not free.
   const bool planes = o.wall_planes || o.wall_planes_2d;
   const DecodedSurfels all = refit || (cluster && !planes) ? model.DecodeAll() : DecodedSurfels{};
+  const RenderedSurface surface = (cluster && planes) || follow ? RenderSurface(views) : RenderedSurface{};
   if (refit) {
     StructureRefitOptions r;
     r.min_opacity = o.min_opacity_refit;
@@ -247,8 +280,12 @@ std::string StructurePrior::Update(int it, const ModelDriver& model, const WallV
       line = StrCat("structure re-fit at iteration ", it, " skipped: ", atlasgs::Describe(Current()));
     }
   }
+  if (follow) {
+    const std::string f = FollowRenderedPlanes(surface);  // "; floor a -> b ..."
+    line += line.empty() ? StrCat("structure at iteration ", it, ": ", f.substr(2)) : f;
+  }
   if (cluster) {
-    ClusterWalls(all, views);
+    ClusterWalls(all, surface);
     std::ostringstream s;
     s << std::setprecision(4) << (line.empty() ? "" : "; ") << wall_directions_.size() << " wall directions";
     for (const auto& d : wall_directions_) s << " (" << d.x() << ", " << d.y() << ", " << d.z() << ")";
@@ -391,8 +428,14 @@ std::vector<std::string> StructurePrior::Describe() const {
                                             floor_measured_ ? "measured" : "missing", ", ceiling ",
                                             ceiling_measured_ ? "measured" : "missing", ")")
                                    : std::string()));
-  line("structure planes learnable", o.learnable, "off (structure.learnable=false: fixed at the estimate)",
+  line("structure planes learnable", o.learnable && !o.planes_from_render,
+       o.planes_from_render ? "off (structure.planes_from_render: the offsets follow the rendered surface)"
+                            : "off (structure.learnable=false: fixed at the estimate)",
        StrCat(", lr ", o.lr.init, " -> ", o.lr.final, " from it ", start + 1));
+  line("structure planes from the rendered surface", o.planes_from_render, "off (structure.planes_from_render=false)",
+       StrCat(": floor", has_ceiling_ ? " and ceiling" : "", " offsets from ", kWallClusterViews,
+              " rendered training views at it ", RefitIteration(), " and every ",
+              std::max(1, options_.At(o.wall_directions_interval)), " its; gravity kept"));
   line("structure wall directions", o.wall_directions, "off (structure.wall_directions=false)",
        StrCat(", clustered from it ", RefitIteration(), " every ", std::max(1, options_.At(o.wall_directions_interval)),
               " its"));

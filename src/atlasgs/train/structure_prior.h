@@ -79,10 +79,18 @@ class StructurePrior {
 
  private:
   static constexpr int kWallClusterViews = 16, kWallClusterStride = 2;  // views rendered, pixel stride
-  void ClusterWalls(const DecodedSurfels& all, const WallViews& views);
-  // World points, normals and surface areas of the rendered wall pixels (label wall, alpha > 0.5).
-  void WallSurfacePoints(const WallViews& views, torch::Tensor* points, torch::Tensor* normals,
-                         torch::Tensor* areas) const;
+  static constexpr int kMinHorizontalPlaneRows = 100;  // rendered floor/ceiling pixels a plane needs
+  // The rendered surface of up to kWallClusterViews training views (alpha > 0.5, depth > 0, every
+  // kWallClusterStride-th pixel): world points, world normals, pixel sides z / sqrt(fx fy), labels
+  // (argmax); Select() adds the pixels' surface areas, capped per class.
+  struct RenderedSurface {
+    torch::Tensor points, normals, sides, labels, areas;
+    RenderedSurface Select(int label) const;
+  };
+  RenderedSurface RenderSurface(const WallViews& views) const;
+  void ClusterWalls(const DecodedSurfels& all, const RenderedSurface& surface);
+  // structure.planes_from_render: the floor (and ceiling) offsets from `surface`; a log fragment.
+  std::string FollowRenderedPlanes(const RenderedSurface& surface);
   bool ClusteringWalls() const;  // a wall-direction or wall-plane term is on
 
   TrainOptions options_;

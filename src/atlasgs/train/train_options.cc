@@ -1,7 +1,9 @@
 #include "atlasgs/train/train_options.h"
 
 #include <cmath>
+#include <limits>
 #include <map>
+#include <type_traits>
 
 #include "atlasgs/util/error.h"
 
@@ -130,6 +132,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("structure.refit_only_missing", st.refit_only_missing);
   v("structure.prior_planes", st.prior_planes);
   v("structure.learnable", st.learnable);
+  v("structure.planes_from_render", st.planes_from_render);
   v("structure.min_opacity_3d", st.min_opacity_3d);
   v("structure.min_opacity_refit", st.min_opacity_refit);
   v("structure.min_floor_surfels", st.min_floor_surfels);
@@ -260,6 +263,27 @@ void TrainOptions::Validate() const {
   if (model == "2dgs") ATLASGS_CHECK(At(surfel_schedule.interval) >= 1, "2dgs.interval x iterations must be >= 1");
 }
 
+namespace {
+// Whether a JSON value is an integer that integer type T holds (a float only when integral and
+// exactly representable).
+template <typename T>
+bool FitsInteger(const nlohmann::json& value) {
+  using L = std::numeric_limits<T>;
+  if (value.is_number_unsigned()) return value.get<uint64_t>() <= static_cast<uint64_t>(L::max());
+  if (value.is_number_integer()) {
+    const int64_t i = value.get<int64_t>();
+    return i < 0 ? (L::is_signed && i >= static_cast<int64_t>(L::min()))
+                 : static_cast<uint64_t>(i) <= static_cast<uint64_t>(L::max());
+  }
+  if (value.is_number_float()) {
+    const double d = value.get<double>();
+    return std::floor(d) == d && std::abs(d) < 9007199254740992.0 && d >= static_cast<double>(L::min()) &&
+           d <= static_cast<double>(L::max());
+  }
+  return false;
+}
+}  // namespace
+
 nlohmann::json ToJson(const TrainOptions& options) {
   nlohmann::json j = nlohmann::json::object();
   TrainOptions copy = options;
@@ -271,12 +295,20 @@ void ApplyJson(TrainOptions& options, const nlohmann::json& overrides, const std
   ATLASGS_CHECK(overrides.is_object(), source, ": configuration must be a JSON object");
   std::map<std::string, nlohmann::json> flat;
   Flatten(overrides, "", flat);
-  for (const auto& [key, value] : flat) {
+  for (const auto& entry : flat) {  // not a structured binding: the lambda below captures them
+    const std::string& key = entry.first;
+    const nlohmann::json& value = entry.second;
     bool found = false;
     VisitFields(options, [&](const std::string& k, auto& field) {
       if (k != key) return;
       found = true;
       using T = std::decay_t<decltype(field)>;
+      if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+        // nlohmann converts any number to an integer field, out-of-range floats with undefined
+        // behaviour (fuzz finding: "iterations": 3e19): only integers in the field's range pass.
+        ATLASGS_CHECK(FitsInteger<T>(value), source, ": '", key, "' must be an integer in [",
+                      std::numeric_limits<T>::min(), ", ", std::numeric_limits<T>::max(), "] (got ", value.dump(), ")");
+      }
       try {
         field = value.get<T>();
       } catch (const nlohmann::json::exception&) {

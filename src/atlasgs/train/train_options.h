@@ -108,6 +108,18 @@ struct StructureOptions {
   bool prior_planes = false;
   bool update_full = false;               // the re-fit also replaces the normal
   bool learnable = true;                  // false: the planes stay at the SfM estimate (or the re-fit)
+  // Beyond the reference: the floor and ceiling offsets are not learned by L3D's gradient but set,
+  // from the re-fit on and every wall_directions_interval, to the area-weighted median of n_g . x over
+  // the rendered floor (ceiling) pixels of up to 16 training views whose rendered normal is within
+  // wall_directions_assign_deg of the gravity (atlanta/wall_planes.h, HorizontalPlaneOffset); the
+  // gravity stays at its estimate. L3D's gradient moves a learnable plane to the median of all
+  // floor-labelled surfels in the frustum, hidden ones behind the surface included (synth street: the
+  // floor drifted 23 cm from the SfM's cm-accurate estimate while the road rendered right).
+  // Measured (fast preset, one run each): synth street F 83.2 % (learnable 81.1, kept at the SfM
+  // estimate 85.1); realistic room 84.5 % (learnable 86.5 / 85.6, kept 85.4). The rendered floor is
+  // not the floor plane either: it sat 2-3 cm above the GT floor in the room and 5-28 cm off the road
+  // on the street (far, grazing road beyond the protocol's 10 m), where SfM's RANSAC was within 0.5 cm. Off.
+  bool planes_from_render = false;
   double min_opacity_3d = 0.05;           // L_3D uses surfels with radii > 0 and opacity above this
   double min_opacity_refit = 0.2;
   int min_floor_surfels = 30, min_ceiling_surfels = 20;

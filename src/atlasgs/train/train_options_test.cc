@@ -60,6 +60,27 @@ TEST(TrainOptions, OverridesJsonAndSetRoundTrip) {
   EXPECT_THROW(ApplySetting(o, "loss.semantic=3x"), Error);  // a string for a bool
 }
 
+// Integer options take integers in their range only: nlohmann converted 3e19 to an int with undefined
+// behaviour (fuzz finding, src/atlasgs/fuzz/regressions/config); an integral float is fine.
+TEST(TrainOptions, IntegerOptionsRejectFractionsAndOutOfRangeNumbers) {
+  TrainOptions o = PresetOptions("fast");
+  ApplyJson(o, nlohmann::json::parse(R"({"iterations": 2000.0, "seed": 18446744073709551615})"), "cfg");
+  EXPECT_EQ(o.iterations, 2000);
+  EXPECT_EQ(o.seed, 18446744073709551615ull);
+  for (const char* bad : {R"({"iterations": 30099999999999999995})", R"({"iterations": 1.5})",
+                          R"({"iterations": 3e19})", R"({"iterations": -3e19})", R"({"seed": -1})",
+                          R"({"anchor": {"num_offsets": 4294967296}})", R"({"iterations": "many"})"}) {
+    try {
+      ApplyJson(o, nlohmann::json::parse(bad), "cfg.json");
+      ADD_FAILURE() << bad << ": no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("must be an integer"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("cfg.json"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(ApplySetting(o, "iterations=1e30"), Error);
+}
+
 TEST(TrainOptions, StructureKeysAndAblationSwitches) {
   TrainOptions o = PresetOptions("fast");
   EXPECT_TRUE(o.structure.enabled && o.structure.l3d && o.structure.l2d);

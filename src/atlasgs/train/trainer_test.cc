@@ -347,6 +347,36 @@ TEST(Trainer, RefitOnlyMissingKeepsMeasuredPlanesAndFillsAMissingCeiling) {
   }
 }
 
+// structure.planes_from_render: a ceiling given 15 cm off the truth comes back to the rendered
+// surface when due (it 240, 270, 300), without the surfel re-fit; the floor, which this small room's
+// model has not yet labelled in 100 rendered pixels (its views look at the walls), stays where it was
+// given; the gravity too, and the planes take no gradient step.
+TEST(Trainer, PlanesFromRenderFollowTheRenderedCeiling) {
+  Dataset ds = LoadDataset(SmallRoom());
+  const AtlantaStructure gt = ReadStructureFile(ds.root / "gt" / "structure.txt");
+  AtlantaStructure wrong = gt;
+  wrong.floor_offset += 0.15;
+  wrong.ceiling_offset -= 0.15;
+  ds.structure = wrong;
+  TrainOptions o = PresetOptions("test");
+  o.iterations = 300;  // the semantics of the test preset label the ceiling from ~200 its on
+  for (const char* s : {"structure.start=0.8", "structure.wall_directions_interval=0.1", "structure.refit=false",
+                        "structure.planes_from_render=true"})
+    ApplySetting(o, s);
+  Trainer t(o, ds);
+  t.Initialize();
+  EXPECT_TRUE(Mentions(t.DescribeLossTerms(), "structure planes learnable: off (structure.planes_from_render"));
+  EXPECT_TRUE(Mentions(t.DescribeLossTerms(), "structure planes from the rendered surface: on"));
+  std::vector<int> updates;
+  while (!t.Done())
+    if (!t.Step().structure.empty()) updates.push_back(t.iteration());
+  EXPECT_EQ(updates, (std::vector<int>{240, 270, 300}));
+  const AtlantaStructure s = t.structure().Current();
+  EXPECT_NEAR(s.ceiling_offset, gt.ceiling_offset, 0.03);
+  EXPECT_NEAR(s.floor_offset, wrong.floor_offset, 1e-6);
+  EXPECT_LT((s.gravity_normal - wrong.gravity_normal.normalized()).norm(), 1e-6);
+}
+
 TEST(Trainer, SfmAnchoredDepthTargetsAreMetric) {
   const Dataset ds = LoadDataset(SmallRoom());
   TrainOptions o = PresetOptions("test");

@@ -72,8 +72,9 @@ TrainRunOptions LoadRunConfig(const fs::path& run_dir) {
   std::ifstream in(path);
   ATLASGS_CHECK(in.good(), path.string(), ": not a run folder (config.json missing)");
   nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-  ATLASGS_CHECK(!j.is_discarded() && j.contains("scene") && j.contains("options"), path.string(),
-                ": malformed run configuration");
+  ATLASGS_CHECK(!j.is_discarded() && j.is_object() && j.contains("scene") && j["scene"].is_string() &&
+                    j.contains("options"),
+                path.string(), ": malformed run configuration (needs \"scene\": a path, and \"options\")");
   TrainRunOptions o;
   o.scene = j["scene"].get<std::string>();
   o.run_dir = run_dir;

@@ -4,8 +4,9 @@
 
 #include <cmath>
 #include <cstring>
-#include <limits>
 #include <fstream>
+#include <limits>
+#include <map>
 #include <numeric>
 
 #include "atlasgs/util/error.h"
@@ -41,6 +42,9 @@ std::vector<int64_t> ParseShape(const std::string& text, const std::string& sour
     size_t j = i;
     while (j < inner.size() && isdigit(static_cast<unsigned char>(inner[j]))) ++j;
     ATLASGS_CHECK(j > i, source, ": malformed npy shape '", inner, "'");
+    // 18 digits fit an int64; a real dimension has far fewer (the element count is checked against
+    // the file's size in ParseNpy).
+    ATLASGS_CHECK(j - i <= 18, source, ": npy shape dimension too large in '", inner, "'");
     shape.push_back(std::stoll(inner.substr(i, j - i)));
     i = j;
   }
@@ -84,9 +88,13 @@ void ConvertAll(const NpyArray& a, T* out) {
   else throw Error(StrCat("unsupported npy dtype '", d, "'"));
 }
 
+// Bytes per element of the dtypes ConvertAll reads; 0 for any other.
 size_t DtypeSize(const std::string& d) {
-  if (d.size() < 2) return 0;
-  return static_cast<size_t>(std::stoi(d.substr(1)));
+  static const std::map<std::string, size_t> sizes = {{"f2", 2}, {"f4", 4}, {"f8", 8}, {"u1", 1}, {"b1", 1},
+                                                      {"i1", 1}, {"u2", 2}, {"i2", 2}, {"u4", 4}, {"i4", 4},
+                                                      {"u8", 8}, {"i8", 8}};
+  const auto it = sizes.find(d);
+  return it == sizes.end() ? 0 : it->second;
 }
 
 // Reverses the axis order of a Fortran-ordered array into C order.
@@ -182,8 +190,16 @@ NpyArray ParseNpy(const std::vector<uint8_t>& buf, const std::string& source) {
   ATLASGS_CHECK(DtypeSize(a.dtype) > 0, source, ": unsupported npy dtype '", descr, "'");
   const bool fortran = HeaderField(header, "fortran_order", source).rfind("True", 0) == 0;
   a.shape = ParseShape(HeaderField(header, "shape", source), source);
-  const size_t need = a.NumElements() * a.ElementSize();
   const size_t data_offset = offset + header_len;
+  // The element count, checked against the bytes there are as it grows (no overflow).
+  size_t need = a.ElementSize();
+  for (const int64_t d : a.shape) {
+    const size_t dim = static_cast<size_t>(d);
+    ATLASGS_CHECK(dim == 0 || need <= (buf.size() - data_offset) / dim, source, ": truncated npy data (shape ",
+                  HeaderField(header, "shape", source).substr(0, 40), " needs more than the ",
+                  buf.size() - data_offset, " bytes the file has)");
+    need *= dim;
+  }
   ATLASGS_CHECK(buf.size() - data_offset >= need, source, ": truncated npy data (expected ", need,
                 " bytes, found ", buf.size() - data_offset, ")");
   a.bytes.assign(buf.begin() + data_offset, buf.begin() + data_offset + need);
@@ -241,13 +257,21 @@ std::map<std::string, NpyArray> ReadNpz(const fs::path& path) {
     throw Error(StrCat(path.string(), ": not a valid .npz (zip) archive (libzip error ", err, ")"));
   }
   std::map<std::string, NpyArray> arrays;
+  std::error_code ec;
+  const uint64_t file_size = fs::file_size(path, ec);
   try {
     const zip_int64_t n = zip_get_num_entries(archive, 0);
     for (zip_int64_t i = 0; i < n; ++i) {
       zip_stat_t st;
       zip_stat_init(&st);
       ATLASGS_CHECK(zip_stat_index(archive, i, 0, &st) == 0, path.string(), ": corrupt zip entry ", i);
-      std::string name = st.name;
+      std::string name = (st.valid & ZIP_STAT_NAME) && st.name ? st.name : "";
+      // A stored entry is as large as its compressed bytes, a deflated one at most ~1032 times (the
+      // format's limit): a header that claims more is damaged, and must not size an allocation.
+      ATLASGS_CHECK((st.valid & ZIP_STAT_SIZE) && (st.valid & ZIP_STAT_COMP_SIZE) &&
+                        st.comp_size <= file_size && st.size <= 1032 * st.comp_size + 1024,
+                    path.string(), ": corrupt zip entry '", name, "' (", st.size, " bytes from ", st.comp_size,
+                    " compressed)");
       std::vector<uint8_t> buf(st.size);
       zip_file_t* f = zip_fopen_index(archive, i, 0);
       ATLASGS_CHECK(f != nullptr, path.string(), ": cannot read entry '", name, "'");

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstring>
+
 #include <chrono>
 #include <fstream>
 #include <thread>
@@ -105,6 +108,47 @@ TEST(Npz, CorruptArchiveIsAClearError) {
     FAIL();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("bad.npz"), std::string::npos);
+  }
+}
+
+// Fuzz findings and their neighbours (./run fuzz, src/atlasgs/fuzz/regressions/npy): a dtype
+// without a size (std::stoi threw std::invalid_argument), a dimension beyond int64 (std::stoll threw
+// std::out_of_range), an element count whose product overflows: each an error naming the file.
+TEST(Npy, FuzzFindingsAreErrorsNamingTheFile) {
+  const std::filesystem::path kept = std::filesystem::path(ATLASGS_SOURCE_DIR) / "src/atlasgs/fuzz/regressions/npy";
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(kept)) {
+    ++files;
+    try {
+      ReadNpy(e.path());
+      ADD_FAILURE() << e.path() << ": no error";
+    } catch (const Error& err) {
+      EXPECT_NE(std::string(err.what()).find(e.path().filename().string()), std::string::npos) << err.what();
+    }
+  }
+  EXPECT_GE(files, 3);
+}
+
+// A zip entry whose directory claims far more bytes than the archive could inflate to is an error,
+// not an allocation of that size.
+TEST(Npz, EntrySizeBeyondTheArchiveIsAnError) {
+  const auto dir = MakeTestDir();
+  std::vector<float> v(16, 1.f);
+  WriteNpz(dir / "a.npz", {{"x", NpyArray::FromFloat({16}, v.data())}}, /*compress=*/false);
+  std::vector<uint8_t> bytes = ReadFileBytes(dir / "a.npz");
+  const uint8_t central[4] = {'P', 'K', 1, 2};
+  auto it = std::search(bytes.begin(), bytes.end(), central, central + 4);
+  ASSERT_NE(it, bytes.end());
+  const uint32_t claimed = 0x7fffffff;
+  std::memcpy(&*(it + 24), &claimed, 4);  // the entry's uncompressed size in the central directory
+  WriteFileBytesAtomic(dir / "big.npz", bytes);
+  try {
+    ReadNpz(dir / "big.npz");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("big.npz"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("corrupt zip entry 'x.npy' (2147483647 bytes from"), std::string::npos)
+        << e.what();
   }
 }
 
