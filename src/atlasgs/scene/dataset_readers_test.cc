@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -370,6 +372,22 @@ TEST(MonoSDFReader, NonFiniteCameraMatrixNamesTheEntry) {
   cams["world_mat_1"] = NpyArray::FromDouble({4, 4}, m.data());
   WriteNpz(root / "cameras.npz", cams);
   ExpectErrorContaining([&] { LoadDataset(root); }, {"cameras.npz:world_mat_1", "NaN or infinite"});
+}
+
+// Cameras that see none of the scale_mat bound (here: the bound moved 1 km away) and no point cloud:
+// an error naming cameras.npz, after at most 100k draws (the fuzz-found timeout drew 20M), not a
+// silently empty cloud.
+TEST(MonoSDFReader, BoundSeenByNoCameraIsAnErrorNotAHang) {
+  const auto root = MakeTestDir();
+  WriteTinyMonoSDF(root, Intrinsics{24, 20, 30.0, 31.0, 11.5, 9.25}, 24, 20, 2);
+  auto cams = ReadNpz(root / "cameras.npz");
+  Eigen::Matrix<double, 4, 4, Eigen::RowMajor> far = Eigen::Matrix4d::Identity();
+  far(0, 3) = 1000;
+  cams["scale_mat_0"] = NpyArray::FromDouble({4, 4}, far.data());
+  WriteNpz(root / "cameras.npz", cams);
+  const auto t0 = std::chrono::steady_clock::now();
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"cameras.npz", "no camera sees the scene bound"});
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
 }
 
 TEST(MonoSDFReader, CountMismatchIsAClearError) {

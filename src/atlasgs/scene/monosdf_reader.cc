@@ -52,6 +52,9 @@ PointCloud RandomCloudInBound(const Dataset& ds, const Eigen::Matrix4d& scale_ma
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   size_t attempts = 0;
   while (cloud.size() < count && attempts < count * 200) {
+    // A bound the cameras hardly see (under 0.5 % of 100k draws) would take count * 200 draws of
+    // every camera's projection to give up (a fuzz-found timeout): stop with what there is.
+    if (attempts == 100000 && cloud.size() * 200 < attempts) break;
     ++attempts;
     const Eigen::Vector3d x = (scale_mat * Eigen::Vector4d(u(rng), u(rng), u(rng), 1.0)).head<3>();
     for (size_t i = 0; i < ds.frames.size(); ++i) {
@@ -190,6 +193,8 @@ Dataset LoadMonoSDFDataset(const fs::path& root, const DatasetOptions& options) 
     ds.metadata["point_cloud"] = StrCat("points3D.ply (", ds.points.size(), ")");
   } else if (!have_model) {
     ds.points = RandomCloudInBound(ds, scale_mat, 100000);
+    ATLASGS_CHECK(ds.points.size() > 0, cam_path.string(), ": no camera sees the scene bound that scale_mat_0 gives, "
+                  "and there is no point cloud (sparse/ or points3D.ply): check the poses");
     ds.metadata["point_cloud"] = StrCat("random in the scale_mat bound (", ds.points.size(), ")");
     LogWarning(root.string(), ": no initial point cloud (no sparse/ model, no points3D.ply); using ",
                ds.points.size(), " random points inside the scene bound given by scale_mat. Triangulate one "
