@@ -117,8 +117,8 @@ struct StructureOptions {
   // floor drifted 23 cm from the SfM's cm-accurate estimate while the road rendered right).
   // Measured (fast preset, one run each): synth street F 83.2 % (learnable 81.1, kept at the SfM
   // estimate 85.1); realistic room 84.5 % (learnable 86.5 / 85.6, kept 85.4). The rendered floor is
-  // not the floor plane either: it sat 2-3 cm above the GT floor in the room and 5-28 cm off the road
-  // on the street (far, grazing road beyond the protocol's 10 m), where SfM's RANSAC was within 0.5 cm. Off.
+  // not the floor plane either: 0.8-3 cm above the GT floor in the room and 12-28 cm off the road on
+  // the street, where SfM's RANSAC planes were within 0.5 cm (docs/results.md). Off.
   bool planes_from_render = false;
   double min_opacity_3d = 0.05;           // L_3D uses surfels with radii > 0 and opacity above this
   double min_opacity_refit = 0.2;
