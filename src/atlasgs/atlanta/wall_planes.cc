@@ -109,7 +109,7 @@ std::vector<WallPlane> ClusterWallPlanes(const torch::Tensor& means, const torch
     }
     std::uniform_int_distribution<size_t> pick(0, probe.size() - 1);
     double best_score = -1;
-    Eigen::Vector2d best_h;
+    Eigen::Vector2d best_h = Eigen::Vector2d::UnitX();  // set by the first hypothesis (score >= 0 > -1)
     double best_o = 0;
     for (int k = 0; k < o.hypotheses; ++k) {
       const Row& seed = rows[probe[pick(rng)]];

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -136,6 +137,13 @@ TEST(PlyIo, DamagedFilesAreErrorsThatSayWhatIsWrong) {
                "property float z\nend_header\n0 0 zero\n", "malformed PLY value 'zero'");
   expect_error("type.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty quad x\nend_header\n",
                "malformed PLY property");
+  // An element without properties holds no bytes, however many records it declares (a fuzz-found
+  // timeout looped over all of them).
+  WriteText(dir / "hollow.ply", "ply\nformat ascii 1.0\nelement junk 1000000000000000000\nelement vertex 1\n"
+                                "property float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n");
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(ReadPointCloudPly(dir / "hollow.ply").xyz.at(0), Eigen::Vector3d(1, 2, 3));
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
   for (const char* harness : {"ply_points", "ply_mesh"}) {
     const std::filesystem::path kept = std::filesystem::path(ATLASGS_SOURCE_DIR) / "src/atlasgs/fuzz/regressions" / harness;
     ASSERT_TRUE(std::filesystem::is_directory(kept)) << kept;

@@ -71,7 +71,7 @@ class BodyReader {
   double Read(Type t) {
     if (format_ == Format::kAscii) return ReadToken(t);
     const size_t n = SizeOf(t);
-    ATLASGS_CHECK(Remaining() >= n, source_, ": truncated PLY body (", element_, " ", record_, ")");
+    ATLASGS_CHECK(Remaining() >= n, source_, ": truncated PLY body (", Element(), " ", record_, ")");
     uint8_t raw[8];
     std::memcpy(raw, b_.data() + at_, n);
     at_ += n;
@@ -89,24 +89,26 @@ class BodyReader {
     return 0;
   }
 
-  void Where(const std::string& element, uint64_t record) { element_ = element, record_ = record; }
+  void Where(const std::string* element, uint64_t record) { element_ = element, record_ = record; }
 
  private:
+  std::string Element() const { return element_ ? *element_ : std::string(); }
+
   double ReadToken(Type t) {
     while (at_ < b_.size() && std::isspace(b_[at_])) ++at_;
     size_t end = at_;
     while (end < b_.size() && !std::isspace(b_[end])) ++end;
-    ATLASGS_CHECK(end > at_, source_, ": truncated PLY body (", element_, " ", record_, ")");
-    ATLASGS_CHECK(end - at_ < 64, source_, ": malformed PLY value in ", element_, " ", record_);
+    ATLASGS_CHECK(end > at_, source_, ": truncated PLY body (", Element(), " ", record_, ")");
+    ATLASGS_CHECK(end - at_ < 64, source_, ": malformed PLY value in ", Element(), " ", record_);
     char text[64];
     std::memcpy(text, b_.data() + at_, end - at_);
     text[end - at_] = '\0';
     at_ = end;
     char* stop = nullptr;
     const double v = std::strtod(text, &stop);
-    ATLASGS_CHECK(stop && *stop == '\0', source_, ": malformed PLY value '", text, "' in ", element_, " ", record_);
+    ATLASGS_CHECK(stop && *stop == '\0', source_, ": malformed PLY value '", text, "' in ", Element(), " ", record_);
     ATLASGS_CHECK(IsFloat(t) || (std::isfinite(v) && v == std::floor(v)), source_, ": PLY value '", text,
-                  "' of ", element_, " ", record_, " is not an integer");
+                  "' of ", Element(), " ", record_, " is not an integer");
     return v;
   }
 
@@ -114,7 +116,7 @@ class BodyReader {
   size_t at_;
   Format format_;
   const std::string& source_;
-  std::string element_;
+  const std::string* element_ = nullptr;  // for errors: the element and record being read
   uint64_t record_ = 0;
 };
 
@@ -188,6 +190,12 @@ PlyContents ParsePly(const std::vector<uint8_t>& bytes, const std::string& sourc
     ATLASGS_CHECK(min_record == 0 || e.count <= r.Remaining() / min_record, source, ": PLY element '", e.name,
                   "' declares ", e.count, " records, more than the ", r.Remaining(), " bytes left hold");
     const bool vertex = e.name == "vertex", face = e.name == "face";
+    // Records without properties hold no bytes: nothing to read however many there are (a fuzz-found
+    // timeout looped over 10^18 of them).
+    if (e.properties.empty()) {
+      ATLASGS_CHECK(!vertex, source, ": PLY vertex element without x, y, z properties");
+      continue;
+    }
     ATLASGS_CHECK(!vertex || !seen_vertex, source, ": PLY header has more than one vertex element");
     ATLASGS_CHECK(!face || !seen_face, source, ": PLY header has more than one face element");
     seen_vertex |= vertex;
@@ -214,7 +222,7 @@ PlyContents ParsePly(const std::vector<uint8_t>& bytes, const std::string& sourc
     std::vector<double> values(e.properties.size());
     std::vector<int64_t> face_indices;
     for (uint64_t rec = 0; rec < e.count; ++rec) {
-      r.Where(e.name, rec);
+      r.Where(&e.name, rec);
       face_indices.clear();
       for (size_t i = 0; i < e.properties.size(); ++i) {
         const Property& p = e.properties[i];
