@@ -3,15 +3,47 @@
 #include <stb/stb_image.h>
 #include <stb/stb_image_write.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <cstring>
 
 #include "atlasgs/util/error.h"
 
 namespace atlasgs {
 
+namespace {
+
+// 16384 x 16384, far above any capture we train on (stb's own limit is 2^30 bytes, 358 Mpx of RGB).
+constexpr int64_t kMaxPixels = int64_t{1} << 28;
+
+// The decoders allocate what the header claims before they find that the data is not there: a
+// 4 KB PNG whose header said 6,291,520 x 48 took 900 MB and > 1 s (fuzz finding). Checked first:
+// the size is sane, and a PNG's pixels fit what its deflate stream could hold (at most ~1032x its
+// bytes, the format's limit).
+void CheckClaimedSize(const std::filesystem::path& path, int w, int h, int c) {
+  ATLASGS_CHECK(w > 0 && h > 0 && static_cast<int64_t>(w) * h <= kMaxPixels, path.string(), ": image header claims ",
+                w, " x ", h, " pixels (at most ", kMaxPixels, " are read)");
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  unsigned char magic[8] = {0};
+  const size_t got = f ? std::fread(magic, 1, 8, f) : 0;
+  if (f) std::fclose(f);
+  static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (got == 8 && std::memcmp(magic, kPng, 8) == 0) {
+    const uint64_t raw = static_cast<uint64_t>(w) * h * static_cast<uint64_t>(std::max(c, 1));
+    const uint64_t bytes = std::filesystem::file_size(path);
+    ATLASGS_CHECK(raw <= 1032 * bytes + 4096, path.string(), ": PNG header claims ", w, " x ", h,
+                  " pixels, more than its ", bytes, " bytes can hold (truncated or damaged file)");
+  }
+}
+
+}  // namespace
+
 ImageU8 ReadImage(const std::filesystem::path& path, int desired_channels) {
   ATLASGS_CHECK(std::filesystem::exists(path), path.string(), ": image file not found");
   int w = 0, h = 0, c = 0;
+  ATLASGS_CHECK(stbi_info(path.c_str(), &w, &h, &c) == 1, path.string(), ": cannot decode image (",
+                stbi_failure_reason(), ")");
+  CheckClaimedSize(path, w, h, c);
   uint8_t* data = stbi_load(path.c_str(), &w, &h, &c, desired_channels);
   ATLASGS_CHECK(data != nullptr, path.string(), ": cannot decode image (", stbi_failure_reason(), ")");
   ImageU8 img;
@@ -27,6 +59,7 @@ void ReadImageSize(const std::filesystem::path& path, int* width, int* height) {
   int c = 0;
   ATLASGS_CHECK(stbi_info(path.c_str(), width, height, &c) == 1, path.string(),
                 ": cannot read image header (", stbi_failure_reason(), ")");
+  CheckClaimedSize(path, *width, *height, c);
 }
 
 void WritePng(const std::filesystem::path& path, const ImageU8& img) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/npy.h"  // ReadFileBytes, WriteFileBytesAtomic
 #include "atlasgs/util/testing.h"
 
 namespace atlasgs {
@@ -36,6 +37,40 @@ TEST(ImageIo, MissingOrCorruptFileNamesTheFile) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("nope.png"), std::string::npos);
   }
+}
+
+// A header that claims far more pixels than the file holds is an error before any decoder allocates
+// for it (fuzz finding: a 4 KB PNG claiming 6,291,520 x 48 took 900 MB and over a second).
+TEST(ImageIo, HeaderClaimingMorePixelsThanTheFileHoldsIsAnError) {
+  const auto dir = MakeTestDir();
+  WritePng(dir / "small.png", ImageU8{8, 6, 3, std::vector<uint8_t>(8 * 6 * 3, 100)});
+  std::vector<uint8_t> bytes = ReadFileBytes(dir / "small.png");
+  auto claim = [&](uint32_t w, uint32_t h, const std::string& name) {
+    std::vector<uint8_t> b = bytes;
+    for (int k = 0; k < 4; ++k) b[16 + k] = static_cast<uint8_t>(w >> (24 - 8 * k)), b[20 + k] = static_cast<uint8_t>(h >> (24 - 8 * k));
+    WriteFileBytesAtomic(dir / name, b);
+    return dir / name;
+  };
+  const auto wide = claim(600000, 48, "wide.png");
+  for (const bool size_only : {false, true}) {
+    try {
+      int w = 0, h = 0;
+      if (size_only) ReadImageSize(wide, &w, &h);
+      else ReadImage(wide, 3);
+      ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("wide.png: PNG header claims 600000 x 48 pixels, more than its"),
+                std::string::npos) << e.what();
+    }
+  }
+  try {
+    ReadImage(claim(20000, 14000, "huge.png"), 3);  // under stb's own 2^30-byte limit
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("huge.png: image header claims 20000 x 14000 pixels"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(ReadImage(dir / "small.png", 3).width, 8);
 }
 
 }  // namespace
