@@ -51,10 +51,10 @@ PointCloud RandomCloudInBound(const Dataset& ds, const Eigen::Matrix4d& scale_ma
   std::mt19937 rng(0);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   size_t attempts = 0;
-  // At most 20 draws per point wanted: a bound the cameras see 5 % of still gives the full count, one
+  // At most 10 draws per point wanted: a bound the cameras see 10 % of still gives the full count, one
   // they hardly see gives fewer points instead of up to 200 draws per point, each projected into every
   // camera (fuzz-found timeouts), and under 0.5 % of the first 100k draws stops there.
-  while (cloud.size() < count && attempts < count * 20) {
+  while (cloud.size() < count && attempts < count * 10) {
     if (attempts == 100000 && cloud.size() * 200 < attempts) break;
     ++attempts;
     const Eigen::Vector3d x = (scale_mat * Eigen::Vector4d(u(rng), u(rng), u(rng), 1.0)).head<3>();

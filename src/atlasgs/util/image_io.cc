@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/npy.h"  // ReadFileBytes
 
 namespace atlasgs {
 
@@ -15,6 +16,20 @@ namespace {
 
 // 16384 x 16384, far above any capture we train on (stb's own limit is 2^30 bytes, 358 Mpx of RGB).
 constexpr int64_t kMaxPixels = int64_t{1} << 28;
+
+// stb grows its buffer to a chunk's declared length before it reads the chunk: a 331-byte PNG whose
+// IDAT claimed 1 GB took a 1 GB allocation (fuzz finding). Every chunk must fit the file.
+void CheckPngChunks(const std::filesystem::path& path) {
+  const std::vector<uint8_t> b = ReadFileBytes(path);
+  size_t at = 8;
+  while (at + 12 <= b.size()) {
+    const uint64_t len = (uint64_t{b[at]} << 24) | (uint64_t{b[at + 1]} << 16) | (uint64_t{b[at + 2]} << 8) | b[at + 3];
+    ATLASGS_CHECK(len + 12 <= b.size() - at, path.string(), ": PNG chunk at byte ", at, " declares ", len,
+                  " bytes, more than the file holds (truncated or damaged file)");
+    if (std::memcmp(&b[at + 4], "IEND", 4) == 0) return;
+    at += 12 + len;
+  }
+}
 
 // The decoders allocate what the header claims before they find that the data is not there: a
 // 4 KB PNG whose header said 6,291,520 x 48 took 900 MB and > 1 s (fuzz finding). Checked first:
@@ -29,6 +44,7 @@ void CheckClaimedSize(const std::filesystem::path& path, int w, int h, int c) {
   if (f) std::fclose(f);
   static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   if (got == 8 && std::memcmp(magic, kPng, 8) == 0) {
+    CheckPngChunks(path);
     const uint64_t raw = static_cast<uint64_t>(w) * h * static_cast<uint64_t>(std::max(c, 1));
     const uint64_t bytes = std::filesystem::file_size(path);
     ATLASGS_CHECK(raw <= 1032 * bytes + 4096, path.string(), ": PNG header claims ", w, " x ", h,

@@ -70,6 +70,18 @@ TEST(ImageIo, HeaderClaimingMorePixelsThanTheFileHoldsIsAnError) {
     EXPECT_NE(std::string(e.what()).find("huge.png: image header claims 20000 x 14000 pixels"), std::string::npos)
         << e.what();
   }
+  // A chunk longer than the file (stb would size its buffer by it first).
+  std::vector<uint8_t> b = bytes;
+  const size_t idat = 8 + 12 + 13;  // signature, IHDR chunk
+  b[idat] = 0x3d, b[idat + 1] = 0x00, b[idat + 2] = 0x0f, b[idat + 3] = 0xc8;
+  WriteFileBytesAtomic(dir / "chunk.png", b);
+  try {
+    ReadImage(dir / "chunk.png", 3);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("chunk.png: PNG chunk at byte 33 declares 1023414216 bytes"),
+              std::string::npos) << e.what();
+  }
   EXPECT_EQ(ReadImage(dir / "small.png", 3).width, 8);
 }
 
