@@ -6,9 +6,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 
 #include "atlasgs/util/error.h"
-#include "atlasgs/util/npy.h"  // ReadFileBytes
 
 namespace atlasgs {
 
@@ -17,39 +17,32 @@ namespace {
 // 16384 x 16384, far above any capture we train on (stb's own limit is 2^30 bytes, 358 Mpx of RGB).
 constexpr int64_t kMaxPixels = int64_t{1} << 28;
 
-// stb grows its buffer to a chunk's declared length before it reads the chunk: a 331-byte PNG whose
-// IDAT claimed 1 GB took a 1 GB allocation (fuzz finding). Every chunk must fit the file.
-void CheckPngChunks(const std::filesystem::path& path) {
-  const std::vector<uint8_t> b = ReadFileBytes(path);
-  size_t at = 8;
-  while (at + 12 <= b.size()) {
-    const uint64_t len = (uint64_t{b[at]} << 24) | (uint64_t{b[at + 1]} << 16) | (uint64_t{b[at + 2]} << 8) | b[at + 3];
-    ATLASGS_CHECK(len + 12 <= b.size() - at, path.string(), ": PNG chunk at byte ", at, " declares ", len,
-                  " bytes, more than the file holds (truncated or damaged file)");
-    if (std::memcmp(&b[at + 4], "IEND", 4) == 0) return;
-    at += 12 + len;
-  }
-}
-
-// The decoders allocate what the header claims before they find that the data is not there: a
-// 4 KB PNG whose header said 6,291,520 x 48 took 900 MB and > 1 s (fuzz finding). Checked first:
-// the size is sane, and a PNG's pixels fit what its deflate stream could hold (at most ~1032x its
-// bytes, the format's limit).
+// The decoders allocate what the header claims before they find that the data is not there (fuzz
+// findings): a 4 KB PNG whose header said 6,291,520 x 48 took 900 MB and > 1 s, and a 331-byte PNG
+// whose IDAT chunk claimed 1 GB took a 1 GB buffer (stb grows it to a chunk's declared length before
+// reading). Checked first, from the chunk headers only: the size is sane, every chunk of a PNG fits
+// the file, and its pixels fit what its deflate stream could hold (at most ~1032x its bytes).
 void CheckClaimedSize(const std::filesystem::path& path, int w, int h, int c) {
   ATLASGS_CHECK(w > 0 && h > 0 && static_cast<int64_t>(w) * h <= kMaxPixels, path.string(), ": image header claims ",
                 w, " x ", h, " pixels (at most ", kMaxPixels, " are read)");
-  std::FILE* f = std::fopen(path.c_str(), "rb");
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
   unsigned char magic[8] = {0};
-  const size_t got = f ? std::fread(magic, 1, 8, f) : 0;
-  if (f) std::fclose(f);
   static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (got == 8 && std::memcmp(magic, kPng, 8) == 0) {
-    CheckPngChunks(path);
-    const uint64_t raw = static_cast<uint64_t>(w) * h * static_cast<uint64_t>(std::max(c, 1));
-    const uint64_t bytes = std::filesystem::file_size(path);
-    ATLASGS_CHECK(raw <= 1032 * bytes + 4096, path.string(), ": PNG header claims ", w, " x ", h,
-                  " pixels, more than its ", bytes, " bytes can hold (truncated or damaged file)");
+  if (!f || std::fread(magic, 1, 8, f.get()) != 8 || std::memcmp(magic, kPng, 8) != 0) return;
+  const uint64_t bytes = std::filesystem::file_size(path);
+  uint64_t at = 8;
+  unsigned char head[8];
+  while (at + 12 <= bytes && std::fseek(f.get(), static_cast<long>(at), SEEK_SET) == 0 &&
+         std::fread(head, 1, 8, f.get()) == 8) {
+    const uint64_t len = (uint64_t{head[0]} << 24) | (uint64_t{head[1]} << 16) | (uint64_t{head[2]} << 8) | head[3];
+    ATLASGS_CHECK(len + 12 <= bytes - at, path.string(), ": PNG chunk at byte ", at, " declares ", len,
+                  " bytes, more than the file holds (truncated or damaged file)");
+    if (std::memcmp(head + 4, "IEND", 4) == 0) break;
+    at += 12 + len;
   }
+  const uint64_t raw = static_cast<uint64_t>(w) * h * static_cast<uint64_t>(std::max(c, 1));
+  ATLASGS_CHECK(raw <= 1032 * bytes + 4096, path.string(), ": PNG header claims ", w, " x ", h,
+                " pixels, more than its ", bytes, " bytes can hold (truncated or damaged file)");
 }
 
 }  // namespace
