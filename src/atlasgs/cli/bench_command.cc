@@ -1,8 +1,12 @@
 // `atlasgs bench raster`: times the surfel rasterizer (forward, forward + backward) on a
-// reproducible box-room scene; not a test.
+// reproducible box-room scene; `atlasgs bench train`: times training iterations phase by phase.
+// Benchmarks, not tests.
+#include <unistd.h>
+
 #include <iomanip>
 #include <iostream>
 
+#include "atlasgs/bench/train_benchmark.h"
 #include "atlasgs/cli/command.h"
 #include "atlasgs/raster/raster_benchmark.h"
 
@@ -11,8 +15,24 @@ namespace {
 
 struct BenchArgs {
   RasterBenchmarkOptions raster;
+  TrainBenchmarkOptions train;
+  std::string scene, checkpoint;
   bool json = false;
 };
+
+void PrintText(const TrainBenchmarkResult& r) {
+  std::cout << std::fixed << std::setprecision(1);
+  std::cout << "train benchmark: " << r.model << " model, " << r.width << "x" << r.height << ", " << r.threads
+            << " thread(s) (0: all cores), iterations " << r.first_iteration << "-" << r.last_iteration << " ("
+            << r.options.warmup << " warm-up before)\n";
+  std::cout << "  phase                 median ms     p10     p90    mean\n";
+  for (const PhaseTiming& p : r.phases)
+    std::cout << "  " << std::left << std::setw(20) << p.name << std::right << std::setw(10) << p.median
+              << std::setw(8) << p.p10 << std::setw(8) << p.p90 << std::setw(8) << p.mean << "\n";
+  std::cout << "  surfels " << std::setprecision(0) << r.surfels_median << " (median), anchors " << r.anchors_at_end
+            << " (at the end), surfel-pixel pairs " << r.pixel_pairs_median << " (median, forward)\n";
+  std::cout << "  peak memory (VmHWM) " << std::setprecision(1) << r.peak_rss_bytes / 1048576.0 << " MiB\n";
+}
 
 void PrintText(const RasterBenchmarkResult& r) {
   const auto& o = r.options;
@@ -44,9 +64,36 @@ CommandRunner Setup(CLI::App& app) {
   raster->add_option("--repeats", o.repeats, "Timed runs per measurement")->capture_default_str();
   raster->add_option("--seed", o.seed, "Scene seed")->capture_default_str();
   raster->add_flag("--json", args->json, "Print machine-readable JSON");
-  return [args, raster] {
-    if (!raster->parsed()) return 2;
-    const RasterBenchmarkResult r = RunRasterBenchmark(args->raster);
+
+  CLI::App* train = bench->add_subcommand("train", "Time training iterations phase by phase");
+  auto& t = args->train;
+  train->add_option("scene", args->scene, "Dataset folder (with --from-checkpoint: overrides the run's)");
+  train->add_option("--from-checkpoint", args->checkpoint,
+                    "A run folder (its latest checkpoint) or a checkpoint file (RUN/checkpoints/ckpt_N.pt)");
+  train->add_option("--preset", t.preset, "paper | fast | test (fresh model only)")->capture_default_str();
+  train->add_option("--model", t.model, "atlasgs | 2dgs");
+  train->add_option("--set", t.settings, "Override one option: key=value (repeatable)");
+  train->add_option("--warmup", t.warmup, "Iterations before timing")->capture_default_str();
+  train->add_option("--iterations", t.iterations, "Timed iterations")->capture_default_str();
+  train->add_option("--threads", t.threads, "Threads (0: the options' num_threads)")->capture_default_str();
+  train->add_flag("--json", args->json, "Print machine-readable JSON");
+  return [args, raster, train] {
+    if (raster->parsed()) {
+      const RasterBenchmarkResult r = RunRasterBenchmark(args->raster);
+      if (args->json)
+        std::cout << r.ToJson().dump(2) << std::endl;
+      else
+        PrintText(r);
+      return 0;
+    }
+    if (!train->parsed()) return 2;
+    args->train.scene = args->scene;
+    args->train.from_checkpoint = args->checkpoint;
+    const bool tty = isatty(STDERR_FILENO);
+    const TrainBenchmarkResult r = RunTrainBenchmark(args->train, [&](int done, int total) {
+      if (tty) std::cerr << "\rbench train: iteration " << done << "/" << total << std::flush;
+      if (tty && done == total) std::cerr << "\n";
+    });
     if (args->json)
       std::cout << r.ToJson().dump(2) << std::endl;
     else

@@ -42,6 +42,12 @@ expect_error "$tmp/nope.npy: label file not found" \
   "$bin" eval --mesh "$tmp/scene/gt/mesh.ply" --gt "$tmp/scene/gt/mesh.ply" --labels "$tmp/nope.npy" -o "$tmp/m3.json"
 
 expect_error "dataset folder not found" "$bin" info "$tmp/nope"
+expect_error "$tmp/nope: scene folder not found" "$bin" bench train "$tmp/nope" --preset test
+expect_error "$tmp/nope.pt: checkpoint or run folder not found" "$bin" bench train --from-checkpoint "$tmp/nope.pt"
+expect_error "raise --set iterations=N" "$bin" bench train "$tmp/scene" --preset test --warmup 100 --iterations 100
+out="$("$bin" bench train "$tmp/scene" --preset test --warmup 1 --iterations 3 --threads 1 --json 2>/dev/null)" ||
+  { echo "FAIL: bench train: $out"; failures=$((failures + 1)); }
+grep -q '"raster_backward"' <<<"$out" || { echo "FAIL: bench train --json lacks raster_backward: $out"; failures=$((failures + 1)); }
 expect_error "unrecognised dataset layout" "$bin" info "$tmp"
 
 cp -r "$tmp/scene" "$tmp/opencv"

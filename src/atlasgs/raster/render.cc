@@ -3,6 +3,7 @@
 #include <cmath>
 #include <map>
 #include <mutex>
+#include <utility>
 
 #include "atlasgs/raster/kernels/rasterizer.h"
 #include "atlasgs/raster/synthetic_surfels.h"
@@ -151,6 +152,7 @@ class CpuRasterBackend : public RasterBackend {
       rasterizer = RasterizerPool<S>::Get().Acquire();
       rasterizer->Forward(in, ToCameraParams<S>(camera, settings.background.data()), kopt, out,
                           r.radii.data_ptr<int32_t>());
+      r.pixel_pairs = rasterizer->forward_stats().pixel_evals;
     };
     if (dtype == torch::kFloat32)
       run(float(0), state->rasterizer_f);
@@ -194,6 +196,7 @@ class CpuRasterBackend : public RasterBackend {
                                                g.colors.data_ptr<S>(),    g.semantics.data_ptr<S>(),
                                                g.means2d.data_ptr<S>()};
       rasterizer.Backward(in, out);
+      g.pixel_pairs = rasterizer.backward_stats().pixel_evals;
     };
     if (state.dtype == torch::kFloat32)
       run(float(0), *state.rasterizer_f);
@@ -207,15 +210,37 @@ class CpuRasterBackend : public RasterBackend {
 using torch::autograd::AutogradContext;
 using torch::autograd::variable_list;
 
+std::mutex profile_mutex;
+RasterProfile profile;
+
+void RecordForward(RasterProfile::Clock::time_point start, int64_t pairs) {
+  const auto end = RasterProfile::Clock::now();
+  std::lock_guard<std::mutex> lock(profile_mutex);
+  ++profile.forward_calls;
+  profile.forward_seconds += std::chrono::duration<double>(end - start).count();
+  profile.forward_pairs += pairs;
+}
+
+void RecordBackward(RasterProfile::Clock::time_point start, int64_t pairs) {
+  const auto end = RasterProfile::Clock::now();
+  std::lock_guard<std::mutex> lock(profile_mutex);
+  if (profile.backward_calls++ == 0) profile.first_backward_start = start;
+  profile.last_backward_end = end;
+  profile.backward_seconds += std::chrono::duration<double>(end - start).count();
+  profile.backward_pairs += pairs;
+}
+
 class SurfelRasterFunction : public torch::autograd::Function<SurfelRasterFunction> {
  public:
   static variable_list forward(AutogradContext* ctx, torch::Tensor means, torch::Tensor scales,
                                torch::Tensor quats, torch::Tensor opacities, torch::Tensor colors,
                                torch::Tensor semantics, torch::Tensor means2d, Camera camera,
                                RasterSettings settings) {
+    const auto start = RasterProfile::Clock::now();
     auto backend = GetRasterBackend(settings.backend);
     RasterForwardResult r =
         backend->Forward({means, scales, quats, opacities, colors, semantics}, camera, settings);
+    RecordForward(start, r.pixel_pairs);
     ctx->saved_data["state"] = c10::IValue::make_capsule(r.state);
     ctx->saved_data["backend"] = settings.backend;
     ctx->saved_data["has_semantics"] = semantics.defined();
@@ -224,17 +249,24 @@ class SurfelRasterFunction : public torch::autograd::Function<SurfelRasterFuncti
   }
 
   static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const auto start = RasterProfile::Clock::now();
     auto backend = GetRasterBackend(ctx->saved_data["backend"].toStringRef());
     auto capsule = ctx->saved_data["state"].toCapsule();
     const auto& state = static_cast<const RasterBackendState&>(*capsule);
     RasterGradients g = backend->Backward(state, grads[0], grads[1], grads[2], grads[3], grads[4],
                                           grads[5], grads[6]);
+    RecordBackward(start, g.pixel_pairs);
     return {g.means, g.scales, g.quats, g.opacities, g.colors, g.semantics, g.means2d,
             torch::Tensor(), torch::Tensor()};
   }
 };
 
 }  // namespace
+
+RasterProfile TakeRasterProfile() {
+  std::lock_guard<std::mutex> lock(profile_mutex);
+  return std::exchange(profile, RasterProfile{});
+}
 
 std::shared_ptr<RasterBackend> MakeCpuRasterBackend() { return std::make_shared<CpuRasterBackend>(); }
 

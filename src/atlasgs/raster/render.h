@@ -26,6 +26,8 @@
 #include <torch/torch.h>
 
 #include <array>
+#include <chrono>
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -85,10 +87,12 @@ struct RasterBackendState : torch::CustomClassHolder {
 struct RasterForwardResult {
   torch::Tensor color, depth_sum, alpha, normal, median_depth, distortion, semantics, radii;
   c10::intrusive_ptr<RasterBackendState> state;
+  int64_t pixel_pairs = 0;  // (surfel, pixel) pairs evaluated
 };
 
 struct RasterGradients {
   torch::Tensor means, scales, quats, opacities, colors, semantics, means2d;
+  int64_t pixel_pairs = 0;
 };
 
 // A rasterizer implementation on plain (non-autograd) tensors.
@@ -112,5 +116,19 @@ std::shared_ptr<RasterBackend> MakeCpuRasterBackend();
 
 RenderOutput RenderSurfels(const SurfelTensors& surfels, const Camera& camera,
                            const RasterSettings& settings = {});
+
+// What RenderSurfels' forward and backward passes cost since the last TakeRasterProfile(), process
+// wide. The trainer splits an iteration's backward with it: autograd runs the losses' nodes, then
+// the rasterizer's backward, then the decoder's nodes, so the time before the first rasterizer
+// backward starts is the losses' and the time after the last one ends is the decoder's.
+struct RasterProfile {
+  using Clock = std::chrono::steady_clock;
+  int forward_calls = 0, backward_calls = 0;
+  double forward_seconds = 0, backward_seconds = 0;
+  int64_t forward_pairs = 0, backward_pairs = 0;     // (surfel, pixel) pairs evaluated
+  Clock::time_point first_backward_start, last_backward_end;  // meaningful when backward_calls > 0
+};
+// Returns the profile gathered so far and starts a new one.
+RasterProfile TakeRasterProfile();
 
 }  // namespace atlasgs

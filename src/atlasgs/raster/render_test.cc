@@ -144,6 +144,34 @@ TEST(RenderSurfels, FloatMatchesDouble) {
   EXPECT_FALSE(a.means2d.requires_grad());
 }
 
+// The profile counts each pass once, with the rasterizer's own pair counts, inside the window of
+// the backward call, and starts afresh when taken.
+TEST(RenderSurfels, ProfileTimesEachPassAndCountsItsPairs) {
+  const Camera camera = TestCamera(40, 30, 20.5, 14.0);
+  const SurfelSet set = RandomSurfels(60, camera, 3);
+  const SurfelTensors s = ToTensors(set, torch::kFloat32, true);
+  TakeRasterProfile();
+  const RenderOutput out = RenderSurfels(s, camera);
+  const RasterProfile forward = TakeRasterProfile();
+  EXPECT_EQ(forward.forward_calls, 1);
+  EXPECT_EQ(forward.backward_calls, 0);
+  EXPECT_GT(forward.forward_seconds, 0);
+  // Every rendered pixel with some alpha saw at least one pair.
+  EXPECT_GE(forward.forward_pairs, (out.alpha > 1.0 / 255).sum().item<int64_t>());
+  const auto before = RasterProfile::Clock::now();
+  (out.color.sum() + out.depth_sum.sum()).backward();
+  const auto after = RasterProfile::Clock::now();
+  const RasterProfile backward = TakeRasterProfile();
+  EXPECT_EQ(backward.forward_calls, 0);
+  EXPECT_EQ(backward.backward_calls, 1);
+  EXPECT_GT(backward.backward_pairs, 0);
+  EXPECT_LE(backward.backward_pairs, forward.forward_pairs);
+  EXPECT_GE(backward.first_backward_start, before);
+  EXPECT_LE(backward.last_backward_end, after);
+  EXPECT_LE(backward.backward_seconds, std::chrono::duration<double>(after - before).count());
+  EXPECT_EQ(TakeRasterProfile().forward_calls + TakeRasterProfile().backward_calls, 0);
+}
+
 // Absolute geometry, not just agreement with the reference rasterizer: a dense carpet of opaque
 // surfels lying in a tilted plane renders, at every covered pixel, the depth of the ray-plane
 // intersection (expected and median depth) and the plane's normal.

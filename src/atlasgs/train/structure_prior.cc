@@ -119,6 +119,25 @@ void StructurePrior::Prepare(int it) {
   params_.SetLr(kParam, Enabled() && o.learnable && !o.planes_from_render ? o.Lr().At(progress) : 0.0);
 }
 
+std::array<bool, 5> StructurePrior::Learned() const {
+  const StructureOptions& o = options_.structure;
+  const bool any = Enabled() && o.learnable && !o.planes_from_render;
+  const bool floor = any && (o.learn_measured_planes || !floor_measured_);
+  const bool ceiling = any && has_ceiling_ && (o.learn_measured_planes || !ceiling_measured_);
+  return {floor, floor, floor, floor, ceiling};
+}
+
+void StructurePrior::Step() {
+  torch::Tensor grad = params_.Param(kParam).grad();
+  if (grad.defined()) {
+    torch::NoGradGuard g;
+    const std::array<bool, 5> learned = Learned();
+    for (int i = 0; i < 5; ++i)
+      if (!learned[i]) grad[i].zero_();
+  }
+  params_.Step();
+}
+
 void StructurePrior::ClusterWalls(const DecodedSurfels& all, const RenderedSurface& surface) {
   const StructureOptions& o = options_.structure;
   torch::NoGradGuard g;
@@ -428,10 +447,16 @@ std::vector<std::string> StructurePrior::Describe() const {
                                             floor_measured_ ? "measured" : "missing", ", ceiling ",
                                             ceiling_measured_ ? "measured" : "missing", ")")
                                    : std::string()));
+  const std::array<bool, 5> learned = Learned();
+  const bool learns = learned[0] || learned[4];
   line("structure planes learnable", o.learnable && !o.planes_from_render,
        o.planes_from_render ? "off (structure.planes_from_render: the offsets follow the rendered surface)"
                             : "off (structure.learnable=false: fixed at the estimate)",
-       StrCat(", lr ", o.lr.init, " -> ", o.lr.final, " from it ", start + 1));
+       o.learn_measured_planes
+           ? StrCat(", lr ", o.lr.init, " -> ", o.lr.final, " from it ", start + 1)
+           : StrCat(" for the planes not measured at the start (structure.learn_measured_planes=false): gravity and floor ",
+                    learned[0] ? "learned" : "held", has_ceiling_ ? StrCat(", ceiling ", learned[4] ? "learned" : "held") : "",
+                    learns ? StrCat(", lr ", o.lr.init, " -> ", o.lr.final, " from it ", start + 1) : std::string()));
   line("structure planes from the rendered surface", o.planes_from_render, "off (structure.planes_from_render=false)",
        StrCat(": floor", has_ceiling_ ? " and ceiling" : "", " offsets from ", kWallClusterViews,
               " rendered training views at it ", RefitIteration(), " and every ",

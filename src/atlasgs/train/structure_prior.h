@@ -68,6 +68,13 @@ class StructurePrior {
   std::map<std::string, torch::Tensor> Losses(int it, const DecodedSurfels& surfels, const ViewMaps& maps,
                                               const Camera& camera) const;
 
+  // The Adam step of the structure; with structure.learn_measured_planes=false the gradient of the
+  // planes measured at the start (gravity and floor offset; ceiling offset) is zeroed first, so only
+  // the planes the start did not measure are learned.
+  void Step();
+  // Which of the 5 raw components the optimiser may move ([n_raw(3), d_f, d_c]).
+  std::array<bool, 5> Learned() const;
+
   Adam& params() { return params_; }
   const Adam& params() const { return params_; }
   void Save(torch::serialize::OutputArchive& archive) const;

@@ -132,6 +132,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("structure.refit_only_missing", st.refit_only_missing);
   v("structure.prior_planes", st.prior_planes);
   v("structure.learnable", st.learnable);
+  v("structure.learn_measured_planes", st.learn_measured_planes);
   v("structure.planes_from_render", st.planes_from_render);
   v("structure.min_opacity_3d", st.min_opacity_3d);
   v("structure.min_opacity_refit", st.min_opacity_refit);

@@ -108,6 +108,13 @@ struct StructureOptions {
   bool prior_planes = false;
   bool update_full = false;               // the re-fit also replaces the normal
   bool learnable = true;                  // false: the planes stay at the SfM estimate (or the re-fit)
+  // Beyond the reference: false holds the planes measured at the start (gravity and floor offset by
+  // a RANSAC fit to floor points, the ceiling offset by one to ceiling points, SfM or anchored prior
+  // points) and learns only the others (a ceiling the re-fit found). L3D's gradient moves a learnable
+  // plane to the median of all floor-labelled surfels in the frustum, hidden ones included, away from
+  // a cm-accurate SfM estimate (synth street: the floor drifted 23 cm, F 81.1 % learnable against
+  // 85.1 % held; docs/results.md).
+  bool learn_measured_planes = true;
   // Beyond the reference: the floor and ceiling offsets are not learned by L3D's gradient but set,
   // from the re-fit on and every wall_directions_interval, to the area-weighted median of n_g . x over
   // the rendered floor (ceiling) pixels of up to 16 training views whose rendered normal is within

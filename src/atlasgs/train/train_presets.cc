@@ -65,7 +65,8 @@ const char* const kPresets = R"json({
     "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0,
              "sfm_depth_propagate": true},
     "init": {"prior_points": true, "drop_depth_outliers": true},
-    "structure": {"prior_planes": true, "refit_only_missing": true, "wall_planes": true, "wall_planes_2d": true},
+    "structure": {"prior_planes": true, "refit_only_missing": true, "learn_measured_planes": false, "wall_planes": true,
+                  "wall_planes_2d": true},
     "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
     "log_every": 25
   },

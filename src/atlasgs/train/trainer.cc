@@ -207,6 +207,7 @@ StepReport Trainer::Step() {
   structure_->Prepare(it);
   exposure_.Prepare(progress);
   sky_.Prepare(progress);
+  const auto t_structure = Clock::now();
   if (const std::string line = structure_->Update(it, *driver_, {driver_.get(), train_views_, raster_settings()});
       !line.empty()) {
     LogInfo(line);
@@ -219,6 +220,8 @@ StepReport Trainer::Step() {
   const auto& l = options_.loss;
 
   auto t0 = Clock::now();
+  rep.timings.structure = Seconds(t_structure, t0);
+  TakeRasterProfile();  // the structure update's renders are not this view's
   const DecodedSurfels surfels = driver_->DecodeForView(frame.camera);
   auto t1 = Clock::now();
   rep.timings.decode = Seconds(t0, t1);
@@ -268,6 +271,9 @@ StepReport Trainer::Step() {
     for (const auto& [name, value] : structure_->Losses(it, surfels, maps, frame.camera)) add(name.c_str(), 1.0, value);
     auto t3 = Clock::now();
     rep.timings.losses = Seconds(t2, t3);
+    const RasterProfile forward = TakeRasterProfile();
+    rep.timings.raster_forward = forward.forward_seconds;
+    rep.pixel_pairs = forward.forward_pairs;
     rep.loss = loss.item<double>();
     rep.psnr = Psnr(color.detach(), frame.image);
     for (const auto& [name, value] : rep.terms) {
@@ -276,12 +282,20 @@ StepReport Trainer::Step() {
         break;
       }
     }
+    auto t4 = t3;
     if (rep.skipped.empty() && loss.requires_grad()) {
       loss.backward();
+      t4 = Clock::now();
       rep.skipped = NonFiniteGradient();
     }
-    auto t4 = Clock::now();
     rep.timings.backward = Seconds(t3, t4);
+    if (const RasterProfile backward = TakeRasterProfile(); backward.backward_calls > 0) {
+      rep.timings.losses_backward = Seconds(t3, backward.first_backward_start);
+      rep.timings.raster_backward = backward.backward_seconds;
+      rep.timings.decode_backward = Seconds(backward.last_backward_end, t4);
+    }
+    const auto t_check = Clock::now();
+    rep.timings.gradient_check = Seconds(t4, t_check);
 
     if (rep.skipped.empty()) {
       if (sky.defined()) {  // surfels centred on the sky do not drive growth
@@ -292,6 +306,7 @@ StepReport Trainer::Step() {
         driver_->Accumulate(it, surfels, maps.raw);
       }
     }
+    rep.timings.growth_stats = Seconds(t_check, Clock::now());
   } else {
     LogWarning("iteration ", it, ": no surfel is visible from view ", frame.name);
   }
@@ -306,7 +321,7 @@ StepReport Trainer::Step() {
   CountBadStep(rep, frame);
   if (it < options_.iterations && rep.skipped.empty()) {  // the reference takes no step at the last iteration
     driver_->params().Step();
-    structure_->params().Step();
+    structure_->Step();
     exposure_.Step();
     sky_.params().Step();
   }

@@ -22,8 +22,18 @@
 
 namespace atlasgs {
 
+// Wall seconds of one iteration's phases, in the order they run.
 struct StepTimings {
-  double decode = 0, render = 0, losses = 0, backward = 0, optimizer = 0, densify = 0;
+  double structure = 0;       // structure re-fit and wall clustering (only on the iterations they are due)
+  double decode = 0;          // decoding the view's surfels
+  double render = 0;          // the view's maps: the rasterizer's forward and what is derived from it
+  double raster_forward = 0;  // the rasterizer's part of `render`
+  double losses = 0;          // the loss terms' forward
+  double backward = 0;        // loss.backward(), split below by raster/render.h's RasterProfile:
+  double losses_backward = 0, raster_backward = 0, decode_backward = 0;
+  double gradient_check = 0;  // the scan for non-finite gradients
+  double growth_stats = 0;    // the densification statistics of the view
+  double densify = 0, optimizer = 0;
 };
 
 struct StepReport {
@@ -32,6 +42,7 @@ struct StepReport {
   double loss = 0, psnr = 0;
   std::map<std::string, double> terms;
   int64_t surfels = 0, anchors = 0;
+  int64_t pixel_pairs = 0;  // (surfel, pixel) pairs the rasterizer's forward evaluated
   StepTimings timings;
   bool densified = false;
   std::vector<double> structure;  // the raw structure vector after a re-fit at this iteration, else empty

@@ -9,6 +9,7 @@
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/train/losses.h"
+#include "atlasgs/train/structure_prior.h"
 #include "atlasgs/train/training_run.h"
 #include "atlasgs/train/view_render.h"
 #include "atlasgs/train/train_options.h"
@@ -345,6 +346,64 @@ TEST(Trainer, RefitOnlyMissingKeepsMeasuredPlanesAndFillsAMissingCeiling) {
     const AtlantaStructure gt = ReadStructureFile(ds.root / "gt" / "structure.txt");
     EXPECT_NEAR(p.structure().Current().ceiling_offset, gt.ceiling_offset, 0.1);
   }
+}
+
+// structure.learn_measured_planes=false: the planes measured at the start stay where they were
+// measured, a ceiling the re-fit found is learned.
+TEST(Trainer, OnlyPlanesNotMeasuredAtTheStartAreLearned) {
+  const Dataset ds = LoadDataset(SmallRoom());
+  TrainOptions o = PresetOptions("test");
+  o.iterations = 80;
+  ApplySetting(o, "structure.start=0.5");  // re-fit at 40, then 40 learning steps
+  ApplySetting(o, "structure.refit_only_missing=true");
+  ApplySetting(o, "structure.learn_measured_planes=false");
+  {
+    // Floor and ceiling measured by the SfM cloud: nothing moves although L3D runs.
+    Trainer t(o, ds);
+    t.Initialize();
+    EXPECT_TRUE(Mentions(t.DescribeLossTerms(), "gravity and floor held, ceiling held"));
+    const auto before = t.structure().Raw();
+    auto seen = TermIterations(t);
+    EXPECT_FALSE(seen["l3d"].empty());
+    EXPECT_EQ(t.structure().Raw(), before);
+  }
+  // Without its ceiling points the start measures the floor only; a ceiling set later (as the re-fit
+  // does) takes the optimiser's step, the measured gravity and floor do not.
+  Dataset no_ceiling = ds;
+  const std::vector<int> classes = LiftSemantics(ds);
+  PointCloud kept;
+  for (size_t i = 0; i < ds.points.size(); ++i) {
+    if (classes[i] == kCeiling) continue;
+    kept.xyz.push_back(ds.points.xyz[i]);
+    kept.rgb.push_back(ds.points.rgb[i]);
+    kept.tracks.push_back(ds.points.tracks[i]);
+  }
+  no_ceiling.points = kept;
+  StructurePrior prior(o, no_ceiling);
+  prior.Initialize();
+  ASSERT_FALSE(prior.Current().has_ceiling);
+  AtlantaStructure with_ceiling = prior.Current();
+  with_ceiling.has_ceiling = true;
+  with_ceiling.ceiling_offset = with_ceiling.floor_offset - 2.5;
+  prior.Set(with_ceiling);
+  EXPECT_EQ(prior.Learned(), (std::array<bool, 5>{false, false, false, false, true}));
+  const auto before = prior.Raw();
+  prior.Prepare(o.iterations - 1);
+  prior.params().Param("structure").mutable_grad() = torch::ones({5});
+  prior.Step();
+  const auto after = prior.Raw();
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(after[i], before[i]) << i;
+  EXPECT_LT(after[4], before[4] - 1e-4) << "the ceiling found after the start was not learned";
+  // With every plane learnable (the reference) the same step moves them all.
+  TrainOptions reference = o;
+  ApplySetting(reference, "structure.learn_measured_planes=true");
+  StructurePrior all(reference, no_ceiling);
+  all.Initialize();
+  all.Set(with_ceiling);
+  all.Prepare(o.iterations - 1);
+  all.params().Param("structure").mutable_grad() = torch::ones({5});
+  all.Step();
+  for (int i = 0; i < 5; ++i) EXPECT_NE(all.Raw()[i], before[i]) << i;
 }
 
 // structure.planes_from_render: a ceiling given 15 cm off the truth comes back to the rendered
