@@ -24,6 +24,9 @@ struct AnchorModelOptions {
   double opacity_init_std = 1e-3;  // mlp_opacity weights ~ N(0, std)
   double opacity_init_bias = 0.1;  // mlp_opacity last bias: tanh(0.1) ~ 0.1 initial opacity
   uint64_t seed = 0;
+  // The activations, centres and selection in one multi-threaded kernel with a hand-written
+  // backward (model/fused_decode.h); false: the torch ops it replaces (the reference in tests).
+  bool fused_decode = true;
 
   void Validate() const;
 };

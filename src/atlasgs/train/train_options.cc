@@ -32,6 +32,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("anchor.semantic_dim", o.anchor.semantic_dim);
   v("anchor.hidden_dim", o.anchor.hidden_dim);
   v("anchor.min_scale", o.anchor.min_scale);
+  v("anchor.fused_decode", o.anchor.fused_decode);
   v("init_filter.enabled", o.init_filter.enabled);
   v("init_filter.neighbors", o.init_filter.neighbors);
   v("init_filter.std_ratio", o.init_filter.std_ratio);

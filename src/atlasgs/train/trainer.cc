@@ -1,7 +1,5 @@
 #include "atlasgs/train/trainer.h"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <chrono>
@@ -12,6 +10,7 @@
 #include "atlasgs/train/sfm_depth.h"
 #include "atlasgs/train/view_render.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/threads.h"
 #include "atlasgs/util/file_io.h"
 #include "atlasgs/util/serialize.h"
 #include "atlasgs/util/log.h"
@@ -61,10 +60,7 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
   // num_threads bounds the whole process, not only the rasterizer: torch's intra-op pool (the MLPs,
   // the losses, autograd) and OpenMP would otherwise still use every core, and two runs set to one
   // thread each on a 2-core machine ran four busy threads.
-  if (options_.num_threads > 0) {
-    at::set_num_threads(options_.num_threads);
-    omp_set_num_threads(options_.num_threads);
-  }
+  ConfigureThreads(options_.num_threads);
   ATLASGS_CHECK(!dataset_.frames.empty(), dataset_.root.string(), ": dataset has no frames");
   for (const auto& f : dataset_.frames)
     ATLASGS_CHECK(f.image.defined(), dataset_.root.string(), ": frame ", f.name, " has no image loaded");

@@ -1,0 +1,221 @@
+#include "atlasgs/model/fused_decode.h"
+
+#include <omp.h>
+
+#include <cmath>
+
+#include "atlasgs/util/error.h"
+
+namespace atlasgs {
+namespace {
+
+using torch::autograd::AutogradContext;
+using torch::autograd::variable_list;
+
+constexpr int kClasses = 4;
+constexpr double kNormalizeEps = 1e-12;  // torch::nn::functional::normalize's default
+
+template <typename S>
+S Sigmoid(S x) {
+  return S(1) / (S(1) + std::exp(-x));
+}
+
+template <typename S>
+S* Ptr(const torch::Tensor& t) {
+  return t.defined() ? t.data_ptr<S>() : nullptr;
+}
+
+// Output row of every slot (-1: not kept), in slot order; returns the number of kept slots.
+int64_t KeptRows(const torch::Tensor& opacity_raw, torch::Tensor& rows) {
+  const int64_t n = opacity_raw.numel();
+  rows = torch::empty({n}, torch::kInt64);
+  int64_t* r = rows.data_ptr<int64_t>();
+  int64_t m = 0;
+  AT_DISPATCH_FLOATING_TYPES(opacity_raw.scalar_type(), "KeptRows", [&] {
+    const scalar_t* o = opacity_raw.data_ptr<scalar_t>();
+    for (int64_t s = 0; s < n; ++s) r[s] = std::tanh(o[s]) > 0 ? m++ : -1;  // NaN compares false
+  });
+  return m;
+}
+
+template <typename S>
+void Forward(const FusedDecodeInputs& in, const torch::Tensor& rows, double min_scale, FusedDecodeOutputs& out) {
+  const int64_t v = in.scaling.size(0), k = in.opacity_raw.size(1);
+  const int64_t* ids = in.ids.data_ptr<int64_t>();
+  const int64_t* row = rows.data_ptr<int64_t>();
+  const S *a = Ptr<S>(in.anchors), *sc = Ptr<S>(in.scaling), *off = Ptr<S>(in.offset), *opr = Ptr<S>(in.opacity_raw),
+          *cov = Ptr<S>(in.cov_raw), *col = Ptr<S>(in.color_raw), *sem = Ptr<S>(in.sem_raw);
+  S *means = Ptr<S>(out.means), *scales = Ptr<S>(out.scales), *quats = Ptr<S>(out.quats),
+    *opac = Ptr<S>(out.opacities), *colors = Ptr<S>(out.colors), *probs = Ptr<S>(out.semantics);
+  int64_t *anchor_ids = out.anchor_ids.data_ptr<int64_t>(), *slot_ids = out.slot_ids.data_ptr<int64_t>();
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < v; ++i) {
+    const S e3[3] = {std::exp(sc[5 * i]), std::exp(sc[5 * i + 1]), std::exp(sc[5 * i + 2])};
+    const S e2[2] = {std::exp(sc[5 * i + 3]), std::exp(sc[5 * i + 4])};
+    for (int64_t j = 0; j < k; ++j) {
+      const int64_t s = i * k + j, m = row[s];
+      if (m < 0) continue;
+      opac[m] = std::tanh(opr[s]);
+      for (int c = 0; c < 3; ++c) means[3 * m + c] = a[3 * i + c] + off[3 * s + c] * e3[c];
+      const S* cs = cov + 6 * s;
+      for (int c = 0; c < 2; ++c) scales[2 * m + c] = e2[c] * Sigmoid(cs[c]) + S(min_scale);
+      const S norm = std::sqrt(cs[2] * cs[2] + cs[3] * cs[3] + cs[4] * cs[4] + cs[5] * cs[5]);
+      const S denom = std::max(norm, S(kNormalizeEps));
+      for (int c = 0; c < 4; ++c) quats[4 * m + c] = cs[2 + c] / denom;
+      for (int c = 0; c < 3; ++c) colors[3 * m + c] = Sigmoid(col[3 * s + c]);
+      const S* ls = sem + kClasses * s;
+      const S top = std::max(std::max(ls[0], ls[1]), std::max(ls[2], ls[3]));
+      S e[kClasses], sum = 0;
+      for (int c = 0; c < kClasses; ++c) sum += (e[c] = std::exp(ls[c] - top));
+      for (int c = 0; c < kClasses; ++c) probs[kClasses * m + c] = e[c] / sum;
+      anchor_ids[m] = ids[i];
+      slot_ids[m] = ids[i] * k + j;
+    }
+  }
+}
+
+struct Grads {
+  torch::Tensor means, scales, quats, opacities, colors, semantics;  // [M, c], undefined = zero
+};
+
+template <typename S>
+void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const Grads& g, variable_list& d) {
+  const int64_t v = in.scaling.size(0), k = in.opacity_raw.size(1);
+  const int64_t* row = rows.data_ptr<int64_t>();
+  const S *sc = Ptr<S>(in.scaling), *off = Ptr<S>(in.offset), *opr = Ptr<S>(in.opacity_raw), *cov = Ptr<S>(in.cov_raw),
+          *col = Ptr<S>(in.color_raw), *sem = Ptr<S>(in.sem_raw);
+  const S *gm = Ptr<S>(g.means), *gs = Ptr<S>(g.scales), *gq = Ptr<S>(g.quats), *go = Ptr<S>(g.opacities),
+          *gc = Ptr<S>(g.colors), *gp = Ptr<S>(g.semantics);
+  S *d_sc = Ptr<S>(d[0]), *d_off = Ptr<S>(d[1]), *d_opr = Ptr<S>(d[2]), *d_cov = Ptr<S>(d[3]), *d_col = Ptr<S>(d[4]),
+    *d_sem = Ptr<S>(d[5]);
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < v; ++i) {
+    const S e3[3] = {std::exp(sc[5 * i]), std::exp(sc[5 * i + 1]), std::exp(sc[5 * i + 2])};
+    const S e2[2] = {std::exp(sc[5 * i + 3]), std::exp(sc[5 * i + 4])};
+    S acc[5] = {0, 0, 0, 0, 0};
+    for (int64_t j = 0; j < k; ++j) {
+      const int64_t s = i * k + j, m = row[s];
+      if (m < 0) continue;  // a dropped slot has no output and gets no gradient
+      if (go) {
+        const S o = std::tanh(opr[s]);
+        d_opr[s] = go[m] * (S(1) - o * o);
+      }
+      if (gm)
+        for (int c = 0; c < 3; ++c) {
+          d_off[3 * s + c] = gm[3 * m + c] * e3[c];
+          acc[c] += gm[3 * m + c] * off[3 * s + c] * e3[c];
+        }
+      const S* cs = cov + 6 * s;
+      if (gs)
+        for (int c = 0; c < 2; ++c) {
+          const S sig = Sigmoid(cs[c]);
+          acc[3 + c] += gs[2 * m + c] * sig * e2[c];
+          d_cov[6 * s + c] = gs[2 * m + c] * e2[c] * sig * (S(1) - sig);
+        }
+      if (gq) {
+        const S norm = std::sqrt(cs[2] * cs[2] + cs[3] * cs[3] + cs[4] * cs[4] + cs[5] * cs[5]);
+        const S* g4 = gq + 4 * m;
+        if (norm > S(kNormalizeEps)) {
+          S dot = 0;
+          for (int c = 0; c < 4; ++c) dot += g4[c] * cs[2 + c];
+          for (int c = 0; c < 4; ++c) d_cov[6 * s + 2 + c] = (g4[c] - cs[2 + c] * dot / (norm * norm)) / norm;
+        } else {
+          for (int c = 0; c < 4; ++c) d_cov[6 * s + 2 + c] = g4[c] / S(kNormalizeEps);
+        }
+      }
+      if (gc)
+        for (int c = 0; c < 3; ++c) {
+          const S y = Sigmoid(col[3 * s + c]);
+          d_col[3 * s + c] = gc[3 * m + c] * y * (S(1) - y);
+        }
+      if (gp) {
+        const S* ls = sem + kClasses * s;
+        const S top = std::max(std::max(ls[0], ls[1]), std::max(ls[2], ls[3]));
+        S p[kClasses], sum = 0, dot = 0;
+        for (int c = 0; c < kClasses; ++c) sum += (p[c] = std::exp(ls[c] - top));
+        for (int c = 0; c < kClasses; ++c) dot += gp[kClasses * m + c] * (p[c] /= sum);
+        for (int c = 0; c < kClasses; ++c) d_sem[kClasses * s + c] = p[c] * (gp[kClasses * m + c] - dot);
+      }
+    }
+    for (int c = 0; c < 5; ++c) d_sc[5 * i + c] = acc[c];
+  }
+}
+
+FusedDecodeInputs Contiguous(const FusedDecodeInputs& in) {
+  return {in.ids.contiguous(),         in.anchors.contiguous(), in.scaling.contiguous(),
+          in.offset.contiguous(),      in.opacity_raw.contiguous(), in.cov_raw.contiguous(),
+          in.color_raw.contiguous(),   in.sem_raw.contiguous()};
+}
+
+class FusedDecodeFunction : public torch::autograd::Function<FusedDecodeFunction> {
+ public:
+  static variable_list forward(AutogradContext* ctx, torch::Tensor scaling, torch::Tensor offset,
+                               torch::Tensor opacity_raw, torch::Tensor cov_raw, torch::Tensor color_raw,
+                               torch::Tensor sem_raw, torch::Tensor anchors, torch::Tensor ids, double min_scale) {
+    const FusedDecodeInputs in =
+        Contiguous({ids, anchors, scaling, offset, opacity_raw, cov_raw, color_raw, sem_raw});
+    torch::Tensor rows;
+    const int64_t m = KeptRows(in.opacity_raw, rows);
+    const auto opts = scaling.options();
+    FusedDecodeOutputs out;
+    out.means = torch::empty({m, 3}, opts);
+    out.scales = torch::empty({m, 2}, opts);
+    out.quats = torch::empty({m, 4}, opts);
+    out.opacities = torch::empty({m}, opts);
+    out.colors = torch::empty({m, 3}, opts);
+    out.semantics = torch::empty({m, kClasses}, opts);
+    out.anchor_ids = torch::empty({m}, torch::kInt64);
+    out.slot_ids = torch::empty({m}, torch::kInt64);
+    if (scaling.scalar_type() == torch::kFloat32)
+      Forward<float>(in, rows, min_scale, out);
+    else
+      Forward<double>(in, rows, min_scale, out);
+    ctx->save_for_backward({in.scaling, in.offset, in.opacity_raw, in.cov_raw, in.color_raw, in.sem_raw, rows});
+    ctx->mark_non_differentiable({out.anchor_ids, out.slot_ids});
+    return {out.means, out.scales, out.quats, out.opacities, out.colors, out.semantics, out.anchor_ids, out.slot_ids};
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const variable_list saved = ctx->get_saved_variables();
+    FusedDecodeInputs in;
+    in.scaling = saved[0];
+    in.offset = saved[1];
+    in.opacity_raw = saved[2];
+    in.cov_raw = saved[3];
+    in.color_raw = saved[4];
+    in.sem_raw = saved[5];
+    const torch::Tensor& rows = saved[6];
+    auto grad = [&](int i) { return grads[i].defined() ? grads[i].contiguous() : torch::Tensor(); };
+    const Grads g{grad(0), grad(1), grad(2), grad(3), grad(4), grad(5)};
+    // Zeros where a slot is dropped or an output has no gradient; the kernel writes the rest.
+    variable_list d = {torch::zeros_like(in.scaling),   torch::zeros_like(in.offset),  torch::zeros_like(in.opacity_raw),
+                       torch::zeros_like(in.cov_raw),   torch::zeros_like(in.color_raw), torch::zeros_like(in.sem_raw)};
+    if (in.scaling.scalar_type() == torch::kFloat32)
+      Backward<float>(in, rows, g, d);
+    else
+      Backward<double>(in, rows, g, d);
+    return {d[0], d[1], d[2], d[3], d[4], d[5], torch::Tensor(), torch::Tensor(), torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+FusedDecodeOutputs FusedDecode(const FusedDecodeInputs& in, double min_scale) {
+  const int64_t v = in.scaling.size(0);
+  ATLASGS_CHECK(in.opacity_raw.dim() == 2 && in.opacity_raw.size(0) == v, "FusedDecode: opacity_raw must be [V, K]");
+  const int64_t k = in.opacity_raw.size(1);
+  ATLASGS_CHECK(in.ids.numel() == v && in.ids.scalar_type() == torch::kInt64, "FusedDecode: ids must be [V] int64");
+  ATLASGS_CHECK(in.anchors.numel() == 3 * v && in.scaling.numel() == 5 * v && in.offset.numel() == 3 * v * k &&
+                    in.cov_raw.numel() == 6 * v * k && in.color_raw.numel() == 3 * v * k &&
+                    in.sem_raw.numel() == kClasses * v * k,
+                "FusedDecode: inputs of inconsistent sizes for ", v, " anchors with ", k, " offsets");
+  const auto dtype = in.scaling.scalar_type();
+  ATLASGS_CHECK(dtype == torch::kFloat32 || dtype == torch::kFloat64, "FusedDecode: float32 or float64 inputs");
+  for (const torch::Tensor* t : {&in.anchors, &in.offset, &in.opacity_raw, &in.cov_raw, &in.color_raw, &in.sem_raw})
+    ATLASGS_CHECK(t->scalar_type() == dtype, "FusedDecode: inputs of mixed dtypes");
+  variable_list r = FusedDecodeFunction::apply(in.scaling, in.offset, in.opacity_raw, in.cov_raw, in.color_raw,
+                                               in.sem_raw, in.anchors, in.ids, min_scale);
+  return {r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]};
+}
+
+}  // namespace atlasgs

@@ -1,0 +1,35 @@
+// The per-slot part of the anchor decoder (atlasgs-reference.md §2) in one multi-threaded pass with
+// a hand-written backward: from the raw MLP outputs of V visible anchors with K offsets each, the
+// activations (tanh opacity, sigmoid colour, softmax semantics, sigmoid-scaled base scales,
+// normalised quaternions), the surfel centres a + offset * exp(scaling[0:3]) and the selection of
+// the slots whose opacity is > 0. It replaces ~40 torch ops (each allocating its [V*K, c] result)
+// and their autograd nodes; AnchorModel::Decode keeps the torch version as the reference
+// (anchor.fused_decode=false), and the tests compare both, values and gradients.
+#pragma once
+
+#include <torch/torch.h>
+
+namespace atlasgs {
+
+struct FusedDecodeInputs {
+  torch::Tensor ids;          // [V] int64 anchor indices (no gradient)
+  torch::Tensor anchors;      // [V, 3] anchor positions (no gradient)
+  torch::Tensor scaling;      // [V, 5] log scales: 3 for the offsets, 2 for the surfels
+  torch::Tensor offset;       // [V, K, 3]
+  torch::Tensor opacity_raw;  // [V, K] mlp_opacity output
+  torch::Tensor cov_raw;      // [V, 6K] mlp_cov output: per slot 2 scale logits, 4 quaternion entries
+  torch::Tensor color_raw;    // [V, 3K] mlp_color output
+  torch::Tensor sem_raw;      // [V, 4K] mlp_sem output (4 classes)
+};
+
+struct FusedDecodeOutputs {
+  // The kept slots (tanh(opacity_raw) > 0, NaN dropped) in slot order: [M, c].
+  torch::Tensor means, scales, quats, opacities, colors, semantics;
+  torch::Tensor anchor_ids, slot_ids;  // [M] int64: ids[slot / K] and ids[slot / K] * K + slot % K
+};
+
+// float32 or float64, all float inputs of one dtype, contiguous or not (made contiguous), on the CPU.
+// Gradients flow to scaling, offset and the four raw outputs.
+FusedDecodeOutputs FusedDecode(const FusedDecodeInputs& in, double min_scale);
+
+}  // namespace atlasgs
