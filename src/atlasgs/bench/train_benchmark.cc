@@ -18,23 +18,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Each phase of a step, in milliseconds, in the order Trainer::Step runs them; "other" and
-// "iteration" are added from the step's wall time.
-std::vector<std::pair<const char*, double>> Phases(const StepTimings& t) {
-  return {{"structure", 1e3 * t.structure},
-          {"decode_forward", 1e3 * t.decode},
-          {"raster_forward", 1e3 * t.raster_forward},
-          {"maps_forward", 1e3 * (t.render - t.raster_forward)},
-          {"losses_forward", 1e3 * t.losses},
-          {"losses_backward", 1e3 * t.losses_backward},
-          {"raster_backward", 1e3 * t.raster_backward},
-          {"decode_backward", 1e3 * t.decode_backward},
-          {"gradient_check", 1e3 * t.gradient_check},
-          {"growth_stats", 1e3 * t.growth_stats},
-          {"densify", 1e3 * t.densify},
-          {"adam", 1e3 * t.optimizer}};
-}
-
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -155,7 +138,7 @@ TrainBenchmarkResult RunTrainBenchmark(const TrainBenchmarkOptions& options, con
     if (i < options.warmup) continue;
     if (i == options.warmup) result.first_iteration = r.iteration;
     result.last_iteration = r.iteration;
-    auto phases = Phases(r.timings);
+    auto phases = r.timings.Milliseconds();
     double covered = 0;
     for (const auto& [name, ms] : phases) covered += ms;
     phases.push_back({"other", wall - covered});

@@ -71,11 +71,13 @@ TEST(ReportHelpers, NiceTicksAndCharts) {
 }
 
 // End to end: a test-preset run on a tiny synth room -> mesh -> eval metrics.json -> report.html with
-// every section and decodable embedded images.
+// every section and decodable embedded images. 60 iterations: after 30 the held-out PSNR sat at 4.9-5.1 dB,
+// on either side of the check depending on float summation order (the torch and the fused decoder
+// diverge from iteration 10 on at 1e-5 and then chaotically); after 60 it is 6.2-6.7 dB.
 TEST(Report, EndToEndOnTinyRun) {
   const fs::path dir = MakeTestDir();
   const fs::path scene = report_testing::TinyRoom(dir / "scene", 9);
-  report_testing::ShortRun(scene, dir / "run", "atlasgs", 30, /*eval=*/true);
+  report_testing::ShortRun(scene, dir / "run", "atlasgs", 60, /*eval=*/true);
   MeshExtractionOptions mo;
   mo.tsdf.voxel_size = 0.03;
   const MeshExtractionResult mesh = ExtractMeshFromRun(dir / "run", mo);

@@ -54,6 +54,21 @@ void SplitViews(int n, bool eval, int llffhold, std::vector<int>* train, std::ve
   for (int i = 0; i < n; ++i) (eval && i % llffhold == 0 ? test : train)->push_back(i);
 }
 
+std::vector<std::pair<std::string, double>> StepTimings::Milliseconds() const {
+  return {{"structure", 1e3 * structure},
+          {"decode_forward", 1e3 * decode},
+          {"raster_forward", 1e3 * raster_forward},
+          {"maps_forward", 1e3 * (render - raster_forward)},
+          {"losses_forward", 1e3 * losses},
+          {"losses_backward", 1e3 * losses_backward},
+          {"raster_backward", 1e3 * raster_backward},
+          {"decode_backward", 1e3 * decode_backward},
+          {"gradient_check", 1e3 * gradient_check},
+          {"growth_stats", 1e3 * growth_stats},
+          {"densify", 1e3 * densify},
+          {"adam", 1e3 * optimizer}};
+}
+
 Trainer::Trainer(TrainOptions options, const Dataset& dataset)
     : options_(std::move(options)), dataset_(dataset) {
   options_.Validate();

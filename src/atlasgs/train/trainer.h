@@ -10,6 +10,8 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "atlasgs/raster/render.h"
 #include "atlasgs/scene/dataset.h"
@@ -34,6 +36,10 @@ struct StepTimings {
   double gradient_check = 0;  // the scan for non-finite gradients
   double growth_stats = 0;    // the densification statistics of the view
   double densify = 0, optimizer = 0;
+
+  // Every phase in milliseconds, by name, in the order they run (log.jsonl, bench train); the
+  // rasterizer's part of `render` is "raster_forward", the rest "maps_forward".
+  std::vector<std::pair<std::string, double>> Milliseconds() const;
 };
 
 struct StepReport {

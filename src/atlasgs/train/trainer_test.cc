@@ -29,6 +29,21 @@ fs::path SmallRoom() {
   return d;
 }
 
+// The dataset without the SfM points its semantics lift to the ceiling.
+Dataset WithoutCeilingPoints(const Dataset& ds) {
+  Dataset out = ds;
+  const std::vector<int> classes = LiftSemantics(ds);
+  PointCloud kept;
+  for (size_t i = 0; i < ds.points.size(); ++i) {
+    if (classes[i] == kCeiling) continue;
+    kept.xyz.push_back(ds.points.xyz[i]);
+    kept.rgb.push_back(ds.points.rgb[i]);
+    kept.tracks.push_back(ds.points.tracks[i]);
+  }
+  out.points = kept;
+  return out;
+}
+
 // The synth scene's exact depth of a frame, [H, W].
 torch::Tensor GtDepth(const Dataset& ds, const Frame& f) {
   const NpyArray arr = ReadNpy(ds.root / "gt" / "depth" / (f.stem + ".npy"));
@@ -319,16 +334,7 @@ TEST(Trainer, RefitOnlyMissingKeepsMeasuredPlanesAndFillsAMissingCeiling) {
     // Without its ceiling points the SfM estimate has no ceiling; the re-fit runs for the ceiling and
     // keeps the measured floor (atlanta.StructureRefit.KeepFloorRefitsOnlyTheCeiling checks the
     // ceiling it finds on surfels of known planes).
-    Dataset no_ceiling = ds;
-    const std::vector<int> classes = LiftSemantics(ds);
-    PointCloud kept;
-    for (size_t i = 0; i < ds.points.size(); ++i) {
-      if (classes[i] == kCeiling) continue;
-      kept.xyz.push_back(ds.points.xyz[i]);
-      kept.rgb.push_back(ds.points.rgb[i]);
-      kept.tracks.push_back(ds.points.tracks[i]);
-    }
-    no_ceiling.points = kept;
+    const Dataset no_ceiling = WithoutCeilingPoints(ds);
     Trainer t(o, no_ceiling);
     t.Initialize();
     ASSERT_FALSE(t.structure().Current().has_ceiling);
@@ -369,16 +375,7 @@ TEST(Trainer, OnlyPlanesNotMeasuredAtTheStartAreLearned) {
   }
   // Without its ceiling points the start measures the floor only; a ceiling set later (as the re-fit
   // does) takes the optimiser's step, the measured gravity and floor do not.
-  Dataset no_ceiling = ds;
-  const std::vector<int> classes = LiftSemantics(ds);
-  PointCloud kept;
-  for (size_t i = 0; i < ds.points.size(); ++i) {
-    if (classes[i] == kCeiling) continue;
-    kept.xyz.push_back(ds.points.xyz[i]);
-    kept.rgb.push_back(ds.points.rgb[i]);
-    kept.tracks.push_back(ds.points.tracks[i]);
-  }
-  no_ceiling.points = kept;
+  const Dataset no_ceiling = WithoutCeilingPoints(ds);
   StructurePrior prior(o, no_ceiling);
   prior.Initialize();
   ASSERT_FALSE(prior.Current().has_ceiling);

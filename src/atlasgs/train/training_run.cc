@@ -40,20 +40,7 @@ nlohmann::json ReportJson(const StepReport& r, double seconds) {
   if (!r.skipped.empty()) j["skipped"] = r.skipped;
   j["skipped_steps"] = r.skipped_total;
   j["pixel_pairs"] = r.pixel_pairs;
-  const StepTimings& t = r.timings;
-  j["timings_ms"] = {{"structure", 1e3 * t.structure},
-                     {"decode", 1e3 * t.decode},
-                     {"render_forward", 1e3 * t.render},
-                     {"raster_forward", 1e3 * t.raster_forward},
-                     {"losses", 1e3 * t.losses},
-                     {"backward", 1e3 * t.backward},
-                     {"losses_backward", 1e3 * t.losses_backward},
-                     {"raster_backward", 1e3 * t.raster_backward},
-                     {"decode_backward", 1e3 * t.decode_backward},
-                     {"gradient_check", 1e3 * t.gradient_check},
-                     {"growth_stats", 1e3 * t.growth_stats},
-                     {"densify", 1e3 * t.densify},
-                     {"optimizer", 1e3 * t.optimizer}};
+  for (const auto& [name, ms] : r.timings.Milliseconds()) j["timings_ms"][name] = ms;
   return j;
 }
 
