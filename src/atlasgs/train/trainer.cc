@@ -299,7 +299,6 @@ StepReport Trainer::Step() {
       t4 = Clock::now();
       rep.skipped = NonFiniteGradient();
     }
-    rep.timings.backward = Seconds(t3, t4);
     if (const RasterProfile backward = TakeRasterProfile(); backward.backward_calls > 0) {
       rep.timings.losses_backward = Seconds(t3, backward.first_backward_start);
       rep.timings.raster_backward = backward.backward_seconds;

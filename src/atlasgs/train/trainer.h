@@ -31,7 +31,7 @@ struct StepTimings {
   double render = 0;          // the view's maps: the rasterizer's forward and what is derived from it
   double raster_forward = 0;  // the rasterizer's part of `render`
   double losses = 0;          // the loss terms' forward
-  double backward = 0;        // loss.backward(), split below by raster/render.h's RasterProfile:
+  // loss.backward(), split by raster/render.h's RasterProfile at the rasterizer's own backward:
   double losses_backward = 0, raster_backward = 0, decode_backward = 0;
   double gradient_check = 0;  // the scan for non-finite gradients
   double growth_stats = 0;    // the densification statistics of the view
