@@ -70,23 +70,6 @@ LogCurves ReadLog(const fs::path& path) {
   return c;
 }
 
-// Camera looking from `eye` at `target` with world `up` (OpenCV axes: x right, y down, z forward).
-Camera LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up,
-              const Intrinsics& k) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  Eigen::Vector3d x = z.cross(up);
-  if (x.norm() < 1e-6) x = z.unitOrthogonal();
-  x.normalize();
-  const Eigen::Vector3d y = z.cross(x);
-  Camera cam;
-  cam.intrinsics = k;
-  cam.cam_from_world.rotation.row(0) = x;
-  cam.cam_from_world.rotation.row(1) = y;
-  cam.cam_from_world.rotation.row(2) = z;
-  cam.cam_from_world.translation = -(cam.cam_from_world.rotation * eye);
-  return cam;
-}
-
 Intrinsics ResizedToWidth(const Intrinsics& k, int width) {
   const int height = std::max(1, int(std::lround(double(k.height) * width / k.width)));
   return k.Resized(width, height);
@@ -230,36 +213,22 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
     }
     mesh_html << "<p>" << mesh.vertices.size() << " vertices, " << mesh.triangles.size() << " triangles ("
               << HtmlEscape(mesh_path.string()) << ").</p><div class=\"row\">";
-    // Up: the Atlanta gravity normal (floor -> cameras) if known, else the mean camera up (-y).
-    Eigen::Vector3d up = Eigen::Vector3d::Zero(), forward = Eigen::Vector3d::Zero();
-    for (const Frame& f : ds.frames) {
-      up -= f.camera.cam_from_world.rotation.row(1).transpose();
-      forward += f.camera.cam_from_world.rotation.row(2).transpose();
-    }
-    if (ds.structure) up = ds.structure->gravity_normal;
-    up = up.norm() > 1e-9 ? up.normalized() : Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d up = SceneUp(ds);
     std::vector<Camera> cams;
     for (int i : Spread(int(trainer.train_views().size()), options.mesh_views)) {
       const Camera& c = ds.frames[trainer.train_views()[i]].camera;
       cams.push_back({ResizedToWidth(c.intrinsics, options.mesh_image_width), c.cam_from_world});
     }
     if (!mesh.vertices.empty()) {
-      // Overview from above at 50 degrees elevation, back faces culled so that the near walls and
-      // the ceiling (facing into the room) do not hide the inside.
-      Eigen::Vector3d lo = mesh.vertices[0], hi = lo;
-      for (const auto& v : mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
-      const Eigen::Vector3d centre = (lo + hi) / 2;
-      const double radius = std::max(1e-3, (hi - lo).norm() / 2);
-      Eigen::Vector3d h = forward - forward.dot(up) * up;
-      h = h.norm() > 1e-6 ? h.normalized() : up.unitOrthogonal();
-      const double el = 50.0 * M_PI / 180, fov = 55.0 * M_PI / 180;
-      const double dist = 0.85 * radius / std::sin(fov / 2);  // a box fills less than its bounding sphere
+      // Back faces culled in the overview so that the near walls and the ceiling (facing into the
+      // room) do not hide the inside.
+      const OverviewPose o = MeshOverview(mesh.vertices, up, MeanViewDirection(ds));
       Intrinsics k;
       k.width = options.mesh_image_width;
       k.height = options.mesh_image_width * 3 / 4;
-      k.fx = k.fy = k.width / (2 * std::tan(fov / 2));
+      k.fx = k.fy = k.width / (2 * std::tan(o.fov_rad / 2));
       k.cx = k.width / 2.0, k.cy = k.height / 2.0;
-      cams.push_back(LookAt(centre + dist * (std::cos(el) * -h + std::sin(el) * up), centre, up, k));
+      cams.push_back(LookAt(o.eye, o.target, o.up, k));
     }
     for (size_t i = 0; i < cams.size(); ++i) {
       MeshRenderOptions ro;
@@ -296,7 +265,17 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
        "td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}td:first-child{text-align:left}"
        ".row{display:flex;flex-wrap:wrap;gap:6px}figure{margin:0}figcaption{font-size:12px;text-align:center}"
        "img{max-width:320px;image-rendering:pixelated}h3{font-size:14px;margin:10px 0 4px}</style></head><body>\n";
-  h << "<h1>atlasgs report</h1>\n<section id=\"run\"><h2>Run</h2><table>\n";
+  h << "<h1>atlasgs report</h1>\n";
+  // The interactive viewer of `atlasgs view`, when its default folder is there; the report stands
+  // on its own without it.
+  const fs::path viewer = run_dir / "viewer" / "index.html";
+  if (fs::exists(viewer)) {
+    const fs::path link = fs::relative(fs::absolute(viewer), fs::absolute(summary.path).parent_path());
+    h << "<p id=\"viewer-link\">Turn the mesh, the splats and the cameras around: <a href=\"" << HtmlEscape(link.string())
+      << "\">interactive viewer</a> (<code>atlasgs view</code>).</p>\n";
+    summary.has_viewer = true;
+  }
+  h << "<section id=\"run\"><h2>Run</h2><table>\n";
   AppendMetricRow(h, "run", run_dir.string());
   AppendMetricRow(h, "scene", scene.string());
   AppendMetricRow(h, "model", run.train.model);

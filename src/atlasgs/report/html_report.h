@@ -37,6 +37,7 @@ struct ReportSummary {
   int metric_views = 0;
   double mean_psnr = 0, mean_ssim = 0;
   bool has_mesh_metrics = false, has_mesh = false, has_gt = false;
+  bool has_viewer = false;    // linked to <run>/viewer/index.html
   int images = 0;             // embedded images
   double seconds = 0;
 };

@@ -45,6 +45,52 @@ int ClipNear(const ClipVertex in[3], double near, ClipVertex out[4]) {
 
 }  // namespace
 
+Camera LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up,
+              const Intrinsics& k) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  Eigen::Vector3d x = z.cross(up);
+  if (x.norm() < 1e-6) x = z.unitOrthogonal();
+  x.normalize();
+  const Eigen::Vector3d y = z.cross(x);
+  Camera cam;
+  cam.intrinsics = k;
+  cam.cam_from_world.rotation.row(0) = x;
+  cam.cam_from_world.rotation.row(1) = y;
+  cam.cam_from_world.rotation.row(2) = z;
+  cam.cam_from_world.translation = -(cam.cam_from_world.rotation * eye);
+  return cam;
+}
+
+Eigen::Vector3d SceneUp(const Dataset& dataset) {
+  if (dataset.structure) return dataset.structure->gravity_normal.normalized();
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  for (const Frame& f : dataset.frames) up -= f.camera.cam_from_world.rotation.row(1).transpose();
+  return up.norm() > 1e-9 ? up.normalized() : Eigen::Vector3d::UnitZ();
+}
+
+Eigen::Vector3d MeanViewDirection(const Dataset& dataset) {
+  Eigen::Vector3d forward = Eigen::Vector3d::Zero();
+  for (const Frame& f : dataset.frames) forward += f.camera.cam_from_world.rotation.row(2).transpose();
+  return forward;
+}
+
+OverviewPose MeshOverview(const std::vector<Eigen::Vector3d>& vertices, const Eigen::Vector3d& up,
+                          const Eigen::Vector3d& forward) {
+  ATLASGS_CHECK(!vertices.empty(), "MeshOverview: no vertices");
+  Eigen::Vector3d lo = vertices[0], hi = lo;
+  for (const auto& v : vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  OverviewPose o;
+  o.up = up.normalized();
+  o.target = (lo + hi) / 2;
+  o.radius = std::max(1e-3, (hi - lo).norm() / 2);
+  Eigen::Vector3d h = forward - forward.dot(o.up) * o.up;
+  h = h.norm() > 1e-6 ? h.normalized() : o.up.unitOrthogonal();
+  const double elevation = 50.0 * M_PI / 180;
+  const double dist = 0.85 * o.radius / std::sin(o.fov_rad / 2);  // a box fills less than its bounding sphere
+  o.eye = o.target + dist * (std::cos(elevation) * -h + std::sin(elevation) * o.up);
+  return o;
+}
+
 Eigen::Vector3f ErrorColor(double t) {
   static const float kStops[5][3] = {{0.10f, 0.10f, 0.55f}, {0.10f, 0.75f, 0.90f}, {0.20f, 0.80f, 0.25f},
                                      {0.95f, 0.85f, 0.15f}, {0.80f, 0.10f, 0.10f}};

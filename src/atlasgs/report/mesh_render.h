@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "atlasgs/scene/camera.h"
+#include "atlasgs/scene/dataset.h"
 #include "atlasgs/scene/ply_io.h"
 #include "atlasgs/util/image_io.h"
 
@@ -33,6 +34,26 @@ MeshRender RenderMesh(const TriangleMesh& mesh, const std::vector<Eigen::Vector3
 
 // Exact distance from each point to the surface of `reference` (Open3D RaycastingScene).
 std::vector<double> DistanceToMesh(const std::vector<Eigen::Vector3d>& points, const TriangleMesh& reference);
+
+// Camera looking from `eye` at `target` with world `up` (OpenCV axes: x right, y down, z forward).
+Camera LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up,
+              const Intrinsics& k);
+
+// Which way is up in a dataset: the Atlanta gravity normal (floor -> cameras) if it has a structure
+// estimate, else the mean camera up (-y); and the mean viewing direction of its cameras.
+Eigen::Vector3d SceneUp(const Dataset& dataset);
+Eigen::Vector3d MeanViewDirection(const Dataset& dataset);
+
+// The overview of a mesh that the report and the viewer open with: its bounding-box centre seen from
+// 50 degrees above the horizon, from behind the cameras' mean horizontal viewing direction, far
+// enough for a 55-degree field of view to hold the box.
+struct OverviewPose {
+  Eigen::Vector3d eye, target, up;
+  double fov_rad = 55.0 * 3.14159265358979323846 / 180;
+  double radius = 1;  // half the bounding-box diagonal
+};
+OverviewPose MeshOverview(const std::vector<Eigen::Vector3d>& vertices, const Eigen::Vector3d& up,
+                          const Eigen::Vector3d& forward);
 
 // Error colour map on [0, 1]: dark blue (0) -> cyan -> green -> yellow -> red (1); clamped.
 Eigen::Vector3f ErrorColor(double t);

@@ -17,32 +17,6 @@ namespace atlasgs {
 namespace {
 namespace fs = std::filesystem;
 
-std::vector<uint8_t> DecodeBase64(const std::string& s) {
-  auto value = [](char c) -> int {
-    if (c >= 'A' && c <= 'Z') return c - 'A';
-    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
-    if (c >= '0' && c <= '9') return c - '0' + 52;
-    if (c == '+') return 62;
-    if (c == '/') return 63;
-    return -1;
-  };
-  std::vector<uint8_t> out;
-  uint32_t acc = 0;
-  int bits = 0;
-  for (char c : s) {
-    if (c == '=') break;
-    const int v = value(c);
-    if (v < 0) throw Error("bad base64 character");
-    acc = acc << 6 | uint32_t(v);
-    bits += 6;
-    if (bits >= 8) {
-      bits -= 8;
-      out.push_back(uint8_t(acc >> bits & 0xff));
-    }
-  }
-  return out;
-}
-
 TEST(ReportHelpers, Base64AndPng) {
   EXPECT_EQ(Base64({'M', 'a', 'n'}), "TWFu");
   EXPECT_EQ(Base64({'M', 'a'}), "TWE=");
@@ -51,7 +25,7 @@ TEST(ReportHelpers, Base64AndPng) {
   for (size_t i = 0; i < img.pixels.size(); ++i) img.pixels[i] = uint8_t(17 * i);
   const std::string uri = PngDataUri(img);
   ASSERT_EQ(uri.rfind("data:image/png;base64,", 0), 0u);
-  const std::vector<uint8_t> png = DecodeBase64(uri.substr(22));
+  const std::vector<uint8_t> png = report_testing::DecodeBase64(uri.substr(22));
   int w, h, c;
   uint8_t* px = stbi_load_from_memory(png.data(), int(png.size()), &w, &h, &c, 3);
   ASSERT_NE(px, nullptr);
@@ -123,7 +97,7 @@ TEST(Report, EndToEndOnTinyRun) {
     const std::string base64 = html.substr(begin, end - begin);
     ASSERT_EQ(base64.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/="),
               std::string::npos);
-    const std::vector<uint8_t> png = DecodeBase64(base64);
+    const std::vector<uint8_t> png = report_testing::DecodeBase64(base64);
     int w = 0, h = 0, c = 0;
     ASSERT_EQ(stbi_info_from_memory(png.data(), int(png.size()), &w, &h, &c), 1);
     EXPECT_TRUE((w == 64 && h == 48) || w == 96) << w << "x" << h;
@@ -132,6 +106,20 @@ TEST(Report, EndToEndOnTinyRun) {
   }
   EXPECT_EQ(decoded, s.images);
   EXPECT_EQ(mesh_sized, 3);
+
+  // Without <run>/viewer no link; with it, a link relative to where the report is written.
+  EXPECT_FALSE(s.has_viewer);
+  EXPECT_EQ(html.find("viewer-link"), std::string::npos);
+  fs::create_directories(dir / "run/viewer");
+  std::ofstream(dir / "run/viewer/index.html") << "<html></html>";
+  ReportOptions elsewhere = o;
+  elsewhere.output = dir / "out/report.html";
+  fs::create_directories(dir / "out");
+  EXPECT_TRUE(WriteReport(dir / "run", elsewhere).has_viewer);
+  std::ifstream linked_in(elsewhere.output);
+  std::stringstream linked;
+  linked << linked_in.rdbuf();
+  EXPECT_NE(linked.str().find("<a href=\"../run/viewer/index.html\">"), std::string::npos);
 
   // Missing inputs named in the error.
   ReportOptions bad;

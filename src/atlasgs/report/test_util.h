@@ -38,6 +38,32 @@ inline TrainRunResult ShortRun(const std::filesystem::path& scene, const std::fi
   return RunTraining(run, nullptr, nullptr);
 }
 
+inline std::vector<uint8_t> DecodeBase64(const std::string& s) {
+  auto value = [](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    return -1;
+  };
+  std::vector<uint8_t> out;
+  uint32_t acc = 0;
+  int bits = 0;
+  for (char c : s) {
+    if (c == '=') break;
+    const int v = value(c);
+    if (v < 0) throw Error("bad base64 character");
+    acc = acc << 6 | uint32_t(v);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out.push_back(uint8_t(acc >> bits & 0xff));
+    }
+  }
+  return out;
+}
+
 // Independent little-endian float PLY reader for the tests: property names and rows.
 struct FloatPly {
   std::vector<std::string> names;

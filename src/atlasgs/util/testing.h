@@ -19,3 +19,14 @@ inline std::filesystem::path MakeTestDir() {
 }
 
 }  // namespace atlasgs
+
+// Expects `statement` to throw a std::exception whose message contains `text`.
+#define EXPECT_THROW_WITH(statement, text)                                                  \
+  do {                                                                                      \
+    try {                                                                                   \
+      statement;                                                                            \
+      ADD_FAILURE() << "no exception from " #statement;                                     \
+    } catch (const std::exception& e) {                                                     \
+      EXPECT_NE(std::string(e.what()).find(text), std::string::npos) << e.what();           \
+    }                                                                                       \
+  } while (0)
