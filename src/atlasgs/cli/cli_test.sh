@@ -64,6 +64,16 @@ cp -r "$tmp/scene" "$tmp/truncated"
 head -c 100 "$tmp/scene/sparse/images.bin" > "$tmp/truncated/sparse/images.bin"
 expect_error "truncated" "$bin" info "$tmp/truncated"
 
+# sfm: a scene from photos, and pose comparison.
+expect_error "give a photo folder and the scene to write" "$bin" sfm
+expect_error "$tmp/nope: photo folder not found" "$bin" sfm "$tmp/nope" -o "$tmp/sfm_scene"
+expect_error "mapper registered 0 of 3 photos" "$bin" sfm "$tmp/scene/images" -o "$tmp/sfm_scene"
+expect_error "unknown camera model 'FISHEYE'" "$bin" sfm "$tmp/scene/images" -o "$tmp/sfm_scene2" --camera FISHEYE
+expect_error "already holds a scene" "$bin" sfm "$tmp/scene/images" -o "$tmp/scene"
+expect_error "$tmp/nope: not found" "$bin" sfm compare "$tmp/nope" --reference "$tmp/scene"
+out="$("$bin" sfm compare "$tmp/scene" --reference "$tmp/scene")" || { echo "FAIL: sfm compare"; failures=$((failures + 1)); }
+grep -q "3 images in both" <<<"$out" || { echo "FAIL: sfm compare output: $out"; failures=$((failures + 1)); }
+
 expect_error "unknown option 'loss.lamda_depth'" "$bin" train "$tmp/scene" -o "$tmp/run" --preset test --set loss.lamda_depth=1
 expect_error "unknown preset" "$bin" train "$tmp/scene" -o "$tmp/run2" --preset slow
 

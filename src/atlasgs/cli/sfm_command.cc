@@ -1,3 +1,5 @@
+// `atlasgs sfm <photos> -o <scene>`: an AtlasGS-layout scene from a folder of photos by COLMAP
+// (poses estimated, or given with --poses), see sfm/colmap_reconstruction.h.
 // `atlasgs sfm triangulate <scene>`: replaces a scene's SfM points by COLMAP's, triangulated from its
 // images at its existing (fixed) poses and intrinsics, as the reference's process_colmap.py does.
 // The old model folder is kept as <model>.bak (or .bak.1, ...).
@@ -6,6 +8,7 @@
 
 #include "atlasgs/cli/command.h"
 #include "atlasgs/scene/dataset_readers.h"
+#include "atlasgs/sfm/colmap_reconstruction.h"
 #include "atlasgs/sfm/colmap_triangulation.h"
 #include "atlasgs/synth/mesh_io.h"
 #include "atlasgs/util/error.h"
@@ -19,6 +22,19 @@ struct SfmArgs {
   std::string scene, work, matcher = "exhaustive";
   ColmapRunOptions options;
 };
+
+struct PhotoArgs {
+  std::string photos, scene, matcher = "exhaustive", poses;
+  SfmSceneOptions options;
+};
+
+void PrintStage(const SfmStageProgress& p) {
+  if (p.finished)
+    std::cout << "sfm:   " << std::left << std::setw(20) << p.stage << std::right << std::fixed << std::setprecision(1)
+              << std::setw(8) << p.seconds << " s" << std::endl;
+  else
+    std::cout << "sfm: " << p.stage << " ..." << std::endl;
+}
 
 fs::path FreeBackupPath(const fs::path& dir) {
   fs::path backup = dir.string() + ".bak";
@@ -44,13 +60,7 @@ int RunTriangulate(const SfmArgs& a) {
   const fs::path work = a.work.empty() ? scene / "colmap" : fs::path(a.work);
   std::cout << "sfm: triangulating " << names.size() << " images of " << scene.string() << " at the poses of "
             << model_dir.string() << " (COLMAP work folder " << work.string() << ")" << std::endl;
-  const ColmapModel model = TriangulateKnownPoses(scene / "images", names, cameras, work, options,
-                                                  [](const SfmStageProgress& p) {
-                                                    if (p.finished)
-                                                      std::cout << "sfm:   " << std::left << std::setw(20) << p.stage
-                                                                << std::right << std::fixed << std::setprecision(1)
-                                                                << std::setw(8) << p.seconds << " s" << std::endl;
-                                                  });
+  const ColmapModel model = TriangulateKnownPoses(scene / "images", names, cameras, work, options, PrintStage);
 
   // Written beside the old model first, so that a failed write leaves the old one in place.
   const fs::path staged = model_dir.string() + ".new";
@@ -75,10 +85,72 @@ int RunTriangulate(const SfmArgs& a) {
   return 0;
 }
 
+int RunPhotos(const PhotoArgs& a) {
+  SfmSceneOptions options = a.options;
+  options.colmap.matcher = ParseSfmMatcher(a.matcher);
+  options.poses = a.poses;
+  const fs::path scene = a.scene;
+  std::cout << "sfm: a scene from the photos in " << a.photos << " -> " << scene.string()
+            << (a.poses.empty() ? " (poses estimated by COLMAP's mapper, camera model " + options.camera_model + ")"
+                                : " (points triangulated at the poses of " + a.poses + ")")
+            << "; COLMAP's logs in " << (scene / "colmap" / "logs").string() << std::endl;
+  const SfmSceneResult r = BuildSceneFromPhotos(a.photos, scene, options, PrintStage);
+  WritePointsPly(r.model_dir / "points3D.ply", r.model);
+  std::cout << std::setprecision(2) << "sfm: " << r.registered << " of " << r.num_photos << " photos registered";
+  if (r.num_models > 1) std::cout << " (the largest of " << r.num_models << " models kept)";
+  std::cout << "; " << r.stats.num_points << " points, mean track length " << r.stats.mean_track_length
+            << ", mean reprojection error " << r.stats.mean_reprojection_error << " px\n";
+  if (!r.unregistered.empty()) {
+    std::string list;
+    for (size_t i = 0; i < r.unregistered.size() && i < 10; ++i) list += (i ? ", " : "") + r.unregistered[i];
+    LogWarning("sfm: ", r.unregistered.size(), " photos could not be registered and are not in the scene: ", list,
+               r.unregistered.size() > 10 ? ", ..." : "");
+  }
+  std::cout << "sfm: wrote " << (scene / "images").string() << " and " << r.model_dir.string()
+            << " (binary, text, points3D.ply); check it with `atlasgs info " << scene.string() << "`\n";
+  return 0;
+}
+
+// A model folder, or a scene whose model it is.
+fs::path ModelDirOf(const fs::path& path) {
+  ATLASGS_CHECK(fs::exists(path), path.string(), ": not found");
+  return fs::exists(path / "images.bin") || fs::exists(path / "images.txt") ? path : FindSparseModelDir(path);
+}
+
+int RunCompare(const std::string& estimate, const std::string& reference) {
+  const fs::path est_dir = ModelDirOf(estimate), ref_dir = ModelDirOf(reference);
+  const PoseComparison c = ComparePoses(ReadColmapModel(est_dir), ReadColmapModel(ref_dir));
+  std::cout << std::fixed << std::setprecision(4) << "sfm compare: " << c.matched << " images in both " << est_dir.string()
+            << " and " << ref_dir.string() << "; similarity scale " << c.scale << "\n"
+            << "  camera centres after alignment: median " << c.MedianCentreError() << ", max " << c.MaxCentreError()
+            << " (reference units)\n"
+            << std::setprecision(3) << "  rotations after alignment: median " << c.MedianRotationError() << " deg, max "
+            << c.MaxRotationError() << " deg\n";
+  return 0;
+}
+
 CommandRunner Setup(CLI::App& app) {
   auto a = std::make_shared<SfmArgs>();
-  CLI::App* sfm = app.add_subcommand("sfm", "Structure from motion with COLMAP (Debian package colmap)");
-  sfm->require_subcommand(1);
+  auto p = std::make_shared<PhotoArgs>();
+  CLI::App* sfm = app.add_subcommand(
+      "sfm", "Structure from motion with COLMAP (Debian package colmap): a scene from photos (atlasgs sfm <photos> "
+             "-o <scene>), or SfM points at a scene's poses (atlasgs sfm triangulate <scene>)");
+  sfm->require_subcommand(0, 1);
+  sfm->add_option("photos", p->photos, "Folder of photos (.png, .jpg, .jpeg)");
+  sfm->add_option("-o,--output", p->scene, "Scene folder to write: images/, sparse/0/, colmap/");
+  sfm->add_option("--camera", p->options.camera_model, "COLMAP camera model: PINHOLE | SIMPLE_RADIAL | OPENCV")
+      ->capture_default_str();
+  sfm->add_flag("--per-image-cameras", p->options.per_image_cameras, "One camera per photo (several cameras or zooms)");
+  sfm->add_flag("--low-texture", p->options.low_texture,
+                "More SIFT features on plain surfaces (peak threshold / 3, domain-size pooling)");
+  sfm->add_option("--poses", p->poses, "COLMAP model (cameras, images) with the photos' known PINHOLE poses");
+  sfm->add_option("--matcher", p->matcher, "exhaustive | sequential")->capture_default_str();
+  sfm->add_option("--overlap", p->options.colmap.sequential_overlap, "Sequential matcher: neighbours matched per image")
+      ->capture_default_str();
+  sfm->add_option("--threads", p->options.colmap.num_threads, "COLMAP threads (-1: all cores)")->capture_default_str();
+  sfm->add_option("--max-features", p->options.colmap.max_num_features, "SIFT features per image at most")
+      ->capture_default_str();
+  sfm->add_option("--colmap", p->options.colmap.colmap, "COLMAP executable")->capture_default_str();
   CLI::App* tri = sfm->add_subcommand(
       "triangulate", "Re-triangulate a scene's SfM points from its images at its existing poses (sparse/)");
   tri->add_option("scene", a->scene, "Dataset folder with images/ and sparse/")->required();
@@ -90,9 +162,18 @@ CommandRunner Setup(CLI::App& app) {
   tri->add_option("--max-features", a->options.max_num_features, "SIFT features per image at most")
       ->capture_default_str();
   tri->add_option("--colmap", a->options.colmap, "COLMAP executable")->capture_default_str();
-  return [a, tri] {
-    if (!tri->parsed()) return 2;
-    return RunTriangulate(*a);
+  auto cmp = std::make_shared<std::pair<std::string, std::string>>();
+  CLI::App* compare = sfm->add_subcommand(
+      "compare", "Camera pose errors of a model against a reference model after a similarity alignment");
+  compare->add_option("model", cmp->first, "Model folder (or scene) to check")->required();
+  compare->add_option("--reference", cmp->second, "Reference model folder (or scene), e.g. the GT poses")->required();
+  return [a, p, tri, compare, cmp] {
+    if (tri->parsed()) return RunTriangulate(*a);
+    if (compare->parsed()) return RunCompare(cmp->first, cmp->second);
+    ATLASGS_CHECK(!p->photos.empty() && !p->scene.empty(),
+                  "sfm: give a photo folder and the scene to write (atlasgs sfm <photos> -o <scene>), or "
+                  "`atlasgs sfm triangulate <scene>`");
+    return RunPhotos(*p);
   };
 }
 const CommandRegistration kRegistration{"sfm", &Setup};

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "atlasgs/sfm/colmap_database.h"
+#include "atlasgs/sfm/colmap_stages.h"
 #include "atlasgs/sfm/process.h"
 #include "atlasgs/util/error.h"
 
@@ -37,63 +38,12 @@ void ColmapRunOptions::Validate() const {
 namespace {
 
 constexpr int kPinholeModelId = 1;  // COLMAP's CameraModelId of PINHOLE (fx, fy, cx, cy)
-constexpr int kLogLinesInErrors = 15;
-// Debian's COLMAP 3.8 links Qt. With use_gpu 0 (always passed) no stage starts Qt or OpenGL, and the
-// stages run without a display. Were Qt started, without a display its default xcb platform aborts
-// the process (SIGABRT); the offscreen platform avoids that (OpenGL SIFT would still fail headless).
-const std::vector<std::pair<std::string, std::string>> kHeadlessEnv = {{"QT_QPA_PLATFORM", "offscreen"}};
-
-double Seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
-
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
 
 bool SameIntrinsics(const Intrinsics& a, const Intrinsics& b) {
   return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy && a.cx == b.cx && a.cy == b.cy;
 }
 
 std::vector<double> PinholeParams(const Intrinsics& k) { return {k.fx, k.fy, k.cx, k.cy}; }
-
-// Runs the COLMAP stages, one log each, timing them and reporting progress.
-class StageRunner {
- public:
-  StageRunner(fs::path colmap, fs::path log_dir, const SfmProgressCallback& progress)
-      : colmap_(std::move(colmap)), log_dir_(std::move(log_dir)), progress_(progress) {}
-
-  // `stage` names the log; `command` is COLMAP's subcommand.
-  void Colmap(const std::string& stage, const std::string& command, std::vector<std::string> args) {
-    // glog to stderr, i.e. into the log: otherwise COLMAP leaves colmap.*.INFO files in /tmp.
-    args.insert(args.begin(), {command, "--log_to_stderr", "1"});
-    const fs::path log = log_dir_ / (stage + ".log");
-    Timed(stage, [&] {
-      const ProcessResult result = RunProcess(colmap_, args, log, kHeadlessEnv);
-      if (result.Succeeded()) return;
-      std::string message = StrCat("sfm: COLMAP stage '", stage, "' (colmap ", command, ") failed with ",
-                                   result.Describe(), "; log ", log.string(), ", last lines:");
-      for (const auto& line : LastLines(log, kLogLinesInErrors)) message += "\n  " + line;
-      throw Error(message);
-    });
-  }
-
-  template <typename F>
-  void Timed(const std::string& stage, F&& f) {
-    if (progress_) progress_({stage, false, 0});
-    const auto t0 = std::chrono::steady_clock::now();
-    f();
-    if (progress_) progress_({stage, true, Seconds(t0)});
-  }
-
- private:
-  fs::path colmap_;
-  fs::path log_dir_;
-  const SfmProgressCallback& progress_;
-};
 
 void CheckInputs(const fs::path& image_dir, const std::vector<std::string>& names, const std::vector<Camera>& cameras) {
   ATLASGS_CHECK(names.size() == cameras.size(), "sfm: ", names.size(), " image names but ", cameras.size(), " cameras");
@@ -146,9 +96,7 @@ ColmapModel TriangulateKnownPoses(const fs::path& image_dir, const std::vector<s
                                   const ColmapRunOptions& options, const SfmProgressCallback& progress) {
   options.Validate();
   CheckInputs(image_dir, image_names, cameras);
-  const auto colmap = FindExecutable(options.colmap);
-  ATLASGS_CHECK(colmap, "sfm: COLMAP executable '", options.colmap,
-                "' not found on PATH; install it with ./run setup (Debian package colmap)");
+  const fs::path colmap = FindColmap(options.colmap);
 
   const fs::path db_path = work_dir / "database.db";
   const fs::path input_dir = work_dir / "input_model";
@@ -159,7 +107,7 @@ ColmapModel TriangulateKnownPoses(const fs::path& image_dir, const std::vector<s
   fs::remove_all(input_dir);
   fs::remove_all(output_dir);
   fs::create_directories(output_dir);
-  StageRunner runner(*colmap, work_dir / "logs", progress);
+  ColmapStageRunner runner(colmap, work_dir / "logs", progress);
   const std::string threads = std::to_string(options.num_threads);
 
   // 1. Features, one feature_extractor run (and so one COLMAP camera) per distinct intrinsics.
@@ -186,7 +134,7 @@ ColmapModel TriangulateKnownPoses(const fs::path& image_dir, const std::vector<s
     runner.Colmap("feature_extractor" + suffix, "feature_extractor",
                   {"--database_path", db_path.string(), "--image_path", image_dir.string(), "--image_list_path",
                    list.string(), "--ImageReader.camera_model", "PINHOLE", "--ImageReader.single_camera", "1",
-                   "--ImageReader.camera_params", StrCat(Num(k.fx), ",", Num(k.fy), ",", Num(k.cx), ",", Num(k.cy)),
+                   "--ImageReader.camera_params", StrCat(ColmapNumber(k.fx), ",", ColmapNumber(k.fy), ",", ColmapNumber(k.cx), ",", ColmapNumber(k.cy)),
                    "--SiftExtraction.use_gpu", "0", "--SiftExtraction.num_threads", threads,
                    "--SiftExtraction.max_image_size", std::to_string(options.max_image_size),
                    "--SiftExtraction.max_num_features", std::to_string(options.max_num_features)});
