@@ -45,22 +45,6 @@ int ClipNear(const ClipVertex in[3], double near, ClipVertex out[4]) {
 
 }  // namespace
 
-Camera LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up,
-              const Intrinsics& k) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  Eigen::Vector3d x = z.cross(up);
-  if (x.norm() < 1e-6) x = z.unitOrthogonal();
-  x.normalize();
-  const Eigen::Vector3d y = z.cross(x);
-  Camera cam;
-  cam.intrinsics = k;
-  cam.cam_from_world.rotation.row(0) = x;
-  cam.cam_from_world.rotation.row(1) = y;
-  cam.cam_from_world.rotation.row(2) = z;
-  cam.cam_from_world.translation = -(cam.cam_from_world.rotation * eye);
-  return cam;
-}
-
 Eigen::Vector3d SceneUp(const Dataset& dataset) {
   if (dataset.structure) return dataset.structure->gravity_normal.normalized();
   Eigen::Vector3d up = Eigen::Vector3d::Zero();

@@ -8,6 +8,7 @@
 
 #include "atlasgs/scene/camera.h"
 #include "atlasgs/scene/dataset.h"
+#include "atlasgs/scene/look_at.h"
 #include "atlasgs/scene/ply_io.h"
 #include "atlasgs/util/image_io.h"
 
@@ -34,10 +35,6 @@ MeshRender RenderMesh(const TriangleMesh& mesh, const std::vector<Eigen::Vector3
 
 // Exact distance from each point to the surface of `reference` (Open3D RaycastingScene).
 std::vector<double> DistanceToMesh(const std::vector<Eigen::Vector3d>& points, const TriangleMesh& reference);
-
-// Camera looking from `eye` at `target` with world `up` (OpenCV axes: x right, y down, z forward).
-Camera LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up,
-              const Intrinsics& k);
 
 // Which way is up in a dataset: the Atlanta gravity normal (floor -> cameras) if it has a structure
 // estimate, else the mean camera up (-y); and the mean viewing direction of its cameras.

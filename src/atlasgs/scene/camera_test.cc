@@ -1,4 +1,5 @@
 #include "atlasgs/scene/camera.h"
+#include "atlasgs/scene/look_at.h"
 
 #include <gtest/gtest.h>
 
@@ -46,5 +47,30 @@ TEST(Camera, DecomposeProjectionRecoversKAndPose) {
     EXPECT_LT((pose2.Matrix() - pose.Matrix()).norm(), 1e-10);
   }
 }
+}  // namespace
+}  // namespace atlasgs
+
+namespace atlasgs {
+namespace {
+
+// The target lands on the principal point, world up points up the image (-y), and the pose is a
+// rotation; looking straight along `up` still gives a valid camera.
+TEST(Camera, LookAtPutsTheTargetAtTheCentreWithUpUp) {
+  const Intrinsics k{64, 48, 50, 50, 32, 24};
+  const Eigen::Vector3d eye(1, 2, 0.5), target(4, -1, 1.5), up(0, 0, 1);
+  const Camera cam = LookAt(eye, target, up, k);
+  const Eigen::Vector3d p = cam.Project(target);
+  EXPECT_NEAR(p.x(), 32, 1e-9);
+  EXPECT_NEAR(p.y(), 24, 1e-9);
+  EXPECT_LT(cam.Project(target + 0.3 * up).y(), 24);
+  EXPECT_NEAR((cam.Center() - eye).norm(), 0, 1e-12);
+  const Eigen::Matrix3d r = cam.cam_from_world.rotation;
+  EXPECT_LT((r * r.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  EXPECT_NEAR(r.determinant(), 1, 1e-12);
+  const Camera down = LookAt(eye, eye - up, up, k);
+  EXPECT_NEAR(down.cam_from_world.rotation.determinant(), 1, 1e-12);
+  EXPECT_NEAR(down.Project(eye - up).x(), 32, 1e-9);
+}
+
 }  // namespace
 }  // namespace atlasgs

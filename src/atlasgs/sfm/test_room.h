@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "atlasgs/scene/camera.h"
+#include "atlasgs/scene/look_at.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
 
@@ -80,17 +81,9 @@ inline Eigen::Vector3d Shade(const Eigen::Vector3d& eye, const Eigen::Vector3d& 
   return g * tint;
 }
 
+// The room's cameras: z up.
 inline Camera LookAt(const Intrinsics& k, const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d forward = (target - eye).normalized();
-  const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d down = forward.cross(right);
-  Camera camera;
-  camera.intrinsics = k;
-  camera.cam_from_world.rotation.row(0) = right;
-  camera.cam_from_world.rotation.row(1) = down;
-  camera.cam_from_world.rotation.row(2) = forward;
-  camera.cam_from_world.translation = -(camera.cam_from_world.rotation * eye);
-  return camera;
+  return atlasgs::LookAt(eye, target, Eigen::Vector3d::UnitZ(), k);
 }
 
 // 3 x 3 rays per pixel (COLMAP pixel convention: pixel (i, j) spans [i, i+1] x [j, j+1]).
