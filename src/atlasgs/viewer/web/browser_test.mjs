@@ -60,7 +60,8 @@ function coverage(png) {
 const browser = await chromium.launch({
   executablePath,
   headless: true,
-  args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist', '--no-sandbox'],
+  args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist', '--no-sandbox',
+         '--disable-dev-shm-usage'],  // containers often give /dev/shm only 64 MB
 });
 let failed = false;
 try {
