@@ -64,6 +64,12 @@ cp -r "$tmp/scene" "$tmp/truncated"
 head -c 100 "$tmp/scene/sparse/images.bin" > "$tmp/truncated/sparse/images.bin"
 expect_error "truncated" "$bin" info "$tmp/truncated"
 
+# priors import: bad input is named.
+expect_error "give --depth and/or --normal" "$bin" priors import "$tmp/scene"
+expect_error "$tmp/nope: folder not found" "$bin" priors import "$tmp/scene" --depth "$tmp/nope"
+expect_error "unknown normal convention 'dsine'" "$bin" priors import "$tmp/scene" --normal "$tmp/scene/normals" --normal-convention dsine
+expect_error "depths/000000.npy: exists" "$bin" priors import "$tmp/scene" --depth "$tmp/scene/depths"
+
 # sfm: a scene from photos, and pose comparison.
 expect_error "give a photo folder and the scene to write" "$bin" sfm
 expect_error "$tmp/nope: photo folder not found" "$bin" sfm "$tmp/nope" -o "$tmp/sfm_scene"

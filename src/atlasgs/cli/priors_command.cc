@@ -1,0 +1,66 @@
+// `atlasgs priors import <scene> --depth DIR --normal DIR`: monocular priors in the files their tools
+// write, into the scene's depths/ and normals/ (see scene/prior_import.h).
+#include <cstdio>
+
+#include "atlasgs/cli/command.h"
+#include "atlasgs/scene/prior_import.h"
+#include "atlasgs/util/log.h"
+
+namespace atlasgs {
+namespace {
+
+struct PriorArgs {
+  std::string scene, depth, normal, convention = "atlasgs";
+  PriorImportOptions options;
+};
+
+std::string FirstFew(const std::vector<std::string>& names) {
+  std::string s;
+  for (size_t i = 0; i < names.size() && i < 5; ++i) s += (i ? ", " : "") + names[i];
+  return names.size() > 5 ? s + ", ..." : s;
+}
+
+CommandRunner Setup(CLI::App& app) {
+  auto a = std::make_shared<PriorArgs>();
+  CLI::App* priors = app.add_subcommand("priors", "Monocular priors computed elsewhere, into a scene's layout");
+  priors->require_subcommand(1);
+  CLI::App* imp = priors->add_subcommand(
+      "import", "Depth (Depth-Anything-V2 metric .npy, .npy in metres, 16-bit PNG in mm) and normals (PNG or .npy) "
+                "into <scene>/depths and <scene>/normals, resized to the images");
+  imp->add_option("scene", a->scene, "AtlasGS-layout scene (images/, sparse/)")->required();
+  imp->add_option("--depth", a->depth, "Folder of depth maps named by image stem");
+  imp->add_option("--depth-scale", a->options.depth_scale,
+                  "Metres per stored unit (default: 1 for .npy, 0.001 for 16-bit PNG)");
+  imp->add_option("--normal", a->normal, "Folder of normal maps named by image stem");
+  imp->add_option("--normal-convention", a->convention,
+                  "atlasgs|stablenormal (n = -(2 rgb - 1), the reference's) or omnidata (n = 2 rgb - 1)")
+      ->capture_default_str();
+  imp->add_flag("--overwrite", a->options.overwrite, "Replace existing depths/ and normals/ files");
+  return [a] {
+    PriorImportOptions o = a->options;
+    o.depth_dir = a->depth;
+    o.normal_dir = a->normal;
+    o.normal_convention = ParseNormalConvention(a->convention);
+    const PriorImportResult r = ImportPriors(a->scene, o);
+    if (!o.depth_dir.empty()) {
+      std::printf("priors: %d of %d frames got a depth map in %s/depths\n", r.depth_imported, r.frames, a->scene.c_str());
+      if (!r.depth_missing.empty())
+        LogWarning("priors: no depth file for ", r.depth_missing.size(), " frames: ", FirstFew(r.depth_missing));
+    }
+    if (!o.normal_dir.empty()) {
+      std::printf("priors: %d of %d frames got a normal map in %s/normals (%s convention); %.1f %% of the normals "
+                  "face the camera\n",
+                  r.normal_imported, r.frames, a->scene.c_str(), ToString(o.normal_convention),
+                  100 * r.normals_facing_camera);
+      if (!r.normal_missing.empty())
+        LogWarning("priors: no normal file for ", r.normal_missing.size(), " frames: ", FirstFew(r.normal_missing));
+      if (!r.normal_warning.empty()) LogWarning(r.normal_warning);
+    }
+    return 0;
+  };
+}
+
+const CommandRegistration kRegistration{"priors", &Setup};
+
+}  // namespace
+}  // namespace atlasgs

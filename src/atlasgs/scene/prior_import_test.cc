@@ -1,0 +1,185 @@
+#include "atlasgs/scene/prior_import.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "atlasgs/scene/colmap_io.h"
+#include "atlasgs/scene/frame_priors.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/image_io.h"
+#include "atlasgs/util/npy.h"
+#include "atlasgs/util/testing.h"
+
+namespace atlasgs {
+namespace {
+namespace fs = std::filesystem;
+
+constexpr int kW = 32, kH = 24;
+
+// A two-frame AtlasGS-layout scene (images/a.png, images/b.png, sparse/0) without priors.
+fs::path TwoFrameScene(const fs::path& dir) {
+  fs::create_directories(dir / "images");
+  ColmapModel m;
+  m.cameras[1] = {1, "PINHOLE", kW, kH, {30, 30, 16, 12}};
+  for (uint32_t i = 1; i <= 2; ++i) {
+    ColmapImage image;
+    image.image_id = i;
+    image.camera_id = 1;
+    image.name = i == 1 ? "a.png" : "b.png";
+    image.tvec = Eigen::Vector3d(0.1 * i, 0, 0);
+    m.images[i] = image;
+    WritePng(dir / "images" / image.name, ImageU8{kW, kH, 3, std::vector<uint8_t>(kW * kH * 3, 100)});
+  }
+  for (uint64_t p = 1; p <= 5; ++p) {
+    ColmapPoint3D point;
+    point.point3D_id = p;
+    point.xyz = Eigen::Vector3d(0.1 * p, 0.2, 2.0);
+    m.points3D[p] = point;
+  }
+  WriteColmapModelBinary(dir / "sparse" / "0", m);
+  return dir;
+}
+
+uint32_t Crc32(const uint8_t* p, size_t n, uint32_t crc = 0xffffffffu) {
+  for (size_t i = 0; i < n; ++i) {
+    crc ^= p[i];
+    for (int k = 0; k < 8; ++k) crc = crc & 1 ? (crc >> 1) ^ 0xedb88320u : crc >> 1;
+  }
+  return crc;
+}
+
+// A 16-bit greyscale PNG written here (zlib stored blocks), as ScanNet's depth PNGs are stored.
+void WritePng16(const fs::path& path, int w, int h, const std::vector<uint16_t>& v) {
+  std::vector<uint8_t> raw;
+  for (int y = 0; y < h; ++y) {
+    raw.push_back(0);  // filter: none
+    for (int x = 0; x < w; ++x) raw.push_back(uint8_t(v[y * w + x] >> 8)), raw.push_back(uint8_t(v[y * w + x] & 255));
+  }
+  std::vector<uint8_t> z = {0x78, 0x01};
+  for (size_t at = 0; at < raw.size(); at += 65535) {
+    const size_t n = std::min<size_t>(65535, raw.size() - at);
+    z.push_back(at + n == raw.size());
+    z.push_back(uint8_t(n & 255)), z.push_back(uint8_t(n >> 8));
+    z.push_back(uint8_t(~n & 255)), z.push_back(uint8_t((~n >> 8) & 255));
+    z.insert(z.end(), raw.begin() + at, raw.begin() + at + n);
+  }
+  uint32_t a = 1, b = 0;
+  for (uint8_t c : raw) a = (a + c) % 65521, b = (b + a) % 65521;
+  for (int s : {24, 16, 8, 0}) z.push_back(uint8_t(((b << 16) | a) >> s));
+  std::ofstream out(path, std::ios::binary);
+  const uint8_t sig[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+  out.write(reinterpret_cast<const char*>(sig), 8);
+  auto chunk = [&](const char* type, const std::vector<uint8_t>& data) {
+    std::vector<uint8_t> body(type, type + 4);
+    body.insert(body.end(), data.begin(), data.end());
+    const uint32_t len = uint32_t(data.size()), crc = ~Crc32(body.data(), body.size());
+    for (int s : {24, 16, 8, 0}) out.put(char(len >> s));
+    out.write(reinterpret_cast<const char*>(body.data()), std::streamsize(body.size()));
+    for (int s : {24, 16, 8, 0}) out.put(char(crc >> s));
+  };
+  std::vector<uint8_t> ihdr;
+  for (uint32_t v32 : {uint32_t(w), uint32_t(h)})
+    for (int s : {24, 16, 8, 0}) ihdr.push_back(uint8_t(v32 >> s));
+  ihdr.insert(ihdr.end(), {16, 0, 0, 0, 0});  // 16-bit greyscale
+  chunk("IHDR", ihdr);
+  chunk("IDAT", z);
+  chunk("IEND", {});
+}
+
+TEST(PriorImport, DepthFromDepthAnythingNpyAndMillimetrePng) {
+  const fs::path dir = MakeTestDir();
+  const fs::path scene = TwoFrameScene(dir / "scene");
+  fs::create_directories(dir / "da");
+  // a: Depth-Anything metric output at twice the image size, with a hole (0) and a NaN.
+  std::vector<float> da(2 * kW * 2 * kH);
+  for (int y = 0; y < 2 * kH; ++y)
+    for (int x = 0; x < 2 * kW; ++x) da[y * 2 * kW + x] = 1.0f + 0.01f * x + 0.1f * y;
+  da[(2 * 5 + 1) * 2 * kW + 2 * 7 + 1] = 0;    // the source pixel under target (7, 5)
+  da[(2 * 9 + 1) * 2 * kW + 2 * 3 + 1] = NAN;  // under target (3, 9)
+  WriteNpy(dir / "da" / "a_raw_depth_meter.npy", NpyArray::FromFloat({2 * kH, 2 * kW}, da.data()));
+  // b: a 16-bit PNG in millimetres at the image size.
+  std::vector<uint16_t> mm(kW * kH);
+  for (int i = 0; i < kW * kH; ++i) mm[i] = uint16_t(1500 + i);
+  WritePng16(dir / "da" / "b.png", kW, kH, mm);
+
+  PriorImportOptions o;
+  o.depth_dir = dir / "da";
+  const PriorImportResult r = ImportPriors(scene, o);
+  EXPECT_EQ(r.frames, 2);
+  EXPECT_EQ(r.depth_imported, 2);
+  EXPECT_TRUE(r.depth_missing.empty());
+  const torch::Tensor a = LoadDepthNpy(scene / "depths/a.npy", kW, kH, 20);
+  // Target (x, y) samples source (2x + 1, 2y + 1).
+  EXPECT_NEAR(a[0][0].item<float>(), 1.0f + 0.01f + 0.1f, 1e-6);
+  EXPECT_NEAR(a[10][20].item<float>(), 1.0f + 0.01f * 41 + 0.1f * 21, 1e-5);
+  // The hole takes the nearest valid neighbour of its source pixel, never 0.
+  const float hole = a[5][7].item<float>(), nan_hole = a[9][3].item<float>();
+  EXPECT_GT(hole, 0);
+  // A neighbour within one source pixel: at most 0.01 + 0.1 away.
+  EXPECT_NEAR(hole, 1.0f + 0.01f * 15 + 0.1f * 11, 0.1101);
+  EXPECT_NEAR(nan_hole, 1.0f + 0.01f * 7 + 0.1f * 19, 0.1101);
+  const torch::Tensor b = LoadDepthNpy(scene / "depths/b.npy", kW, kH, 20);
+  EXPECT_NEAR(b[0][0].item<float>(), 1.5f, 1e-6);
+  EXPECT_NEAR(b[2][3].item<float>(), (1500 + 2 * kW + 3) / 1000.0f, 1e-6);
+
+  // Not again without --overwrite; an 8-bit PNG is not taken for millimetres.
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "depths/a.npy: exists");
+  fs::create_directories(dir / "eight");
+  WritePng(dir / "eight" / "a.png", ImageU8{kW, kH, 1, std::vector<uint8_t>(kW * kH, 9)});
+  o.depth_dir = dir / "eight";
+  o.overwrite = true;
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "not a 16-bit PNG");
+}
+
+TEST(PriorImport, NormalsByConventionAndTheFacingCheck) {
+  const fs::path dir = MakeTestDir();
+  const fs::path scene = TwoFrameScene(dir / "scene");
+  fs::create_directories(dir / "omni");
+  // Omnidata encoding (n = 2 rgb - 1) of a surface facing the camera, tilted: n = (0.6, 0, -0.8).
+  const Eigen::Vector3f n(0.6f, 0.0f, -0.8f);
+  ImageU8 png{kW / 2, kH / 2, 3, std::vector<uint8_t>(kW / 2 * kH / 2 * 3)};
+  for (int y = 0; y < kH / 2; ++y)
+    for (int x = 0; x < kW / 2; ++x)
+      for (int c = 0; c < 3; ++c) png.at(x, y, c) = uint8_t(std::lround((n[c] + 1) * 127.5f));
+  WritePng(dir / "omni" / "a_normal.png", png);
+  // b as an (3,H,W) npy in [-1, 1], same convention.
+  std::vector<float> npy(3 * kW * kH);
+  for (int c = 0; c < 3; ++c)
+    for (int i = 0; i < kW * kH; ++i) npy[c * kW * kH + i] = n[c];
+  WriteNpy(dir / "omni" / "b.npy", NpyArray::FromFloat({3, kH, kW}, npy.data()));
+
+  PriorImportOptions o;
+  o.normal_dir = dir / "omni";
+  o.normal_convention = NormalConvention::kOmnidata;
+  PriorImportResult r = ImportPriors(scene, o);
+  EXPECT_EQ(r.normal_imported, 2);
+  EXPECT_NEAR(r.normals_facing_camera, 1.0, 1e-9);
+  EXPECT_TRUE(r.normal_warning.empty()) << r.normal_warning;
+  for (const char* stem : {"a", "b"}) {
+    const torch::Tensor t = LoadNormals(scene / "normals" / (std::string(stem) + ".png"), kW, kH, NormalEncoding::kNegatedUnit);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(t[7][9][c].item<float>(), n[c], 0.01) << stem << " " << c;
+  }
+  // Read with the wrong convention the normals face away, and the warning names the fix.
+  o.normal_convention = NormalConvention::kAtlasGS;
+  o.overwrite = true;
+  r = ImportPriors(scene, o);
+  EXPECT_NEAR(r.normals_facing_camera, 0.0, 1e-9);
+  EXPECT_NE(r.normal_warning.find("--normal-convention omnidata"), std::string::npos) << r.normal_warning;
+
+  // A frame without a file is listed; out-of-range npy values are refused.
+  fs::remove(dir / "omni" / "a_normal.png");
+  std::vector<float> big(3 * kW * kH, 3.0f);
+  WriteNpy(dir / "omni" / "b.npy", NpyArray::FromFloat({kH, kW, 3}, big.data()));
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "outside [-1, 1]");
+  fs::remove(dir / "omni" / "b.npy");
+  r = ImportPriors(scene, o);
+  EXPECT_EQ(r.normal_missing, (std::vector<std::string>{"a", "b"}));
+  EXPECT_THROW_WITH(ParseNormalConvention("dsine"), "unknown normal convention 'dsine'");
+  const PriorImportOptions nothing;
+  EXPECT_THROW_WITH(ImportPriors(scene, nothing), "give --depth and/or --normal");
+}
+
+}  // namespace
+}  // namespace atlasgs
