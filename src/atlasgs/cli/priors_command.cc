@@ -10,7 +10,7 @@ namespace atlasgs {
 namespace {
 
 struct PriorArgs {
-  std::string scene, depth, normal, convention = "atlasgs";
+  std::string scene, depth, normal, semantic, label_map, convention = "atlasgs";
   PriorImportOptions options;
 };
 
@@ -25,8 +25,8 @@ CommandRunner Setup(CLI::App& app) {
   CLI::App* priors = app.add_subcommand("priors", "Monocular priors computed elsewhere, into a scene's layout");
   priors->require_subcommand(1);
   CLI::App* imp = priors->add_subcommand(
-      "import", "Depth (Depth-Anything-V2 metric .npy, .npy in metres, 16-bit PNG in mm) and normals (PNG or .npy) "
-                "into <scene>/depths and <scene>/normals, resized to the images");
+      "import", "Depth (Depth-Anything-V2 metric .npy, .npy in metres, 16-bit PNG in mm), normals (PNG or .npy) and "
+                "label images (with a label map) into <scene>/depths, normals, semantics, resized to the images");
   imp->add_option("scene", a->scene, "AtlasGS-layout scene (images/, sparse/)")->required();
   imp->add_option("--depth", a->depth, "Folder of depth maps named by image stem");
   imp->add_option("--depth-scale", a->options.depth_scale,
@@ -35,11 +35,16 @@ CommandRunner Setup(CLI::App& app) {
   imp->add_option("--normal-convention", a->convention,
                   "atlasgs|stablenormal (n = -(2 rgb - 1), the reference's) or omnidata (n = 2 rgb - 1)")
       ->capture_default_str();
+  imp->add_option("--semantic", a->semantic, "Folder of label images (<stem>.png, 8 or 16 bit) of a segmenter");
+  imp->add_option("--label-map", a->label_map,
+                  "JSON {\"<label>\": \"wall|floor|ceiling|other|sky|void\", ..., \"default\": \"other\"}");
   imp->add_flag("--overwrite", a->options.overwrite, "Replace existing depths/ and normals/ files");
   return [a] {
     PriorImportOptions o = a->options;
     o.depth_dir = a->depth;
     o.normal_dir = a->normal;
+    o.semantic_dir = a->semantic;
+    o.label_map = a->label_map;
     o.normal_convention = ParseNormalConvention(a->convention);
     const PriorImportResult r = ImportPriors(a->scene, o);
     if (!o.depth_dir.empty()) {
@@ -55,6 +60,15 @@ CommandRunner Setup(CLI::App& app) {
       if (!r.normal_missing.empty())
         LogWarning("priors: no normal file for ", r.normal_missing.size(), " frames: ", FirstFew(r.normal_missing));
       if (!r.normal_warning.empty()) LogWarning(r.normal_warning);
+    }
+    if (!o.semantic_dir.empty()) {
+      std::printf("priors: %d of %d frames got labels in %s/semantics", r.semantic_imported, r.frames, a->scene.c_str());
+      const char* names[6] = {"wall", "floor", "ceiling", "other", "sky", "void"};
+      for (size_t c = 0; c < r.class_shares.size(); ++c)
+        std::printf("%s %s %.1f %%", c ? "," : ";", names[c], 100 * r.class_shares[c]);
+      std::printf("\n");
+      if (!r.semantic_missing.empty())
+        LogWarning("priors: no label file for ", r.semantic_missing.size(), " frames: ", FirstFew(r.semantic_missing));
     }
     return 0;
   };

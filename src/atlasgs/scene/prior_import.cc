@@ -6,7 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/util/error.h"
@@ -27,8 +30,12 @@ const char* ToString(NormalConvention convention) {
 }
 
 void PriorImportOptions::Validate() const {
-  ATLASGS_CHECK(!depth_dir.empty() || !normal_dir.empty(), "priors import: give --depth and/or --normal");
-  for (const auto& dir : {depth_dir, normal_dir})
+  ATLASGS_CHECK(!depth_dir.empty() || !normal_dir.empty() || !semantic_dir.empty(),
+                "priors import: give --depth, --normal and/or --semantic");
+  ATLASGS_CHECK(semantic_dir.empty() || !label_map.empty(),
+                "priors import: --semantic needs --label-map (a JSON mapping of label values to classes)");
+  ATLASGS_CHECK(label_map.empty() || fs::is_regular_file(label_map), label_map.string(), ": label map not found");
+  for (const auto& dir : {depth_dir, normal_dir, semantic_dir})
     ATLASGS_CHECK(dir.empty() || fs::is_directory(dir), dir.string(), ": folder not found");
   ATLASGS_CHECK(std::isfinite(depth_scale), "priors import: --depth-scale must be finite");
 }
@@ -143,6 +150,70 @@ std::vector<Eigen::Vector3f> LoadForeignNormals(const fs::path& path, NormalConv
   return out;
 }
 
+// Our label values, by class name (the layout's label PNG: wall 0, floor 1, ceiling 2, other 3, sky 4, void 255).
+constexpr uint8_t kVoidLabel = 255;
+uint8_t ClassLabel(const std::string& name, const fs::path& source) {
+  static const std::map<std::string, uint8_t> kClasses = {{"wall", 0}, {"floor", 1}, {"ceiling", 2},
+                                                          {"other", 3}, {"sky", 4}, {"void", kVoidLabel}};
+  const auto it = kClasses.find(name);
+  ATLASGS_CHECK(it != kClasses.end(), source.string(), ": unknown class '", name,
+                "' (expected wall, floor, ceiling, other, sky or void)");
+  return it->second;
+}
+
+struct LabelMap {
+  std::map<int64_t, uint8_t> labels;
+  uint8_t fallback = 3;  // other
+  uint8_t operator()(int64_t v) const {
+    const auto it = labels.find(v);
+    return it == labels.end() ? fallback : it->second;
+  }
+};
+
+LabelMap ReadLabelMap(const fs::path& path) {
+  std::ifstream in(path);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  ATLASGS_CHECK(!j.is_discarded() && j.is_object(), path.string(),
+                ": not a JSON object {\"<label>\": \"<class>\", ..., \"default\": \"<class>\"}");
+  LabelMap m;
+  for (const auto& [key, value] : j.items()) {
+    ATLASGS_CHECK(value.is_string(), path.string(), ": the class of '", key, "' must be a string");
+    const uint8_t label = ClassLabel(value.get<std::string>(), path);
+    if (key == "default") {
+      m.fallback = label;
+      continue;
+    }
+    size_t used = 0;
+    int64_t v = -1;
+    try {
+      v = std::stoll(key, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    ATLASGS_CHECK(used == key.size() && v >= 0 && v < 65536, path.string(), ": key '", key,
+                  "' is neither a label value 0..65535 nor \"default\"");
+    m.labels[v] = label;
+  }
+  return m;
+}
+
+// A one-channel label image (8 or 16 bit) as integers.
+Map LabelsFromImage(const fs::path& path) {
+  const std::vector<uint8_t> bytes = ReadFileBytes(path);
+  int w = 0, h = 0, c = 0;
+  Map m;
+  if (stbi_is_16_bit_from_memory(bytes.data(), int(bytes.size()))) {
+    std::unique_ptr<uint16_t, void (*)(void*)> px(
+        stbi_load_16_from_memory(bytes.data(), int(bytes.size()), &w, &h, &c, 1), stbi_image_free);
+    ATLASGS_CHECK(px, path.string(), ": cannot decode: ", stbi_failure_reason());
+    m = {w, h, std::vector<float>(px.get(), px.get() + size_t(w) * h)};
+  } else {
+    const ImageU8 img = ReadImage(path, 1);
+    m = {img.width, img.height, std::vector<float>(img.pixels.begin(), img.pixels.end())};
+  }
+  return m;
+}
+
 }  // namespace
 
 PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& options) {
@@ -157,6 +228,9 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
   r.frames = int(ds.frames.size());
   const fs::path depth_out = scene / "depths", normal_out = scene / "normals";
   int64_t facing = 0, counted = 0;
+  const LabelMap label_map = options.semantic_dir.empty() ? LabelMap{} : ReadLabelMap(options.label_map);
+  std::vector<int64_t> class_pixels(6, 0);
+  const fs::path semantic_out = scene / "semantics";
   for (const Frame& f : ds.frames) {
     const Intrinsics& k = f.camera.intrinsics;
     if (!options.depth_dir.empty()) {
@@ -175,6 +249,31 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
         fs::create_directories(depth_out);
         WriteNpy(dst, NpyArray::FromFloat({k.height, k.width}, d.data()));
         ++r.depth_imported;
+      }
+    }
+    if (!options.semantic_dir.empty()) {
+      const fs::path src = FirstExisting(options.semantic_dir, {f.stem + ".png", f.stem + "_seg.png"});
+      if (src.empty()) {
+        r.semantic_missing.push_back(f.stem);
+      } else {
+        const fs::path dst = semantic_out / (f.stem + ".png");
+        ATLASGS_CHECK(options.overwrite || !fs::exists(dst), dst.string(), ": exists (pass --overwrite to replace it)");
+        ATLASGS_CHECK(options.overwrite || !fs::exists(semantic_out / (f.stem + ".npz")),
+                      (semantic_out / (f.stem + ".npz")).string(), ": exists (pass --overwrite to replace it)");
+        const Map labels = LabelsFromImage(src);
+        ImageU8 out{k.width, k.height, 1, std::vector<uint8_t>(size_t(k.width) * k.height)};
+        for (int y = 0; y < k.height; ++y)
+          for (int x = 0; x < k.width; ++x) {
+            const int ix = std::min(labels.width - 1, int((x + 0.5) * labels.width / k.width));
+            const int iy = std::min(labels.height - 1, int((y + 0.5) * labels.height / k.height));
+            const uint8_t c = label_map(int64_t(labels.at(ix, iy)));
+            out.at(x, y, 0) = c;
+            ++class_pixels[c == kVoidLabel ? 5 : c];
+          }
+        fs::create_directories(semantic_out);
+        fs::remove(semantic_out / (f.stem + ".npz"));  // the reader would take an npz first
+        WritePng(dst, out);
+        ++r.semantic_imported;
       }
     }
     if (!options.normal_dir.empty()) {
@@ -204,6 +303,10 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
       ++r.normal_imported;
     }
   }
+  int64_t labelled = 0;
+  for (int64_t n : class_pixels) labelled += n;
+  if (labelled > 0)
+    for (int64_t n : class_pixels) r.class_shares.push_back(double(n) / labelled);
   if (counted > 0) {
     r.normals_facing_camera = double(facing) / counted;
     if (r.normals_facing_camera < 0.5) {

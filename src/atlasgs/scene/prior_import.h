@@ -8,6 +8,10 @@
 //   normals: `<stem>.png`, `<stem>_normal.png` (RGB8) or `<stem>.npy`, `<stem>_normal.npy`
 //     ((H,W,3) or (3,H,W), values in [-1, 1]), decoded by a named convention into OpenCV camera
 //     normals facing the camera, then written in the AtlasGS encoding (rgb = (1 - n) / 2).
+//   semantics: label images `<stem>.png` or `<stem>_seg.png` (8- or 16-bit, one channel: a
+//     segmenter's class ids) mapped to wall / floor / ceiling / other / sky / void by a JSON file
+//     {"<label>": "<class>", ..., "default": "<class>"} (default "other"), written as the layout's
+//     label PNG (0..4, 255 void), nearest-resized.
 // The normals are checked on the imported frames: a visible surface's normal faces the camera
 // (n . view ray < 0), so a convention that makes most of them face away is reported with the fix.
 #pragma once
@@ -26,7 +30,8 @@ NormalConvention ParseNormalConvention(const std::string& name);  // "atlasgs" |
 const char* ToString(NormalConvention convention);
 
 struct PriorImportOptions {
-  std::filesystem::path depth_dir, normal_dir;  // empty: not imported
+  std::filesystem::path depth_dir, normal_dir, semantic_dir;  // empty: not imported
+  std::filesystem::path label_map;  // with semantic_dir: the JSON mapping of label values to classes
   // Metres per stored unit; <= 0: 1 for .npy, 0.001 for 16-bit PNG (millimetres).
   double depth_scale = 0;
   NormalConvention normal_convention = NormalConvention::kAtlasGS;
@@ -36,8 +41,10 @@ struct PriorImportOptions {
 
 struct PriorImportResult {
   int frames = 0;
-  int depth_imported = 0, normal_imported = 0;
-  std::vector<std::string> depth_missing, normal_missing;  // frame stems without a file
+  int depth_imported = 0, normal_imported = 0, semantic_imported = 0;
+  std::vector<std::string> depth_missing, normal_missing, semantic_missing;  // frame stems without a file
+  // Of the imported label pixels: the share per class (wall, floor, ceiling, other, sky, void).
+  std::vector<double> class_shares;
   // Of the imported normals: the fraction of valid pixels whose normal faces the camera.
   double normals_facing_camera = 0;
   std::string normal_warning;  // non-empty when most normals face away (with the fix)

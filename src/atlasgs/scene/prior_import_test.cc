@@ -178,7 +178,55 @@ TEST(PriorImport, NormalsByConventionAndTheFacingCheck) {
   EXPECT_EQ(r.normal_missing, (std::vector<std::string>{"a", "b"}));
   EXPECT_THROW_WITH(ParseNormalConvention("dsine"), "unknown normal convention 'dsine'");
   const PriorImportOptions nothing;
-  EXPECT_THROW_WITH(ImportPriors(scene, nothing), "give --depth and/or --normal");
+  EXPECT_THROW_WITH(ImportPriors(scene, nothing), "give --depth, --normal and/or --semantic");
+}
+
+// A segmenter's label images (8-bit for a, 16-bit for b) mapped to our classes by a JSON file.
+TEST(PriorImport, SemanticLabelsThroughALabelMap) {
+  const fs::path dir = MakeTestDir();
+  const fs::path scene = TwoFrameScene(dir / "scene");
+  fs::create_directories(dir / "seg");
+  // a at half size: left half label 1 (wall), right half 4 (floor), the top row 0 (void), one pixel 9 (unmapped).
+  ImageU8 a{kW / 2, kH / 2, 1, std::vector<uint8_t>(kW / 2 * kH / 2)};
+  for (int y = 0; y < kH / 2; ++y)
+    for (int x = 0; x < kW / 2; ++x) a.at(x, y, 0) = y == 0 ? 0 : x < kW / 4 ? 1 : 4;
+  a.at(5, 5, 0) = 9;
+  WritePng(dir / "seg" / "a.png", a);
+  // b, 16-bit, at the image size: ceiling (300) above, sky (301) below.
+  std::vector<uint16_t> b(kW * kH);
+  for (int i = 0; i < kW * kH; ++i) b[i] = i < kW * kH / 2 ? 300 : 301;
+  WritePng16(dir / "seg" / "b_seg.png", kW, kH, b);
+  std::ofstream(dir / "map.json") << R"({"0": "void", "1": "wall", "4": "floor", "300": "ceiling", "301": "sky",
+                                        "default": "other"})";
+  PriorImportOptions o;
+  o.semantic_dir = dir / "seg";
+  o.label_map = dir / "map.json";
+  const PriorImportResult r = ImportPriors(scene, o);
+  EXPECT_EQ(r.semantic_imported, 2);
+  ASSERT_EQ(r.class_shares.size(), 6u);
+  torch::Tensor prob, conf, sky;
+  LoadSemantics(scene / "semantics/a.png", kW, kH, &prob, &conf, &sky);
+  EXPECT_EQ(prob[5][3].argmax().item<int64_t>(), 0);   // wall
+  EXPECT_EQ(prob[5][20].argmax().item<int64_t>(), 1);  // floor
+  EXPECT_EQ(prob[10][10].argmax().item<int64_t>(), 3); // label 9: the default, other
+  EXPECT_NEAR(conf[0][4].item<float>(), 0.1f, 1e-6);   // void: other at the reader's void confidence
+  EXPECT_NEAR(conf[5][3].item<float>(), 1.0f, 1e-6);
+  torch::Tensor prob_b, conf_b, sky_b;
+  LoadSemantics(scene / "semantics/b.png", kW, kH, &prob_b, &conf_b, &sky_b);
+  EXPECT_EQ(prob_b[2][2].argmax().item<int64_t>(), 2);  // ceiling
+  ASSERT_TRUE(sky_b.defined());
+  EXPECT_EQ(sky_b[20][2].item<float>(), 1.0f);
+  EXPECT_EQ(sky_b[2][2].item<float>(), 0.0f);
+
+  std::ofstream(dir / "bad.json") << R"({"1": "roof"})";
+  o.label_map = dir / "bad.json";
+  o.overwrite = true;
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "unknown class 'roof'");
+  std::ofstream(dir / "bad2.json") << R"({"one": "wall"})";
+  o.label_map = dir / "bad2.json";
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "key 'one' is neither a label value");
+  o.label_map.clear();
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "--semantic needs --label-map");
 }
 
 }  // namespace
