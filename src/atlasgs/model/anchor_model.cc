@@ -154,19 +154,12 @@ DecodedSurfels AnchorModel::Decode(const torch::Tensor& ids, const Eigen::Vector
   dir = dir / (dir.norm(2, 1, true) + 1e-5);
 
   if (options_.fused_decode) {
-    const FusedDecodeOutputs f =
+    DecodedSurfels fused =
         FusedDecode({ids, a, scaling, offset, Mlp("mlp_opacity", feat), Mlp("mlp_cov", feat),
                      Mlp("mlp_color", torch::cat({feat, dir}, 1)), Mlp("mlp_sem", sem_feat)},
                     options_.min_scale);
-    out.means = f.means;
-    out.scales = f.scales;
-    out.quats = f.quats;
-    out.opacities = f.opacities;
-    out.colors = f.colors;
-    out.semantics = f.semantics;
-    out.anchor_ids = f.anchor_ids;
-    out.slot_ids = f.slot_ids;
-    return out;
+    fused.visible_anchors = ids;
+    return fused;
   }
   const torch::Tensor opacity = torch::tanh(Mlp("mlp_opacity", feat)).reshape({v * k});
   const torch::Tensor cov = Mlp("mlp_cov", feat).reshape({v * k, 6});

@@ -39,7 +39,7 @@ int64_t KeptRows(const torch::Tensor& opacity_raw, torch::Tensor& rows) {
 }
 
 template <typename S>
-void Forward(const FusedDecodeInputs& in, const torch::Tensor& rows, double min_scale, FusedDecodeOutputs& out) {
+void Forward(const FusedDecodeInputs& in, const torch::Tensor& rows, double min_scale, DecodedSurfels& out) {
   const int64_t v = in.scaling.size(0), k = in.opacity_raw.size(1);
   const int64_t* ids = in.ids.data_ptr<int64_t>();
   const int64_t* row = rows.data_ptr<int64_t>();
@@ -157,7 +157,7 @@ class FusedDecodeFunction : public torch::autograd::Function<FusedDecodeFunction
     torch::Tensor rows;
     const int64_t m = KeptRows(in.opacity_raw, rows);
     const auto opts = scaling.options();
-    FusedDecodeOutputs out;
+    DecodedSurfels out;
     out.means = torch::empty({m, 3}, opts);
     out.scales = torch::empty({m, 2}, opts);
     out.quats = torch::empty({m, 4}, opts);
@@ -200,7 +200,7 @@ class FusedDecodeFunction : public torch::autograd::Function<FusedDecodeFunction
 
 }  // namespace
 
-FusedDecodeOutputs FusedDecode(const FusedDecodeInputs& in, double min_scale) {
+DecodedSurfels FusedDecode(const FusedDecodeInputs& in, double min_scale) {
   const int64_t v = in.scaling.size(0);
   ATLASGS_CHECK(in.opacity_raw.dim() == 2 && in.opacity_raw.size(0) == v, "FusedDecode: opacity_raw must be [V, K]");
   const int64_t k = in.opacity_raw.size(1);
@@ -215,7 +215,16 @@ FusedDecodeOutputs FusedDecode(const FusedDecodeInputs& in, double min_scale) {
     ATLASGS_CHECK(t->scalar_type() == dtype, "FusedDecode: inputs of mixed dtypes");
   variable_list r = FusedDecodeFunction::apply(in.scaling, in.offset, in.opacity_raw, in.cov_raw, in.color_raw,
                                                in.sem_raw, in.anchors, in.ids, min_scale);
-  return {r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]};
+  DecodedSurfels out;
+  out.means = r[0];
+  out.scales = r[1];
+  out.quats = r[2];
+  out.opacities = r[3];
+  out.colors = r[4];
+  out.semantics = r[5];
+  out.anchor_ids = r[6];
+  out.slot_ids = r[7];
+  return out;
 }
 
 }  // namespace atlasgs

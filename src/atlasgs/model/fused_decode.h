@@ -9,6 +9,8 @@
 
 #include <torch/torch.h>
 
+#include "atlasgs/model/anchor_model.h"
+
 namespace atlasgs {
 
 struct FusedDecodeInputs {
@@ -22,14 +24,10 @@ struct FusedDecodeInputs {
   torch::Tensor sem_raw;      // [V, 4K] mlp_sem output (4 classes)
 };
 
-struct FusedDecodeOutputs {
-  // The kept slots (tanh(opacity_raw) > 0, NaN dropped) in slot order: [M, c].
-  torch::Tensor means, scales, quats, opacities, colors, semantics;
-  torch::Tensor anchor_ids, slot_ids;  // [M] int64: ids[slot / K] and ids[slot / K] * K + slot % K
-};
-
-// float32 or float64, all float inputs of one dtype, contiguous or not (made contiguous), on the CPU.
-// Gradients flow to scaling, offset and the four raw outputs.
-FusedDecodeOutputs FusedDecode(const FusedDecodeInputs& in, double min_scale);
+// The kept slots (tanh(opacity_raw) > 0, NaN dropped) in slot order, as AnchorModel::Decode returns
+// them: anchor_ids = ids[slot / K], slot_ids = ids[slot / K] * K + slot % K; visible_anchors is left
+// to the caller. float32 or float64, all float inputs of one dtype, contiguous or not (made
+// contiguous), on the CPU. Gradients flow to scaling, offset and the four raw outputs.
+DecodedSurfels FusedDecode(const FusedDecodeInputs& in, double min_scale);
 
 }  // namespace atlasgs

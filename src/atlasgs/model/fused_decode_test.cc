@@ -86,7 +86,7 @@ TEST(FusedDecode, GradientsMatchFiniteDifferencesInDouble) {
   torch::manual_seed(9);
   std::vector<torch::Tensor> weights;
   auto loss = [&](const std::vector<torch::Tensor>& x) {
-    const FusedDecodeOutputs o =
+    const DecodedSurfels o =
         FusedDecode({ids, anchors, x[0], x[1], x[2], x[3], x[4], x[5]}, 1e-4);
     const std::vector<torch::Tensor> outs = {o.means, o.scales, o.quats, o.opacities, o.colors, o.semantics};
     if (weights.empty())
@@ -120,7 +120,7 @@ TEST(FusedDecode, GradientsMatchFiniteDifferencesInDouble) {
 TEST(FusedDecode, ANonFiniteOpacityDropsItsSlotAndNothingElse) {
   const int64_t v = 2, k = 2;
   torch::Tensor opacity_raw = torch::tensor({{0.3f, NAN}, {0.2f, -0.1f}});
-  const FusedDecodeOutputs o =
+  const DecodedSurfels o =
       FusedDecode({torch::arange(v, torch::kInt64), torch::zeros({v, 3}), torch::zeros({v, 5}), torch::zeros({v, k, 3}),
                    opacity_raw, torch::randn({v, 6 * k}), torch::zeros({v, 3 * k}), torch::zeros({v, 4 * k})},
                   0.0);
