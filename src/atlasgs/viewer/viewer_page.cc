@@ -1,7 +1,5 @@
 #include "atlasgs/viewer/viewer_page.h"
 
-#include <open3d/geometry/KDTreeFlann.h>
-#include <open3d/geometry/PointCloud.h>
 #include <open3d/geometry/TriangleMesh.h>
 
 #include <algorithm>
@@ -10,13 +8,13 @@
 #include <cstring>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <optional>
 
 #include "atlasgs/mesh/open3d_mesh.h"
 #include "atlasgs/report/html_report.h"
 #include "atlasgs/report/mesh_render.h"
 #include "atlasgs/report/splat_ply.h"
 #include "atlasgs/report/svg_chart.h"
+#include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/train/trainer.h"
 #include "atlasgs/train/training_run.h"
 #include "atlasgs/util/error.h"
@@ -43,35 +41,14 @@ std::vector<uint8_t> ColorBytes(const std::vector<Eigen::Vector3f>& colors) {
   return out;
 }
 
-// Index of the nearest `reference` vertex for each query.
-std::vector<size_t> NearestVertices(const std::vector<Eigen::Vector3d>& queries,
-                                    const std::vector<Eigen::Vector3d>& reference) {
-  open3d::geometry::PointCloud cloud(reference);
-  open3d::geometry::KDTreeFlann tree(cloud);
-  std::vector<size_t> out(queries.size(), 0);
-#pragma omp parallel for schedule(static)
-  for (int64_t i = 0; i < int64_t(queries.size()); ++i) {
-    std::vector<int> index(1);
-    std::vector<double> d2(1);
-    if (tree.SearchKNN(queries[i], 1, index, d2) > 0) out[i] = size_t(index[0]);
-  }
-  return out;
-}
-
-// Quadric decimation keeps the shape; the colours of the kept vertices are not all carried over by
-// Open3D, so each takes the colour of the nearest vertex of the original mesh.
+// Quadric decimation keeps the shape; Open3D carries the vertex colours along (each merged vertex
+// takes the mean of the two it replaces).
 TriangleMesh Decimated(const TriangleMesh& mesh, size_t max_triangles) {
   if (mesh.triangles.size() <= max_triangles) return mesh;
   auto o3d = ToOpen3D(mesh);
   auto simplified = o3d->SimplifyQuadricDecimation(int(max_triangles), std::numeric_limits<double>::infinity(), 1.0);
   simplified->RemoveUnreferencedVertices();
-  TriangleMesh out = FromOpen3D(*simplified);
-  if (!mesh.vertex_colors.empty() && out.vertex_colors.size() != out.vertices.size()) {
-    out.vertex_colors.clear();
-    const std::vector<size_t> nearest = NearestVertices(out.vertices, mesh.vertices);
-    for (size_t i : nearest) out.vertex_colors.push_back(mesh.vertex_colors[i]);
-  }
-  return out;
+  return FromOpen3D(*simplified);
 }
 
 nlohmann::json MeshLayer(const TriangleMesh& mesh) {
@@ -116,9 +93,14 @@ ViewerSummary WriteViewer(const fs::path& run_dir, const fs::path& out_dir, cons
   ATLASGS_CHECK(options.mesh.empty() || fs::exists(mesh_path), mesh_path.string(), ": mesh not found");
   const fs::path gt_path = options.gt_mesh.empty() ? scene / "gt" / "mesh.ply" : options.gt_mesh;
   ATLASGS_CHECK(options.gt_mesh.empty() || fs::exists(gt_path), gt_path.string(), ": GT mesh not found");
-  const TrainedRun opened = OpenTrainedRun(run_dir, /*load_priors=*/false, scene);
-  const Dataset& ds = *opened.dataset;
-  const Trainer& trainer = *opened.trainer;
+  // The cameras at the run's resolution and its train / test split; the model is read once, by
+  // SplatsFromRun below (no trainer is needed for the page).
+  DatasetOptions dopt;
+  dopt.resolution = run.train.resolution;
+  dopt.load_priors = false;
+  const Dataset ds = LoadDataset(scene, dopt);
+  std::vector<int> train_views, test_views;
+  SplitViews(int(ds.frames.size()), run.train.eval, run.train.llffhold, &train_views, &test_views);
 
   ViewerSummary summary;
   nlohmann::json data;
@@ -140,8 +122,8 @@ ViewerSummary WriteViewer(const fs::path& run_dir, const fs::path& out_dir, cons
                          {"cy", c.intrinsics.cy}, {"width", c.intrinsics.width}, {"height", c.intrinsics.height}});
     }
   };
-  add_cameras(trainer.train_views(), "train");
-  add_cameras(trainer.test_views(), "test");
+  add_cameras(train_views, "train");
+  add_cameras(test_views, "test");
   summary.cameras = cameras.size();
   data["cameras"] = cameras;
 
@@ -149,9 +131,15 @@ ViewerSummary WriteViewer(const fs::path& run_dir, const fs::path& out_dir, cons
   std::vector<Eigen::Vector3d> extent_points;  // what the overview and the cut range cover
   // Up and the floor and ceiling: the run's learned structure (structure.txt) where it has one,
   // else the dataset's estimate, else the cameras' mean up without planes.
-  std::optional<AtlantaStructure> structure = ds.structure;
-  if (fs::exists(run_dir / "structure.txt")) structure = ReadStructureFile(run_dir / "structure.txt");
-  const Eigen::Vector3d up = structure ? structure->gravity_normal.normalized() : SceneUp(ds);
+  AtlantaStructure structure;
+  bool has_structure = true;
+  if (fs::exists(run_dir / "structure.txt"))
+    structure = ReadStructureFile(run_dir / "structure.txt");
+  else if (ds.structure)
+    structure = *ds.structure;
+  else
+    has_structure = false;
+  const Eigen::Vector3d up = has_structure ? structure.gravity_normal.normalized() : SceneUp(ds);
   const Eigen::Vector3d forward = MeanViewDirection(ds);
   TriangleMesh mesh;
   const bool has_mesh = fs::exists(mesh_path);
@@ -226,8 +214,8 @@ ViewerSummary WriteViewer(const fs::path& run_dir, const fs::path& out_dir, cons
   const double margin = 0.02 * std::max(1e-3, h_hi - h_lo);
   // Indoors the opening cut takes the ceiling off (the tenth of the room below it); elsewhere none.
   double cut = h_hi + margin;
-  if (structure && structure->has_ceiling) {
-    const double floor = structure->floor_offset, ceiling = structure->ceiling_offset;
+  if (has_structure && structure.has_ceiling) {
+    const double floor = structure.floor_offset, ceiling = structure.ceiling_offset;
     if (ceiling > floor) cut = std::clamp(ceiling - 0.1 * (ceiling - floor), h_lo, h_hi + margin);
   }
   if (has_gt) {
