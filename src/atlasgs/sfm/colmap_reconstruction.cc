@@ -42,12 +42,6 @@ namespace {
 
 constexpr double kColmapPeakThreshold = 0.02 / 3;  // COLMAP 3.8's SiftExtraction.peak_threshold default
 
-void WriteImageList(const fs::path& path, const std::vector<std::string>& names) {
-  std::ofstream out(path);
-  for (const auto& n : names) out << n << "\n";
-  ATLASGS_CHECK(out.good(), path.string(), ": cannot write");
-}
-
 // Cameras of `names` from a COLMAP model of the same photos (matched by file name).
 std::vector<Camera> CamerasFromPoses(const fs::path& poses, const std::vector<std::string>& names) {
   const ColmapModel model = ReadColmapModel(poses);
@@ -118,29 +112,22 @@ SfmSceneResult BuildSceneFromPhotos(const fs::path& photo_dir, const fs::path& s
   } else {
     ColmapStageRunner runner(colmap, work / "logs", progress);
     const std::string threads = std::to_string(options.colmap.num_threads);
-    const fs::path db = work / "database.db";
-    for (const char* suffix : {"", "-shm", "-wal"}) fs::remove(db.string() + suffix);
+    const fs::path db = FreshDatabase(work);
     fs::remove_all(work / "sparse");
     fs::remove_all(work / "undistorted");
     fs::create_directories(work / "sparse");
     WriteImageList(work / "image_list.txt", names);
-    std::vector<std::string> extract_args = {"--database_path", db.string(), "--image_path", photo_dir.string(), "--image_list_path",
-                   (work / "image_list.txt").string(), "--ImageReader.camera_model", options.camera_model,
-                   "--ImageReader.single_camera", options.per_image_cameras ? "0" : "1", "--SiftExtraction.use_gpu",
-                   "0", "--SiftExtraction.num_threads", threads, "--SiftExtraction.max_image_size",
-                   std::to_string(options.colmap.max_image_size), "--SiftExtraction.max_num_features",
-                   std::to_string(options.colmap.max_num_features)};
+    std::vector<std::string> extract_args = {
+        "--database_path", db.string(), "--image_path", photo_dir.string(), "--image_list_path",
+        (work / "image_list.txt").string(), "--ImageReader.camera_model", options.camera_model,
+        "--ImageReader.single_camera", options.per_image_cameras ? "0" : "1"};
+    const std::vector<std::string> sift = SiftExtractionArgs(options.colmap);
+    extract_args.insert(extract_args.end(), sift.begin(), sift.end());
     if (options.low_texture)
-      extract_args.insert(extract_args.end(),
-                          {"--SiftExtraction.peak_threshold", ColmapNumber(kColmapPeakThreshold / 3), "--SiftExtraction.domain_size_pooling", "1"});
+      extract_args.insert(extract_args.end(), {"--SiftExtraction.peak_threshold", ColmapNumber(kColmapPeakThreshold / 3),
+                                               "--SiftExtraction.domain_size_pooling", "1"});
     runner.Colmap("feature_extractor", "feature_extractor", extract_args);
-    std::vector<std::string> match_args = {"--database_path", db.string(), "--SiftMatching.use_gpu", "0",
-                                           "--SiftMatching.num_threads", threads};
-    if (options.colmap.matcher == SfmMatcher::kSequential)
-      match_args.insert(match_args.end(),
-                        {"--SequentialMatching.overlap", std::to_string(options.colmap.sequential_overlap)});
-    const std::string matcher = StrCat(ToString(options.colmap.matcher), "_matcher");
-    runner.Colmap(matcher, matcher, match_args);
+    runner.Match(db, options.colmap);
     // COLMAP's mapper exits with status 1 when it cannot start a model (no initial pair): that is
     // said below in words; any other failure (a signal) is reported as it is.
     const ProcessResult mapped = runner.Run("mapper", "mapper",

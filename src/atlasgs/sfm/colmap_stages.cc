@@ -1,6 +1,7 @@
 #include "atlasgs/sfm/colmap_stages.h"
 
 #include <chrono>
+#include <fstream>
 #include <sstream>
 
 #include "atlasgs/sfm/process.h"
@@ -29,6 +30,33 @@ std::string ColmapNumber(double v) {
   s.precision(17);
   s << v;
   return s.str();
+}
+
+std::filesystem::path FreshDatabase(const std::filesystem::path& work_dir) {
+  const std::filesystem::path db = work_dir / "database.db";
+  for (const char* suffix : {"", "-shm", "-wal"}) std::filesystem::remove(db.string() + suffix);
+  return db;
+}
+
+void WriteImageList(const std::filesystem::path& path, const std::vector<std::string>& names) {
+  std::ofstream out(path);
+  for (const auto& n : names) out << n << "\n";
+  ATLASGS_CHECK(out.good(), path.string(), ": cannot write");
+}
+
+std::vector<std::string> SiftExtractionArgs(const ColmapRunOptions& options) {
+  return {"--SiftExtraction.use_gpu", "0", "--SiftExtraction.num_threads", std::to_string(options.num_threads),
+          "--SiftExtraction.max_image_size", std::to_string(options.max_image_size),
+          "--SiftExtraction.max_num_features", std::to_string(options.max_num_features)};
+}
+
+void ColmapStageRunner::Match(const std::filesystem::path& database, const ColmapRunOptions& options) {
+  std::vector<std::string> args = {"--database_path", database.string(), "--SiftMatching.use_gpu", "0",
+                                   "--SiftMatching.num_threads", std::to_string(options.num_threads)};
+  if (options.matcher == SfmMatcher::kSequential)
+    args.insert(args.end(), {"--SequentialMatching.overlap", std::to_string(options.sequential_overlap)});
+  const std::string matcher = StrCat(ToString(options.matcher), "_matcher");
+  Colmap(matcher, matcher, args);
 }
 
 double ColmapStageRunner::Now() {

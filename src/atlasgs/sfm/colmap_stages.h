@@ -18,6 +18,14 @@ std::filesystem::path FindColmap(const std::string& name);
 // A number as COLMAP reads it back exactly (17 significant digits).
 std::string ColmapNumber(double v);
 
+// <work_dir>/database.db with any old one (and its -shm/-wal files) removed: a database that already
+// holds the images would make feature_extractor skip them.
+std::filesystem::path FreshDatabase(const std::filesystem::path& work_dir);
+// COLMAP's image list: one name per line.
+void WriteImageList(const std::filesystem::path& path, const std::vector<std::string>& names);
+// The SIFT options every feature_extractor run takes: CPU, the threads, the image size and feature caps.
+std::vector<std::string> SiftExtractionArgs(const ColmapRunOptions& options);
+
 class ColmapStageRunner {
  public:
   ColmapStageRunner(std::filesystem::path colmap, std::filesystem::path log_dir, const SfmProgressCallback& progress)
@@ -40,6 +48,8 @@ class ColmapStageRunner {
     Report(stage, true, SecondsSince(t0));
   }
   std::filesystem::path LogOf(const std::string& stage) const { return log_dir_ / (stage + ".log"); }
+  // Matching and geometric verification of `database` with options.matcher (stage "<matcher>_matcher").
+  void Match(const std::filesystem::path& database, const ColmapRunOptions& options);
 
  private:
   static double Now();

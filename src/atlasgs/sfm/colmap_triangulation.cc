@@ -98,12 +98,10 @@ ColmapModel TriangulateKnownPoses(const fs::path& image_dir, const std::vector<s
   CheckInputs(image_dir, image_names, cameras);
   const fs::path colmap = FindColmap(options.colmap);
 
-  const fs::path db_path = work_dir / "database.db";
   const fs::path input_dir = work_dir / "input_model";
   const fs::path output_dir = work_dir / "triangulated";
   fs::create_directories(work_dir);
-  // A database that already holds these images would make feature_extractor skip them; start afresh.
-  for (const char* suffix : {"", "-shm", "-wal"}) fs::remove(db_path.string() + suffix);
+  const fs::path db_path = FreshDatabase(work_dir);
   fs::remove_all(input_dir);
   fs::remove_all(output_dir);
   fs::create_directories(output_dir);
@@ -124,30 +122,22 @@ ColmapModel TriangulateKnownPoses(const fs::path& image_dir, const std::vector<s
   for (size_t g = 0; g < groups.size(); ++g) {
     const std::string suffix = groups.size() == 1 ? "" : "_" + std::to_string(g + 1);
     const fs::path list = work_dir / ("image_list" + suffix + ".txt");
-    {
-      std::ofstream out(list);
-      for (size_t i = 0; i < image_names.size(); ++i)
-        if (group_of[i] == static_cast<int>(g)) out << image_names[i] << "\n";
-      ATLASGS_CHECK(out.good(), list.string(), ": cannot write");
-    }
+    std::vector<std::string> group_names;
+    for (size_t i = 0; i < image_names.size(); ++i)
+      if (group_of[i] == static_cast<int>(g)) group_names.push_back(image_names[i]);
+    WriteImageList(list, group_names);
     const Intrinsics& k = groups[g];
-    runner.Colmap("feature_extractor" + suffix, "feature_extractor",
-                  {"--database_path", db_path.string(), "--image_path", image_dir.string(), "--image_list_path",
-                   list.string(), "--ImageReader.camera_model", "PINHOLE", "--ImageReader.single_camera", "1",
-                   "--ImageReader.camera_params", StrCat(ColmapNumber(k.fx), ",", ColmapNumber(k.fy), ",", ColmapNumber(k.cx), ",", ColmapNumber(k.cy)),
-                   "--SiftExtraction.use_gpu", "0", "--SiftExtraction.num_threads", threads,
-                   "--SiftExtraction.max_image_size", std::to_string(options.max_image_size),
-                   "--SiftExtraction.max_num_features", std::to_string(options.max_num_features)});
+    std::vector<std::string> args = {
+        "--database_path", db_path.string(), "--image_path", image_dir.string(), "--image_list_path", list.string(),
+        "--ImageReader.camera_model", "PINHOLE", "--ImageReader.single_camera", "1", "--ImageReader.camera_params",
+        StrCat(ColmapNumber(k.fx), ",", ColmapNumber(k.fy), ",", ColmapNumber(k.cx), ",", ColmapNumber(k.cy))};
+    const std::vector<std::string> sift = SiftExtractionArgs(options);
+    args.insert(args.end(), sift.begin(), sift.end());
+    runner.Colmap("feature_extractor" + suffix, "feature_extractor", args);
   }
 
   // 2. Matching and geometric verification.
-  std::vector<std::string> match_args = {"--database_path", db_path.string(), "--SiftMatching.use_gpu", "0",
-                                         "--SiftMatching.num_threads", threads};
-  if (options.matcher == SfmMatcher::kSequential) {
-    match_args.insert(match_args.end(), {"--SequentialMatching.overlap", std::to_string(options.sequential_overlap)});
-  }
-  const std::string matcher = StrCat(ToString(options.matcher), "_matcher");
-  runner.Colmap(matcher, matcher, match_args);
+  runner.Match(db_path, options);
 
   // 3. The known model under COLMAP's ids, without points (binary: names may hold spaces).
   ColmapDatabase db;
