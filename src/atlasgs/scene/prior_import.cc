@@ -73,20 +73,32 @@ std::vector<Map> MapsFromNpy(const NpyArray& a, int channels, const fs::path& pa
   return out;
 }
 
-Map DepthFromPng16(const fs::path& path) {
+// A one-channel PNG (8 or 16 bit) as its grey levels. `only_16_bit` (the reason): an 8-bit file is
+// refused with it.
+Map GreyLevels(const fs::path& path, const char* only_16_bit = nullptr) {
   const std::vector<uint8_t> bytes = ReadFileBytes(path);
-  ATLASGS_CHECK(stbi_is_16_bit_from_memory(bytes.data(), int(bytes.size())), path.string(),
-                ": not a 16-bit PNG (depth PNGs hold millimetres in 16 bits, as ScanNet's)");
+  if (!stbi_is_16_bit_from_memory(bytes.data(), int(bytes.size()))) {
+    ATLASGS_CHECK(!only_16_bit, path.string(), ": not a 16-bit PNG (", only_16_bit, ")");
+    const ImageU8 img = ReadImage(path, 1);
+    return {img.width, img.height, std::vector<float>(img.pixels.begin(), img.pixels.end())};
+  }
   int w = 0, h = 0, c = 0;
   std::unique_ptr<uint16_t, void (*)(void*)> px(stbi_load_16_from_memory(bytes.data(), int(bytes.size()), &w, &h, &c, 1),
                                                 stbi_image_free);
   ATLASGS_CHECK(px, path.string(), ": cannot decode: ", stbi_failure_reason());
-  Map m{w, h, std::vector<float>(size_t(w) * h)};
-  for (size_t i = 0; i < m.v.size(); ++i) m.v[i] = float(px.get()[i]);
-  return m;
+  return {w, h, std::vector<float>(px.get(), px.get() + size_t(w) * h)};
 }
 
 bool ValidDepth(float d) { return std::isfinite(d) && d > 0; }
+
+// The source pixel (along one axis) under the centre of target pixel `i`.
+int SourcePixel(int i, int target_size, int source_size) {
+  return std::min(source_size - 1, int((i + 0.5) * source_size / target_size));
+}
+
+void CheckNotThere(const fs::path& path, bool overwrite) {
+  ATLASGS_CHECK(overwrite || !fs::exists(path), path.string(), ": exists (pass --overwrite to replace it)");
+}
 
 // Nearest-valid resize: the source pixel under the target pixel's centre, or else the valid pixel
 // of its 3 x 3 neighbourhood nearest to that centre; 0 when there is none.
@@ -95,7 +107,7 @@ std::vector<float> ResizeNearestValid(const Map& m, int width, int height) {
   for (int y = 0; y < height; ++y)
     for (int x = 0; x < width; ++x) {
       const double sx = (x + 0.5) * m.width / width, sy = (y + 0.5) * m.height / height;
-      const int ix = std::min(m.width - 1, int(sx)), iy = std::min(m.height - 1, int(sy));
+      const int ix = SourcePixel(x, width, m.width), iy = SourcePixel(y, height, m.height);
       float best = m.at(ix, iy);
       if (!ValidDepth(best)) {
         double best_d2 = 1e30;
@@ -141,8 +153,7 @@ std::vector<Eigen::Vector3f> LoadForeignNormals(const fs::path& path, NormalConv
   std::vector<Eigen::Vector3f> out(size_t(width) * height, Eigen::Vector3f(0, 0, -1));
   for (int y = 0; y < height; ++y)
     for (int x = 0; x < width; ++x) {
-      const int ix = std::min(ch[0].width - 1, int((x + 0.5) * ch[0].width / width));
-      const int iy = std::min(ch[0].height - 1, int((y + 0.5) * ch[0].height / height));
+      const int ix = SourcePixel(x, width, ch[0].width), iy = SourcePixel(y, height, ch[0].height);
       Eigen::Vector3f n(ch[0].at(ix, iy), ch[1].at(ix, iy), ch[2].at(ix, iy));
       n *= sign;
       if (n.allFinite() && n.norm() > 0.1f) out[size_t(y) * width + x] = n.normalized();
@@ -197,23 +208,6 @@ LabelMap ReadLabelMap(const fs::path& path) {
   return m;
 }
 
-// A one-channel label image (8 or 16 bit) as integers.
-Map LabelsFromImage(const fs::path& path) {
-  const std::vector<uint8_t> bytes = ReadFileBytes(path);
-  int w = 0, h = 0, c = 0;
-  Map m;
-  if (stbi_is_16_bit_from_memory(bytes.data(), int(bytes.size()))) {
-    std::unique_ptr<uint16_t, void (*)(void*)> px(
-        stbi_load_16_from_memory(bytes.data(), int(bytes.size()), &w, &h, &c, 1), stbi_image_free);
-    ATLASGS_CHECK(px, path.string(), ": cannot decode: ", stbi_failure_reason());
-    m = {w, h, std::vector<float>(px.get(), px.get() + size_t(w) * h)};
-  } else {
-    const ImageU8 img = ReadImage(path, 1);
-    m = {img.width, img.height, std::vector<float>(img.pixels.begin(), img.pixels.end())};
-  }
-  return m;
-}
-
 }  // namespace
 
 PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& options) {
@@ -240,9 +234,10 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
         r.depth_missing.push_back(f.stem);
       } else {
         const fs::path dst = depth_out / (f.stem + ".npy");
-        ATLASGS_CHECK(options.overwrite || !fs::exists(dst), dst.string(), ": exists (pass --overwrite to replace it)");
+        CheckNotThere(dst, options.overwrite);
         const bool png = src.extension() == ".png";
-        Map m = png ? DepthFromPng16(src) : MapsFromNpy(ReadNpy(src), 1, src)[0];
+        Map m = png ? GreyLevels(src, "depth PNGs hold millimetres in 16 bits, as ScanNet's")
+                    : MapsFromNpy(ReadNpy(src), 1, src)[0];
         const double scale = options.depth_scale > 0 ? options.depth_scale : png ? 0.001 : 1.0;
         for (float& v : m.v) v = ValidDepth(v) ? float(v * scale) : 0.0f;
         const std::vector<float> d = ResizeNearestValid(m, k.width, k.height);
@@ -257,15 +252,13 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
         r.semantic_missing.push_back(f.stem);
       } else {
         const fs::path dst = semantic_out / (f.stem + ".png");
-        ATLASGS_CHECK(options.overwrite || !fs::exists(dst), dst.string(), ": exists (pass --overwrite to replace it)");
-        ATLASGS_CHECK(options.overwrite || !fs::exists(semantic_out / (f.stem + ".npz")),
-                      (semantic_out / (f.stem + ".npz")).string(), ": exists (pass --overwrite to replace it)");
-        const Map labels = LabelsFromImage(src);
+        CheckNotThere(dst, options.overwrite);
+        CheckNotThere(semantic_out / (f.stem + ".npz"), options.overwrite);
+        const Map labels = GreyLevels(src);
         ImageU8 out{k.width, k.height, 1, std::vector<uint8_t>(size_t(k.width) * k.height)};
         for (int y = 0; y < k.height; ++y)
           for (int x = 0; x < k.width; ++x) {
-            const int ix = std::min(labels.width - 1, int((x + 0.5) * labels.width / k.width));
-            const int iy = std::min(labels.height - 1, int((y + 0.5) * labels.height / k.height));
+            const int ix = SourcePixel(x, k.width, labels.width), iy = SourcePixel(y, k.height, labels.height);
             const uint8_t c = label_map(int64_t(labels.at(ix, iy)));
             out.at(x, y, 0) = c;
             ++class_pixels[c == kVoidLabel ? 5 : c];
@@ -284,7 +277,7 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
         continue;
       }
       const fs::path dst = normal_out / (f.stem + ".png");
-      ATLASGS_CHECK(options.overwrite || !fs::exists(dst), dst.string(), ": exists (pass --overwrite to replace it)");
+      CheckNotThere(dst, options.overwrite);
       const std::vector<Eigen::Vector3f> n = LoadForeignNormals(src, options.normal_convention, k.width, k.height);
       ImageU8 img{k.width, k.height, 3, std::vector<uint8_t>(size_t(k.width) * k.height * 3)};
       for (int y = 0; y < k.height; ++y)
