@@ -15,14 +15,13 @@ namespace atlasgs {
 namespace {
 
 // The per-class depth ratios of the JSON as a small table.
-void PrintDepthRatios(std::ostream& out, const nlohmann::json& j) {
-  if (!j.contains("depth") || !j["depth"].contains("ratio_by_class")) return;
-  const nlohmann::json& d = j["depth"];
-  out << "rendered / GT depth per GT class (" << d["ratio_by_class_views"] << " " << d["split"].get<std::string>()
+void PrintRatioTable(std::ostream& out, const nlohmann::json& d, const std::string& key, const char* what) {
+  if (!d.contains(key)) return;
+  out << what << " / GT depth per GT class (" << d[key + "_views"] << " " << d["split"].get<std::string>()
       << " views):\n  class      pixels     p10  median     p90\n";
   char buf[128];
   for (const char* name : kSemanticClassNames) {
-    const nlohmann::json& c = d["ratio_by_class"][name];
+    const nlohmann::json& c = d[key][name];
     if (c["median"].is_null())
       std::snprintf(buf, sizeof buf, "  %-7s  %9lld     n/a\n", name, c["pixels"].get<long long>());
     else
@@ -30,6 +29,12 @@ void PrintDepthRatios(std::ostream& out, const nlohmann::json& j) {
                     c["p10"].get<double>(), c["median"].get<double>(), c["p90"].get<double>());
     out << buf;
   }
+}
+
+void PrintDepthRatios(std::ostream& out, const nlohmann::json& j) {
+  if (!j.contains("depth")) return;
+  PrintRatioTable(out, j["depth"], "ratio_by_class", "rendered");
+  PrintRatioTable(out, j["depth"], "target_ratio_by_class", "anchored depth target (loss.sfm_depth)");
 }
 
 struct StatsArgs {

@@ -52,47 +52,196 @@ bool PixelOf(const Eigen::Vector3d& p, int width, int height, int* x, int* y) {
   return *x >= 0 && *y >= 0 && *x < width && *y < height;
 }
 
-torch::Tensor TargetOf(const Frame& f, const DepthAlignment& a) {
+torch::Tensor TargetOf(const Frame& f, const DepthAlignment& a, const SmoothAffineMap& map = {}) {
+  if (!map.empty()) return map.Map(f.depth);
   return torch::where(f.depth > 0, a.scale * f.depth + a.shift, torch::zeros_like(f.depth)).contiguous();
 }
 
-// Samples of an unanchored frame from the front layer of the pool's back-projected targets.
-std::vector<DepthSample> PropagatedSamples(const Dataset& ds, int view, const std::vector<int>& pool,
-                                           const std::vector<FrameDepthAnchor>& anchors, int cell, double tol,
-                                           int* valid_cells) {
+// A frame's current metric depth for prior value `prior` at pixel (x, y).
+double CurrentDepth(const FrameDepthAnchor& a, double x, double y, double prior) {
+  return a.map.empty() ? a.fit.scale * prior + a.fit.shift : a.map.Apply(x, y, prior);
+}
+
+// The pool's back-projected targets as seen by an unanchored frame: each point's cell, depth in the
+// frame and the frame's prior at its pixel, and the front-most depth per cell (the z-buffer).
+struct ProjectedPool {
+  struct Point {
+    int cell;
+    float x, y, z, prior;  // pixel of the projection, its depth, the frame's prior there
+  };
+  std::vector<Point> points;
+  std::vector<float> zmin;  // per cell
+  int valid_cells = 0;      // cells whose centre pixel has a valid prior
+};
+
+ProjectedPool ProjectPool(const Dataset& ds, int view, const std::vector<int>& pool,
+                          const std::vector<FrameDepthAnchor>& anchors, int cell) {
   const Frame& f = ds.frames[view];
   const torch::Tensor prior_t = f.depth.contiguous();
   const DepthMap prior = View(prior_t);
   const int cw = (prior.width + cell - 1) / cell, ch = (prior.height + cell - 1) / cell;
-  *valid_cells = 0;
+  ProjectedPool out;
   for (int y = cell / 2; y < prior.height; y += cell)
-    for (int x = cell / 2; x < prior.width; x += cell) *valid_cells += prior.At(x, y) > 0;
-  std::vector<float> zmin(static_cast<size_t>(cw) * ch, std::numeric_limits<float>::infinity());
-  std::vector<double> sum_prior(zmin.size(), 0), sum_z(zmin.size(), 0);
-  std::vector<int> count(zmin.size(), 0);
-  for (int pass = 0; pass < 2; ++pass)
-    for (int g : pool) {
-      const DepthMap target = View(anchors[g].target);
-      ForEachBackProjected(ds.frames[g].camera, target, cell, [&](const Eigen::Vector3d& X, int, int) {
-        const Eigen::Vector3d p = f.camera.Project(X);
-        int x, y;
-        if (!PixelOf(p, prior.width, prior.height, &x, &y)) return;
-        const size_t c = static_cast<size_t>(y / cell) * cw + x / cell;
-        if (pass == 0) {
-          zmin[c] = std::min(zmin[c], static_cast<float>(p.z()));
-        } else if (p.z() <= zmin[c] * (1 + tol)) {
-          const float d = prior.At(x, y);
-          if (!(d > 0)) return;
-          sum_prior[c] += d;
-          sum_z[c] += p.z();
-          ++count[c];
-        }
-      });
+    for (int x = cell / 2; x < prior.width; x += cell) out.valid_cells += prior.At(x, y) > 0;
+  out.zmin.assign(static_cast<size_t>(cw) * ch, std::numeric_limits<float>::infinity());
+  for (int g : pool) {
+    const DepthMap target = View(anchors[g].target);
+    ForEachBackProjected(ds.frames[g].camera, target, cell, [&](const Eigen::Vector3d& X, int, int) {
+      const Eigen::Vector3d p = f.camera.Project(X);
+      int x, y;
+      if (!PixelOf(p, prior.width, prior.height, &x, &y)) return;
+      const int c = (y / cell) * cw + x / cell;
+      const float z = static_cast<float>(p.z());
+      out.zmin[c] = std::min(out.zmin[c], z);
+      const float d = prior.At(x, y);
+      if (d > 0) out.points.push_back({c, static_cast<float>(p.x()), static_cast<float>(p.y()), z, d});
+    });
+  }
+  return out;
+}
+
+// One sample per cell (mean prior, z and pixel) over the points `keep` accepts.
+template <typename Keep>
+std::vector<DepthSample> CellSamples(const ProjectedPool& pool, Keep&& keep) {
+  std::vector<DepthSample> sum(pool.zmin.size(), DepthSample{0, 0, 0, 0});
+  std::vector<int> count(pool.zmin.size(), 0);
+  for (const auto& p : pool.points)
+    if (keep(p)) {
+      DepthSample& c = sum[p.cell];
+      c.prior += p.prior;
+      c.z += p.z;
+      c.x += p.x;
+      c.y += p.y;
+      ++count[p.cell];
     }
   std::vector<DepthSample> samples;
   for (size_t c = 0; c < count.size(); ++c)
-    if (count[c] > 0) samples.push_back({sum_prior[c] / count[c], sum_z[c] / count[c]});
+    if (count[c] > 0) {
+      const double n = count[c];
+      samples.push_back({sum[c].prior / n, sum[c].z / n, sum[c].x / n, sum[c].y / n});
+    }
   return samples;
+}
+
+// The robust affine fit to `samples` and the frame's own SfM samples; not ok below `need` of them.
+DepthAlignment FitWithOwn(std::vector<DepthSample> samples, const std::vector<DepthSample>& own, int need,
+                          const AffineRidge& ridge) {
+  samples.insert(samples.end(), own.begin(), own.end());
+  DepthAlignment a = static_cast<int>(samples.size()) >= need ? FitDepthSamples(samples, need, ridge) : DepthAlignment{};
+  a.points = static_cast<int>(samples.size());
+  return a;
+}
+
+// The propagated fit of an unanchored frame. The first fit takes, per cell, the points within `tol`
+// of the front-most one (what lies behind is occluded there). That window is one-sided: the pool's
+// targets scatter by a few per cent around the surface, the nearest of them is early, and the window
+// cuts off the far half of the scatter, so the first fit is biased towards the camera (the plain
+// walls of the realistic room's propagated frames: median target / GT depth 0.975). The fit is then
+// refined with the points within `tol` of the fitted depth, a window centred on the surface, until
+// it settles (0.985 there).
+DepthAlignment PropagatedFit(const ProjectedPool& pool, const std::vector<DepthSample>& own, double tol, int need,
+                             const AffineRidge& ridge) {
+  DepthAlignment a = FitWithOwn(
+      CellSamples(pool, [&](const ProjectedPool::Point& p) { return p.z <= pool.zmin[p.cell] * (1 + tol); }), own,
+      need, ridge);
+  for (int round = 0; round < 4 && a.ok; ++round) {
+    const double s = a.scale, t = a.shift;
+    const DepthAlignment refined = FitWithOwn(CellSamples(pool,
+                                                          [&](const ProjectedPool::Point& p) {
+                                                            const double expected = s * p.prior + t;
+                                                            return std::abs(p.z - expected) <= tol * expected;
+                                                          }),
+                                              own, need, ridge);
+    if (!refined.ok) break;
+    const bool settled = std::abs(refined.scale - s) * refined.median_depth + std::abs(refined.shift - t) <
+                         1e-4 * refined.median_depth;
+    a = refined;
+    if (settled) break;
+  }
+  return a;
+}
+
+// One Jacobi round of multi-view consensus: every anchored frame is re-fitted against the other
+// anchored frames' targets, the points within `tol` of its current target (a window centred on the
+// surface it sees), and its own SfM points: first the global affine fit, then (o.smooth_map) the
+// smooth map regularised towards it. All frames are fitted to the targets of the round before.
+void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const DepthAnchoringOptions& o,
+                    const AffineRidge& ridge, DepthAnchoring* out) {
+  std::vector<int> anchored;
+  for (int v : views)
+    if (out->frames[v].target.defined()) anchored.push_back(v);
+  const double tol = out->relative_tolerance;
+  std::vector<FrameDepthAnchor> fits(anchored.size());
+#pragma omp parallel for schedule(dynamic, 1)
+  for (size_t i = 0; i < anchored.size(); ++i) {
+    const int v = anchored[i];
+    const FrameDepthAnchor& current = out->frames[v];
+    std::vector<int> pool;
+    for (int g : anchored)
+      if (g != v) pool.push_back(g);
+    const ProjectedPool projected = ProjectPool(ds, v, pool, out->frames, o.cell_px);
+    std::vector<DepthSample> samples = CellSamples(projected, [&](const ProjectedPool::Point& p) {
+      const double expected = CurrentDepth(current, p.x, p.y, p.prior);
+      return std::abs(p.z - expected) <= tol * expected;
+    });
+    const std::vector<DepthSample> own = SfmDepthSamples(ds.frames[v], v, ds.points, nullptr);
+    FrameDepthAnchor& f = fits[i];
+    f.fit = FitWithOwn(samples, own, o.min_points, ridge);
+    if (!f.fit.ok || !o.smooth_map) continue;
+    samples.insert(samples.end(), own.begin(), own.end());
+    const int w = static_cast<int>(ds.frames[v].depth.size(1)), h = static_cast<int>(ds.frames[v].depth.size(0));
+    f.map = FitSmoothAffine(samples, w, h, f.fit, o.smooth);
+  }
+  for (size_t i = 0; i < anchored.size(); ++i) {
+    FrameDepthAnchor& a = out->frames[anchored[i]];
+    if (!fits[i].fit.ok) continue;
+    fits[i].fit.inlier.clear();  // flags of the consensus samples, not of the SfM points
+    fits[i].fit.point_ids = std::move(a.fit.point_ids);
+    a.fit = std::move(fits[i].fit);
+    a.map = std::move(fits[i].map);
+    a.target = TargetOf(ds.frames[anchored[i]], a.fit, a.map);
+  }
+}
+
+// Anchors the `unanchored` frames from the anchored ones, round by round (depth_anchoring.h).
+void Propagate(const Dataset& ds, const std::vector<int>& views, const DepthAnchoringOptions& o,
+               const AffineRidge& ridge, std::vector<int> unanchored, DepthAnchoring* anchoring) {
+  DepthAnchoring& out = *anchoring;
+  std::vector<int> pool;
+  for (int v : views)
+    if (out.frames[v].round == 0) pool.push_back(v);
+  for (int round = 1; round <= o.max_rounds && !unanchored.empty(); ++round) {
+    std::vector<DepthAlignment> fits(unanchored.size());
+#pragma omp parallel for schedule(dynamic, 1)
+    for (size_t i = 0; i < unanchored.size(); ++i) {
+      const int v = unanchored[i];
+      const ProjectedPool projected = ProjectPool(ds, v, pool, out.frames, o.cell_px);
+      const std::vector<DepthSample> own = SfmDepthSamples(ds.frames[v], v, ds.points, nullptr);
+      const int need =
+          std::max(o.min_points, static_cast<int>(std::ceil(o.min_cell_fraction * projected.valid_cells)));
+      fits[i] = PropagatedFit(projected, own, out.relative_tolerance, need, ridge);
+    }
+    std::vector<int> still;
+    for (size_t i = 0; i < unanchored.size(); ++i) {
+      const int v = unanchored[i];
+      FrameDepthAnchor& a = out.frames[v];
+      a.fit = fits[i];
+      a.fit.inlier.clear();
+      if (!a.fit.ok) {
+        still.push_back(v);
+        continue;
+      }
+      a.target = TargetOf(ds.frames[v], a.fit);
+      a.round = round;
+      ++out.by_propagation;
+      LogDebug("depth anchoring: frame ", ds.frames[v].name, " anchored in round ", round, " from ", a.fit.inliers,
+               " of ", a.fit.points, " samples (scale ", a.fit.scale, ", shift ", a.fit.shift, ")");
+    }
+    if (still.size() == unanchored.size()) break;
+    for (int v : unanchored)
+      if (out.frames[v].round == round) pool.push_back(v);
+    unanchored = std::move(still);
+  }
 }
 
 }  // namespace
@@ -153,47 +302,11 @@ DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& view
   // Three standard deviations of the SfM fits' relative error, within [1 %, 10 %]: below 1 % the
   // layer test would split one surface seen by two frames; above 10 % it stops telling layers apart.
   out.relative_tolerance = std::clamp(3 * Median(relative_rms), 0.01, 0.1);
-  if (!o.propagate || out.by_sfm == 0) return out;
+  if (out.by_sfm == 0) return out;
 
   const AffineRidge ridge{o.ridge, Median(scales), Median(shifts)};
-  std::vector<int> pool;
-  for (int v : views)
-    if (out.frames[v].round == 0) pool.push_back(v);
-  for (int round = 1; round <= o.max_rounds && !unanchored.empty(); ++round) {
-    std::vector<DepthAlignment> fits(unanchored.size());
-#pragma omp parallel for schedule(dynamic, 1)
-    for (size_t i = 0; i < unanchored.size(); ++i) {
-      const int v = unanchored[i];
-      int valid_cells = 0;
-      std::vector<DepthSample> samples =
-          PropagatedSamples(ds, v, pool, out.frames, o.cell_px, out.relative_tolerance, &valid_cells);
-      const std::vector<DepthSample> own = SfmDepthSamples(ds.frames[v], v, ds.points, nullptr);
-      samples.insert(samples.end(), own.begin(), own.end());
-      const int need = std::max(o.min_points, static_cast<int>(std::ceil(o.min_cell_fraction * valid_cells)));
-      fits[i] = static_cast<int>(samples.size()) >= need ? FitDepthSamples(samples, need, ridge) : DepthAlignment{};
-      fits[i].points = static_cast<int>(samples.size());
-    }
-    std::vector<int> still;
-    for (size_t i = 0; i < unanchored.size(); ++i) {
-      const int v = unanchored[i];
-      FrameDepthAnchor& a = out.frames[v];
-      a.fit = fits[i];
-      a.fit.inlier.clear();
-      if (!a.fit.ok) {
-        still.push_back(v);
-        continue;
-      }
-      a.target = TargetOf(ds.frames[v], a.fit);
-      a.round = round;
-      ++out.by_propagation;
-      LogDebug("depth anchoring: frame ", ds.frames[v].name, " anchored in round ", round, " from ", a.fit.inliers,
-               " of ", a.fit.points, " samples (scale ", a.fit.scale, ", shift ", a.fit.shift, ")");
-    }
-    if (still.size() == unanchored.size()) break;
-    for (int v : unanchored)
-      if (out.frames[v].round == round) pool.push_back(v);
-    unanchored = std::move(still);
-  }
+  if (o.propagate) Propagate(ds, views, o, ridge, std::move(unanchored), &out);
+  for (int round = 0; round < o.consensus_rounds; ++round) ConsensusRound(ds, views, o, ridge, &out);
   return out;
 }
 

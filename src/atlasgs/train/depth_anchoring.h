@@ -25,6 +25,17 @@
 // growth itself would add anchors at from a coarse start), and cells that already hold an SfM point
 // are skipped.
 //
+// Consensus (consensus_rounds > 0). A direct fit extrapolates from where the SfM points are (the
+// textured floor and furniture) to where they are not (the plain walls), and a per-image scale and
+// shift cannot undo the monocular prior's low-frequency error: the anchored targets of one wall seen
+// by several frames disagree by a few per cent. Each round re-fits every anchored frame against the
+// other frames' targets, the points within the tolerance of its current target, and its own SfM
+// points; with smooth_map the fit is a smooth affine map of the prior (sfm_depth.h) whose scale and
+// shift vary over the image. Realistic room: the wall targets' p10-p90 of target / GT depth
+// 0.955-1.031 -> 0.970-1.013; clean room 0.965-1.029 -> 0.981-1.012 (docs/results.md). It cannot fix
+// a surface no SfM point measures and that frames agree on wrongly (a run of close-up views of one
+// plain wall stays ~2.5 % short).
+//
 // SfM outliers. A point that frames track but whose every anchored fit rejects it (far outliers up to
 // tens of metres off) is flagged, so that it does not become an anchor with a huge scale.
 #pragma once
@@ -48,12 +59,18 @@ struct DepthAnchoringOptions {
   double min_cell_fraction = 0.02;
   double ridge = 0.01;     // weight of the pull towards the anchored frames' median (s, t) (AffineRidge)
   int max_rounds = 8;
+  // Multi-view consensus: rounds of re-fitting every anchored frame against the others' targets,
+  // with a smooth affine map of the prior (SmoothAffineMap) instead of one scale and shift.
+  int consensus_rounds = 0;
+  bool smooth_map = false;
+  SmoothAffineOptions smooth;
   void Validate() const;
 };
 
 struct FrameDepthAnchor {
   torch::Tensor target;  // [H,W] metric depth, 0 where the prior is invalid; undefined if not anchored
   DepthAlignment fit;    // the last fit tried (the accepted one when anchored)
+  SmoothAffineMap map;   // when not empty, the target's map (it refines `fit`)
   int round = -1;        // -1 not anchored, 0 by its SfM points, r >= 1 by propagation round r
 };
 

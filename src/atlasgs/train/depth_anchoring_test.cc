@@ -93,6 +93,50 @@ TEST(DepthAnchoring, PropagationAnchorsFramesWithoutSfmPointsAsWellAsTheirSfmFit
   }
 }
 
+// Median of target / GT - 1 over the pixels both cover (signed: < 0 is in front of the surface).
+double MedianSignedError(const Dataset& ds, int v, const torch::Tensor& depth) {
+  const torch::Tensor gt = GtDepth(ds, ds.frames[v]);
+  const torch::Tensor valid = (gt > 0) & (depth > 0);
+  return (depth / gt - 1).masked_select(valid).median().item<double>();
+}
+
+// The propagated targets are not pulled towards the cameras by the z-buffer's front layer: over the
+// propagated frames their signed error averages out (-0.02 %; the front-layer fit alone: -0.2 %).
+TEST(DepthAnchoring, PropagatedTargetsAreNotBiasedTowardsTheCamera) {
+  const Dataset ds = WithoutOddFrameTracks();
+  const DepthAnchoring a = AnchorDepthPriors(ds, AllViews(ds), {});
+  double bias = 0;
+  int n = 0;
+  for (int v = 1; v < static_cast<int>(ds.frames.size()); v += 2) {
+    ASSERT_TRUE(a.frames[v].target.defined()) << v;
+    bias += MedianSignedError(ds, v, a.frames[v].target);
+    ++n;
+  }
+  EXPECT_LT(std::abs(bias / n), 0.001) << "mean signed error of the propagated targets " << bias / n;
+}
+
+// Consensus with the smooth map: every frame's target closer to the GT than its own affine fit,
+// which cannot undo the prior's 5 % low-frequency distortion.
+TEST(DepthAnchoring, ConsensusWithSmoothMapsReducesTheTargetsError) {
+  const Dataset& ds = Room();
+  DepthAnchoringOptions o;
+  const DepthAnchoring affine = AnchorDepthPriors(ds, AllViews(ds), o);
+  o.consensus_rounds = 2;
+  o.smooth_map = true;
+  const DepthAnchoring consensus = AnchorDepthPriors(ds, AllViews(ds), o);
+  double before = 0, after = 0;
+  int smooth = 0;
+  for (size_t v = 0; v < ds.frames.size(); ++v) {
+    ASSERT_TRUE(consensus.frames[v].target.defined()) << v;
+    before += MedianRelativeError(ds, static_cast<int>(v), affine.frames[v].target);
+    after += MedianRelativeError(ds, static_cast<int>(v), consensus.frames[v].target);
+    smooth += !consensus.frames[v].map.empty();
+  }
+  const int n = static_cast<int>(ds.frames.size());
+  EXPECT_EQ(smooth, n);
+  EXPECT_LT(after, 0.7 * before) << "mean median error " << before / n << " -> " << after / n;
+}
+
 TEST(DepthAnchoring, FlagsFarSfmOutliersThatEveryAnchoredFitRejects) {
   Dataset ds = Room();
   // A point 60 m away along the ray through the centre of frame 0, tracked by frames 0 and 1.

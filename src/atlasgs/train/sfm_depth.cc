@@ -102,7 +102,7 @@ std::vector<DepthSample> SfmDepthSamples(const Frame& frame, int frame_index, co
     if (x < 0 || y < 0 || x >= w || y >= h) continue;
     const float prior_depth = d[static_cast<int64_t>(y) * w + x];
     if (!(prior_depth > 0)) continue;
-    samples.push_back({prior_depth, p.z()});
+    samples.push_back({prior_depth, p.z(), p.x(), p.y()});
     if (point_ids) point_ids->push_back(static_cast<int>(i));
   }
   return samples;
@@ -119,6 +119,144 @@ DepthAlignment FitDepthPriorToPoints(const Frame& frame, int frame_index, const 
   DepthAlignment out = FitDepthSamples(samples, min_points);
   out.point_ids = std::move(ids);
   return out;
+}
+
+namespace {
+
+// Bilinear interpolation weights of pixel (x, y) on the map's grid: node indices and weights.
+struct NodeWeights {
+  int index[4];
+  double weight[4];
+};
+
+NodeWeights WeightsAt(const SmoothAffineMap& m, double x, double y) {
+  const double gx = std::clamp(x / m.cell_w, 0.0, m.nodes_x - 1.0), gy = std::clamp(y / m.cell_h, 0.0, m.nodes_y - 1.0);
+  const int x0 = std::min(static_cast<int>(gx), m.nodes_x - 2), y0 = std::min(static_cast<int>(gy), m.nodes_y - 2);
+  const double fx = gx - x0, fy = gy - y0;
+  NodeWeights w;
+  w.index[0] = y0 * m.nodes_x + x0;
+  w.index[1] = w.index[0] + 1;
+  w.index[2] = w.index[0] + m.nodes_x;
+  w.index[3] = w.index[2] + 1;
+  w.weight[0] = (1 - fx) * (1 - fy);
+  w.weight[1] = fx * (1 - fy);
+  w.weight[2] = (1 - fx) * fy;
+  w.weight[3] = fx * fy;
+  return w;
+}
+
+}  // namespace
+
+double SmoothAffineMap::Apply(double x, double y, double prior) const {
+  const NodeWeights w = WeightsAt(*this, x, y);
+  double s = 0, t = 0;
+  for (int k = 0; k < 4; ++k) {
+    s += w.weight[k] * scale[w.index[k]];
+    t += w.weight[k] * shift[w.index[k]];
+  }
+  return s * prior + t;
+}
+
+torch::Tensor SmoothAffineMap::Map(const torch::Tensor& prior) const {
+  const torch::Tensor p = prior.to(torch::kFloat32).contiguous();
+  torch::Tensor out = torch::zeros_like(p);
+  const int h = static_cast<int>(p.size(0)), w = static_cast<int>(p.size(1));
+  const float* in = p.data_ptr<float>();
+  float* o = out.data_ptr<float>();
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float d = in[static_cast<int64_t>(y) * w + x];
+      if (d > 0) o[static_cast<int64_t>(y) * w + x] = static_cast<float>(Apply(x + 0.5, y + 0.5, d));
+    }
+  return out;
+}
+
+SmoothAffineMap FitSmoothAffine(const std::vector<DepthSample>& samples, int width, int height,
+                                const DepthAlignment& global, const SmoothAffineOptions& o) {
+  SmoothAffineMap m;
+  const double spacing = o.node_spacing * std::max(width, height);
+  m.nodes_x = std::max(2, static_cast<int>(std::round(width / spacing)) + 1);
+  m.nodes_y = std::max(2, static_cast<int>(std::round(height / spacing)) + 1);
+  m.cell_w = static_cast<double>(width) / (m.nodes_x - 1);
+  m.cell_h = static_cast<double>(height) / (m.nodes_y - 1);
+  const int k = m.nodes_x * m.nodes_y;
+  if (static_cast<int>(samples.size()) < 4 * k) return {};
+  std::vector<double> priors;
+  for (const auto& s : samples) priors.push_back(s.prior);
+  const double p0 = Median(priors);  // scales the scale unknowns to metres, as the shift
+  std::vector<NodeWeights> weights;
+  for (const auto& s : samples) weights.push_back(WeightsAt(m, s.x, s.y));
+  std::vector<char> use(samples.size(), 1);
+  Eigen::VectorXd sol(2 * k);
+  std::vector<double> z_all;
+  for (const auto& s : samples) z_all.push_back(s.z);
+  const double floor_threshold = 0.005 * Median(z_all);
+  for (int round = 0; round < 9; ++round) {
+    // Unknowns: u = (s_k p0, t_k); a sample's model sum_k w_k (s_k prior + t_k).
+    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(2 * k, 2 * k);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(2 * k);
+    int n = 0;
+    for (size_t i = 0; i < samples.size(); ++i) {
+      if (!use[i]) continue;
+      ++n;
+      double row[8];
+      int col[8];
+      for (int j = 0; j < 4; ++j) {
+        col[j] = 2 * weights[i].index[j];
+        row[j] = weights[i].weight[j] * samples[i].prior / p0;
+        col[4 + j] = col[j] + 1;
+        row[4 + j] = weights[i].weight[j];
+      }
+      for (int r = 0; r < 8; ++r) {
+        b(col[r]) += row[r] * samples[i].z;
+        for (int c = 0; c < 8; ++c) a(col[r], col[c]) += row[r] * row[c];
+      }
+    }
+    if (n < 4 * k) return {};
+    const double per_node = static_cast<double>(n) / k;
+    const double smooth = o.smoothness * per_node, pull = o.pull * per_node;
+    auto penalise_difference = [&](int i, int j) {
+      for (int c = 0; c < 2; ++c) {
+        a(2 * i + c, 2 * i + c) += smooth;
+        a(2 * j + c, 2 * j + c) += smooth;
+        a(2 * i + c, 2 * j + c) -= smooth;
+        a(2 * j + c, 2 * i + c) -= smooth;
+      }
+    };
+    for (int y = 0; y < m.nodes_y; ++y)
+      for (int x = 0; x < m.nodes_x; ++x) {
+        const int i = y * m.nodes_x + x;
+        if (x + 1 < m.nodes_x) penalise_difference(i, i + 1);
+        if (y + 1 < m.nodes_y) penalise_difference(i, i + m.nodes_x);
+        a(2 * i, 2 * i) += pull;
+        b(2 * i) += pull * global.scale * p0;
+        a(2 * i + 1, 2 * i + 1) += pull;
+        b(2 * i + 1) += pull * global.shift;
+      }
+    sol = a.ldlt().solve(b);
+    m.scale.assign(k, 0);
+    m.shift.assign(k, 0);
+    for (int i = 0; i < k; ++i) {
+      m.scale[i] = sol(2 * i) / p0;
+      m.shift[i] = sol(2 * i + 1);
+    }
+    std::vector<double> res(samples.size()), in_res;
+    for (size_t i = 0; i < samples.size(); ++i) {
+      res[i] = std::abs(m.Apply(samples[i].x, samples[i].y, samples[i].prior) - samples[i].z);
+      if (use[i]) in_res.push_back(res[i]);
+    }
+    const double threshold = std::max(3 * 1.4826 * Median(in_res), floor_threshold);
+    bool changed = false;
+    for (size_t i = 0; i < samples.size(); ++i) {
+      const char keep = res[i] <= threshold;
+      changed |= keep != use[i];
+      use[i] = keep;
+    }
+    if (!changed) break;
+  }
+  for (double s : m.scale)
+    if (!(s > 0)) return {};
+  return m;
 }
 
 torch::Tensor AnchoredDepthLoss(const torch::Tensor& depth, const torch::Tensor& target, const torch::Tensor& mask) {

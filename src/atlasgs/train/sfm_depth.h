@@ -30,10 +30,42 @@ struct DepthAlignment {
   std::vector<char> inlier;
 };
 
-// One correspondence of a prior depth value with a metric depth (z along the optical axis).
+// One correspondence of a prior depth value with a metric depth (z along the optical axis), at
+// pixel (x, y) of the frame (only the smooth fit below uses the position).
 struct DepthSample {
   double prior, z;
+  double x = 0, y = 0;
 };
+
+// A frame's affine map of its depth prior whose scale and shift vary smoothly over the image:
+// z = s(x, y) * prior + t(x, y), with s and t bilinear between the nodes of a coarse grid. A global
+// affine fit cannot undo the low-frequency error of a monocular depth network (the target is off by
+// a few per cent in one part of the image and the other way in another); where the other frames'
+// targets cover the image, this map can.
+struct SmoothAffineMap {
+  int nodes_x = 0, nodes_y = 0;  // 0: empty (use the frame's global fit)
+  double cell_w = 1, cell_h = 1; // pixel spacing of the nodes
+  std::vector<double> scale, shift;  // per node, row-major
+  bool empty() const { return nodes_x == 0; }
+  double Apply(double x, double y, double prior) const;
+  torch::Tensor Map(const torch::Tensor& prior) const;  // [H, W], 0 where the prior is not positive
+};
+
+struct SmoothAffineOptions {
+  // Node spacing as a fraction of the image's larger side: five cells across, so the map follows an
+  // error of up to about two cycles per image.
+  double node_spacing = 0.2;
+  // Weight of the smoothness (differences of neighbouring nodes) and of the pull to the global fit,
+  // each relative to the mean data weight of a node (samples / nodes): a node with samples follows
+  // them, one without follows its neighbours and, far from any, the global fit.
+  double smoothness = 0.05, pull = 0.01;
+};
+
+// Robust fit (least squares, then rounds dropping samples beyond 3 * 1.4826 * MAD, as
+// FitDepthSamples) of the smooth map to the samples of a width x height frame, regularised towards
+// `global`. Returns an empty map when the samples are too few (fewer than 4 per node on average).
+SmoothAffineMap FitSmoothAffine(const std::vector<DepthSample>& samples, int width, int height,
+                                const DepthAlignment& global, const SmoothAffineOptions& options = {});
 
 // A weak pull of the fit towards a typical (scale, shift), for samples that do not determine both:
 // minimises sum (s p_i + t - z_i)^2 + n * weight * ((s - scale)^2 mean(p)^2 + (t - shift)^2).

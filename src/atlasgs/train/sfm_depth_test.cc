@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "atlasgs/util/gradient_check.h"
@@ -70,6 +72,54 @@ TEST(SfmDepth, UsesOnlyTrackedPointsAndRefusesTooFew) {
   Frame no_prior = f;
   no_prior.depth = torch::Tensor();
   EXPECT_FALSE(FitDepthPriorToPoints(no_prior, 1, cloud, 3).ok);
+}
+
+// A 96 x 72 frame whose prior is off by a low-frequency factor of up to +-4 % (one cycle across the
+// image), as a monocular network's is: the smooth map undoes what a global affine fit cannot, also
+// with 10 % of the samples 30 % too far (another surface) and without samples in one corner.
+TEST(SmoothAffine, UndoesALowFrequencyErrorThatAGlobalFitLeaves) {
+  constexpr int kW = 96, kH = 72;
+  auto factor = [](double x, double y) {
+    return 1 + 0.04 * std::cos(2 * M_PI * x / kW + 0.4) * std::cos(M_PI * y / kH + 0.2);
+  };
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> uz(1.5, 4.0), u01(0, 1);
+  std::vector<DepthSample> samples, truth;
+  for (int y = 1; y < kH; y += 3)
+    for (int x = 1; x < kW; x += 3) {
+      const double z = uz(rng);
+      const double prior = (z / factor(x, y) - kShift) / kScale;  // z = (s p + t) * factor
+      truth.push_back({prior, z, double(x), double(y)});
+      if (x > 0.8 * kW && y > 0.7 * kH) continue;  // no samples in the lower right corner
+      samples.push_back({prior, u01(rng) < 0.1 ? 1.3 * z : z, double(x), double(y)});
+    }
+  const DepthAlignment global = FitDepthSamples(samples, 20);
+  ASSERT_TRUE(global.ok);
+  const SmoothAffineMap map = FitSmoothAffine(samples, kW, kH, global);
+  ASSERT_FALSE(map.empty());
+  EXPECT_EQ(map.nodes_x, 6);
+  EXPECT_EQ(map.nodes_y, 5);
+  std::vector<double> global_error, map_error;
+  for (const auto& t : truth) {
+    global_error.push_back(std::abs((global.scale * t.prior + global.shift) / t.z - 1));
+    map_error.push_back(std::abs(map.Apply(t.x, t.y, t.prior) / t.z - 1));
+  }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const double g = median(global_error), m = median(map_error);
+  EXPECT_GT(g, 0.01);
+  EXPECT_LT(m, 0.004) << "global fit " << g;
+  EXPECT_LT(*std::max_element(map_error.begin(), map_error.end()), 0.03);
+  // Map() is Apply() at the pixel centres, 0 where the prior is not positive.
+  torch::Tensor prior = torch::full({kH, kW}, 1.0f);
+  prior[3][5] = 0;
+  const torch::Tensor z = map.Map(prior);
+  EXPECT_EQ(z[3][5].item<float>(), 0);
+  EXPECT_NEAR(z[10][20].item<float>(), map.Apply(20.5, 10.5, 1.0), 1e-5);
+  // Too few samples for the grid: no map.
+  EXPECT_TRUE(FitSmoothAffine(std::vector<DepthSample>(samples.begin(), samples.begin() + 50), kW, kH, global).empty());
 }
 
 TEST(SfmDepth, AnchoredLossMatchesFormulaAndGradient) {

@@ -92,8 +92,8 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
   if (opt.depth && fs::exists(gt_depth)) {
     const std::vector<int>& views = opt.split == "train" ? trainer.train_views() : trainer.test_views();
     std::vector<torch::Tensor> errors;
-    DepthRatioByClass ratios;
-    int labelled_views = 0;
+    DepthRatioByClass ratios, target_ratios;
+    int labelled_views = 0, labelled_targets = 0;
     for (int v : views) {
       const Frame& f = ds.frames[v];
       const fs::path path = gt_depth / (f.stem + ".npy");
@@ -109,8 +109,15 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
       errors.push_back((m.depth - gt).abs().masked_select(gt > 0));
       const fs::path semantic = ds.root / "gt" / "semantic" / (f.stem + ".png");
       if (fs::exists(semantic)) {
-        ratios.Add(m.depth, gt, ReadLabelImage(semantic, f, run.train.resolution));
+        const torch::Tensor labels = ReadLabelImage(semantic, f, run.train.resolution);
+        ratios.Add(m.depth, gt, labels);
         ++labelled_views;
+        // The metric depth target the run trained this view against (loss.sfm_depth), 0 where invalid.
+        const torch::Tensor target = trainer.anchored_depth(v);
+        if (target.defined()) {
+          target_ratios.Add(target, torch::where(target > 0, gt, torch::zeros_like(gt)), labels);
+          ++labelled_targets;
+        }
       }
     }
     if (!errors.empty()) {
@@ -123,6 +130,10 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
       if (labelled_views > 0) {
         j["depth"]["ratio_by_class"] = ratios.ToJson();
         j["depth"]["ratio_by_class_views"] = labelled_views;
+      }
+      if (labelled_targets > 0) {
+        j["depth"]["target_ratio_by_class"] = target_ratios.ToJson();
+        j["depth"]["target_ratio_by_class_views"] = labelled_targets;
       }
     }
   }

@@ -41,7 +41,9 @@ struct StructureDiagnosticsOptions {
 // JSON: {"run", "iteration", "structure": [raw 5], "stats_vs_learned": {...}, "gt_structure": [5] and
 // "stats_vs_gt": {...} if the scene has gt/structure.txt, "depth": {"views", "pixels",
 // "mean_abs_error", "median_abs_error"} (m, over GT-valid pixels of the `split` views) if the scene
-// has gt/depth/, with "ratio_by_class" (DepthRatioByClass, the same pixels) if it has gt/semantic/}.
+// has gt/depth/, with "ratio_by_class" (DepthRatioByClass, the same pixels) if it has gt/semantic/, and
+// "target_ratio_by_class" for the anchored metric depth targets the views were trained against
+// (loss.sfm_depth; where the target is valid), which tells a biased target from a loss that misses it}.
 // Statistics keys: see ToJson(StructureStats) in atlanta/structure_stats.h.
 nlohmann::json StructureDiagnostics(const std::filesystem::path& run_dir,
                                     const StructureDiagnosticsOptions& options = {});

@@ -98,5 +98,37 @@ TEST(StructureDiagnostics, DepthRatioPerClassOfTheTestViews) {
   EXPECT_GT(expected[kFloor], 0);
 }
 
+// With the anchored depth loss the training views also get the ratio of their metric targets to the
+// GT: the synth prior's affine error is undone by the SfM fit, its 5 % distortion is what remains.
+TEST(StructureDiagnostics, AnchoredTargetRatioOfTheTrainingViews) {
+  const fs::path dir = MakeTestDir();
+  SynthOptions so;
+  so.num_views = 9;
+  so.width = 64;
+  so.height = 48;
+  so.seed = 6;
+  so.sfm_candidates_per_view = 300;
+  GenerateDataset(so, dir / "scene");
+  TrainRunOptions run;
+  run.scene = dir / "scene";
+  run.run_dir = dir / "run";
+  run.train = PresetOptions("test");
+  run.train.iterations = 20;  // the shortest run whose growth interval is one iteration
+  run.train.checkpoints = {1.0};
+  run.train.eval = true;
+  run.train.loss.sfm_depth = true;
+  RunTraining(run, nullptr, nullptr);
+  const nlohmann::json j = StructureDiagnostics(dir / "run");
+  ASSERT_TRUE(j["depth"].contains("target_ratio_by_class")) << j.dump(2);
+  EXPECT_EQ(j["depth"]["target_ratio_by_class_views"], 7);  // the training views, all anchored
+  for (const char* name : {"wall", "floor"}) {
+    const nlohmann::json& r = j["depth"]["target_ratio_by_class"][name];
+    EXPECT_GT(r["pixels"].get<int64_t>(), 0) << name;
+    EXPECT_NEAR(r["median"].get<double>(), 1.0, 0.03) << name;
+    EXPECT_GT(r["p10"].get<double>(), 0.9) << name;
+    EXPECT_LT(r["p90"].get<double>(), 1.1) << name;
+  }
+}
+
 }  // namespace
 }  // namespace atlasgs

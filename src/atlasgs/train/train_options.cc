@@ -119,6 +119,8 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("loss.sfm_depth_from", l.sfm_depth_from);
   v("loss.sfm_depth_min_points", l.sfm_depth_min_points);
   v("loss.sfm_depth_propagate", l.sfm_depth_propagate);
+  v("loss.sfm_depth_consensus", l.sfm_depth_consensus);
+  v("loss.sfm_depth_smooth_map", l.sfm_depth_smooth_map);
   StructureOptions& st = o.structure;
   v("structure.enabled", st.enabled);
   v("structure.l3d", st.l3d);
@@ -254,6 +256,10 @@ void TrainOptions::Validate() const {
   ATLASGS_CHECK(loss.lambda_sfm_depth >= 0 && loss.sfm_depth_from >= 0 && loss.sfm_depth_from <= 1,
                 "loss.lambda_sfm_depth must be >= 0 and loss.sfm_depth_from a fraction in [0, 1]");
   ATLASGS_CHECK(loss.sfm_depth_min_points >= 3, "loss.sfm_depth_min_points must be >= 3");
+  ATLASGS_CHECK(loss.sfm_depth_consensus >= 0 && loss.sfm_depth_consensus <= 20,
+                "loss.sfm_depth_consensus must be a number of rounds in [0, 20], got ", loss.sfm_depth_consensus);
+  ATLASGS_CHECK(!loss.sfm_depth_smooth_map || loss.sfm_depth_consensus > 0,
+                "loss.sfm_depth_smooth_map needs loss.sfm_depth_consensus > 0 (the map is fitted in its rounds)");
   init_filter.Validate();
   init.Validate();
   exposure.Validate();

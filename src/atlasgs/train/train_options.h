@@ -69,6 +69,11 @@ struct LossOptions {
   int sfm_depth_min_points = 20;
   // Frames with too few SfM points are anchored from the anchored ones (depth_anchoring.h).
   bool sfm_depth_propagate = false;
+  // Rounds of multi-view consensus after anchoring: each frame re-fitted against the others'
+  // targets (depth_anchoring.h); with sfm_depth_smooth_map the fit is a smooth affine map of the
+  // prior (sfm_depth.h, SmoothAffineMap) instead of one scale and shift.
+  int sfm_depth_consensus = 0;
+  bool sfm_depth_smooth_map = false;
 
   double NormalPriorWeight(double progress) const;
 };

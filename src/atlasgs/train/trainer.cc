@@ -106,6 +106,8 @@ void Trainer::AnchorDepthPriors() {
   DepthAnchoringOptions o;
   o.min_points = options_.loss.sfm_depth_min_points;
   o.propagate = options_.loss.sfm_depth_propagate;
+  o.consensus_rounds = options_.loss.sfm_depth_consensus;
+  o.smooth_map = options_.loss.sfm_depth_smooth_map;
   anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o);
   structure_->SetDepthTolerance(anchoring_.relative_tolerance);
   LogInfo("depth anchoring: ", anchoring_.Summary());
