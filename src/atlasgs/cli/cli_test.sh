@@ -67,6 +67,10 @@ expect_error "truncated" "$bin" info "$tmp/truncated"
 # priors import: bad input is named.
 expect_error "give --depth, --normal and/or --semantic" "$bin" priors import "$tmp/scene"
 expect_error "--semantic needs --label-map" "$bin" priors import "$tmp/scene" --semantic "$tmp/scene/semantics"
+expect_error "--label-map is for label images" "$bin" priors import "$tmp/scene" --semantic "$tmp/scene/semantics" \
+  --semantic-format coco-panoptic --label-map "$tmp/scene/gt/scene.json"
+expect_error "unknown COCO category ids 'detectron'" "$bin" priors import "$tmp/scene" --semantic "$tmp/scene/semantics" \
+  --semantic-format coco-panoptic --coco-ids detectron
 expect_error "$tmp/nope: folder not found" "$bin" priors import "$tmp/scene" --depth "$tmp/nope"
 expect_error "unknown normal convention 'dsine'" "$bin" priors import "$tmp/scene" --normal "$tmp/scene/normals" --normal-convention dsine
 expect_error "depths/000000.npy: exists" "$bin" priors import "$tmp/scene" --depth "$tmp/scene/depths"

@@ -11,6 +11,7 @@ namespace {
 
 struct PriorArgs {
   std::string scene, depth, normal, semantic, label_map, convention = "atlasgs";
+  std::string semantic_format = "labels", coco_ids = "contiguous", coco_mapping = "indoor";
   PriorImportOptions options;
 };
 
@@ -26,7 +27,7 @@ CommandRunner Setup(CLI::App& app) {
   priors->require_subcommand(1);
   CLI::App* imp = priors->add_subcommand(
       "import", "Depth (Depth-Anything-V2 metric .npy, .npy in metres, 16-bit PNG in mm), normals (PNG or .npy) and "
-                "label images (with a label map) into <scene>/depths, normals, semantics, resized to the images");
+                "label images (a label map, or COCO-panoptic segments) into <scene>/depths, normals, semantics, resized to the images");
   imp->add_option("scene", a->scene, "AtlasGS-layout scene (images/, sparse/)")->required();
   imp->add_option("--depth", a->depth, "Folder of depth maps named by image stem");
   imp->add_option("--depth-scale", a->options.depth_scale,
@@ -35,9 +36,20 @@ CommandRunner Setup(CLI::App& app) {
   imp->add_option("--normal-convention", a->convention,
                   "atlasgs|stablenormal (n = -(2 rgb - 1), the reference's) or omnidata (n = 2 rgb - 1)")
       ->capture_default_str();
-  imp->add_option("--semantic", a->semantic, "Folder of label images (<stem>.png, 8 or 16 bit) of a segmenter");
+  imp->add_option("--semantic", a->semantic,
+                  "Folder of label images (<stem>.png, 8 or 16 bit) of a segmenter, or of COCO-panoptic outputs");
+  imp->add_option("--semantic-format", a->semantic_format,
+                  "labels (with --label-map) or coco-panoptic (<stem>.png of segment ids + <stem>.json segments_info, "
+                  "as detectron2 / Mask2Former write them)")
+      ->capture_default_str();
   imp->add_option("--label-map", a->label_map,
                   "JSON {\"<label>\": \"wall|floor|ceiling|other|sky|void\", ..., \"default\": \"other\"}");
+  imp->add_option("--coco-ids", a->coco_ids,
+                  "COCO panoptic category_id: contiguous (detectron2's 0..132) or coco (annotation ids 1..200)")
+      ->capture_default_str();
+  imp->add_option("--coco-mapping", a->coco_mapping,
+                  "indoor (the reference's table, sky to sky) or outdoor (also ground to floor, buildings to wall)")
+      ->capture_default_str();
   imp->add_flag("--overwrite", a->options.overwrite, "Replace existing depths/ and normals/ files");
   return [a] {
     PriorImportOptions o = a->options;
@@ -45,6 +57,9 @@ CommandRunner Setup(CLI::App& app) {
     o.normal_dir = a->normal;
     o.semantic_dir = a->semantic;
     o.label_map = a->label_map;
+    o.semantic_format = ParseSemanticFormat(a->semantic_format);
+    o.coco_ids = ParseCocoCategoryIds(a->coco_ids);
+    o.coco_mapping = ParseCocoMapping(a->coco_mapping);
     o.normal_convention = ParseNormalConvention(a->convention);
     const PriorImportResult r = ImportPriors(a->scene, o);
     if (!o.depth_dir.empty()) {

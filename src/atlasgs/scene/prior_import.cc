@@ -29,11 +29,21 @@ const char* ToString(NormalConvention convention) {
   return convention == NormalConvention::kOmnidata ? "omnidata" : "atlasgs";
 }
 
+SemanticFormat ParseSemanticFormat(const std::string& name) {
+  if (name == "labels") return SemanticFormat::kLabelImages;
+  if (name == "coco-panoptic") return SemanticFormat::kCocoPanoptic;
+  throw Error(StrCat("unknown semantic format '", name, "' (expected labels or coco-panoptic)"));
+}
+
 void PriorImportOptions::Validate() const {
   ATLASGS_CHECK(!depth_dir.empty() || !normal_dir.empty() || !semantic_dir.empty(),
                 "priors import: give --depth, --normal and/or --semantic");
-  ATLASGS_CHECK(semantic_dir.empty() || !label_map.empty(),
-                "priors import: --semantic needs --label-map (a JSON mapping of label values to classes)");
+  const bool coco = semantic_format == SemanticFormat::kCocoPanoptic;
+  ATLASGS_CHECK(semantic_dir.empty() || coco || !label_map.empty(),
+                "priors import: --semantic needs --label-map (a JSON mapping of label values to classes), or "
+                "--semantic-format coco-panoptic");
+  ATLASGS_CHECK(!coco || label_map.empty(),
+                "priors import: --label-map is for label images; COCO panoptic segments map by category");
   ATLASGS_CHECK(label_map.empty() || fs::is_regular_file(label_map), label_map.string(), ": label map not found");
   for (const auto& dir : {depth_dir, normal_dir, semantic_dir})
     ATLASGS_CHECK(dir.empty() || fs::is_directory(dir), dir.string(), ": folder not found");
@@ -161,8 +171,31 @@ std::vector<Eigen::Vector3f> LoadForeignNormals(const fs::path& path, NormalConv
   return out;
 }
 
+// A label or segment-id PNG: one channel (8 or 16 bit) as its values; with `rgb_ids`, three or four
+// 8-bit channels as COCO panoptic's RGB id R + 256 G + 65536 B (else their grey levels, as before).
+std::vector<int64_t> SegmentIds(const fs::path& path, bool rgb_ids, int* width, int* height) {
+  const std::vector<uint8_t> bytes = ReadFileBytes(path);
+  int w = 0, h = 0, c = 0;
+  ATLASGS_CHECK(stbi_info_from_memory(bytes.data(), int(bytes.size()), &w, &h, &c), path.string(),
+                ": cannot decode: ", stbi_failure_reason());
+  std::vector<int64_t> ids;
+  if (c < 3 || !rgb_ids) {
+    const Map m = GreyLevels(path);
+    *width = m.width;
+    *height = m.height;
+    ids.assign(m.v.begin(), m.v.end());
+    return ids;
+  }
+  const ImageU8 img = ReadImage(path, 3);
+  *width = img.width;
+  *height = img.height;
+  ids.resize(size_t(img.width) * img.height);
+  for (size_t i = 0; i < ids.size(); ++i)
+    ids[i] = img.pixels[3 * i] + 256 * int64_t(img.pixels[3 * i + 1]) + 65536 * int64_t(img.pixels[3 * i + 2]);
+  return ids;
+}
+
 // Our label values, by class name (the layout's label PNG: wall 0, floor 1, ceiling 2, other 3, sky 4, void 255).
-constexpr uint8_t kVoidLabel = 255;
 uint8_t ClassLabel(const std::string& name, const fs::path& source) {
   static const std::map<std::string, uint8_t> kClasses = {{"wall", 0}, {"floor", 1}, {"ceiling", 2},
                                                           {"other", 3}, {"sky", 4}, {"void", kVoidLabel}};
@@ -222,7 +255,9 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
   r.frames = int(ds.frames.size());
   const fs::path depth_out = scene / "depths", normal_out = scene / "normals";
   int64_t facing = 0, counted = 0;
-  const LabelMap label_map = options.semantic_dir.empty() ? LabelMap{} : ReadLabelMap(options.label_map);
+  const bool coco = options.semantic_format == SemanticFormat::kCocoPanoptic;
+  const LabelMap label_map =
+      options.semantic_dir.empty() || coco ? LabelMap{} : ReadLabelMap(options.label_map);
   std::vector<int64_t> class_pixels(6, 0);
   const fs::path semantic_out = scene / "semantics";
   for (const Frame& f : ds.frames) {
@@ -248,18 +283,28 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
     }
     if (!options.semantic_dir.empty()) {
       const fs::path src = FirstExisting(options.semantic_dir, {f.stem + ".png", f.stem + "_seg.png"});
+      const fs::path segments =
+          coco ? FirstExisting(options.semantic_dir, {f.stem + ".json", f.stem + "_segments_info.json"}) : fs::path();
       if (src.empty()) {
         r.semantic_missing.push_back(f.stem);
       } else {
+        ATLASGS_CHECK(!coco || !segments.empty(), src.string(), ": no ", f.stem, ".json or ", f.stem,
+                      "_segments_info.json beside it (the segments' categories)");
         const fs::path dst = semantic_out / (f.stem + ".png");
         CheckNotThere(dst, options.overwrite);
         CheckNotThere(semantic_out / (f.stem + ".npz"), options.overwrite);
-        const Map labels = GreyLevels(src);
+        LabelMap frame_map = label_map;
+        if (coco) {
+          frame_map.labels = ReadPanopticSegments(segments, options.coco_ids, options.coco_mapping);
+          frame_map.fallback = kVoidLabel;  // id 0 and unlisted segments: unlabelled
+        }
+        int sw = 0, sh = 0;
+        const std::vector<int64_t> ids = SegmentIds(src, coco, &sw, &sh);
         ImageU8 out{k.width, k.height, 1, std::vector<uint8_t>(size_t(k.width) * k.height)};
         for (int y = 0; y < k.height; ++y)
           for (int x = 0; x < k.width; ++x) {
-            const int ix = SourcePixel(x, k.width, labels.width), iy = SourcePixel(y, k.height, labels.height);
-            const uint8_t c = label_map(int64_t(labels.at(ix, iy)));
+            const int ix = SourcePixel(x, k.width, sw), iy = SourcePixel(y, k.height, sh);
+            const uint8_t c = frame_map(ids[size_t(iy) * sw + ix]);
             out.at(x, y, 0) = c;
             ++class_pixels[c == kVoidLabel ? 5 : c];
           }

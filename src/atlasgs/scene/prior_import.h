@@ -11,7 +11,10 @@
 //   semantics: label images `<stem>.png` or `<stem>_seg.png` (8- or 16-bit, one channel: a
 //     segmenter's class ids) mapped to wall / floor / ceiling / other / sky / void by a JSON file
 //     {"<label>": "<class>", ..., "default": "<class>"} (default "other"), written as the layout's
-//     label PNG (0..4, 255 void), nearest-resized.
+//     label PNG (0..4, 255 void), nearest-resized; or COCO-panoptic outputs (semantic_format
+//     kCocoPanoptic: `<stem>.png` of segment ids, one channel or COCO's RGB id = R + 256 G + 65536 B,
+//     with `<stem>.json` or `<stem>_segments_info.json`; scene/coco_panoptic.h), segments the JSON
+//     does not list (id 0) void.
 // The normals are checked on the imported frames: a visible surface's normal faces the camera
 // (n . view ray < 0), so a convention that makes most of them face away is reported with the fix.
 #pragma once
@@ -19,6 +22,8 @@
 #include <filesystem>
 #include <string>
 #include <vector>
+
+#include "atlasgs/scene/coco_panoptic.h"
 
 namespace atlasgs {
 
@@ -29,9 +34,15 @@ enum class NormalConvention {
 NormalConvention ParseNormalConvention(const std::string& name);  // "atlasgs" | "stablenormal" | "omnidata"
 const char* ToString(NormalConvention convention);
 
+enum class SemanticFormat { kLabelImages, kCocoPanoptic };
+SemanticFormat ParseSemanticFormat(const std::string& name);  // "labels" | "coco-panoptic"
+
 struct PriorImportOptions {
   std::filesystem::path depth_dir, normal_dir, semantic_dir;  // empty: not imported
-  std::filesystem::path label_map;  // with semantic_dir: the JSON mapping of label values to classes
+  SemanticFormat semantic_format = SemanticFormat::kLabelImages;
+  std::filesystem::path label_map;  // label images: the JSON mapping of label values to classes
+  CocoCategoryIds coco_ids = CocoCategoryIds::kContiguous;  // COCO panoptic: how category_id counts
+  CocoMapping coco_mapping = CocoMapping::kIndoor;
   // Metres per stored unit; <= 0: 1 for .npy, 0.001 for 16-bit PNG (millimetres).
   double depth_scale = 0;
   NormalConvention normal_convention = NormalConvention::kAtlasGS;

@@ -229,5 +229,113 @@ TEST(PriorImport, SemanticLabelsThroughALabelMap) {
   EXPECT_THROW_WITH(ImportPriors(scene, o), "--semantic needs --label-map");
 }
 
+// detectron2's contiguous index of a COCO panoptic category name.
+int ContiguousId(const std::string& name) {
+  for (int i = 0; i < 133; ++i)
+    if (CocoCategoryName(i, CocoCategoryIds::kContiguous) == name) return i;
+  ADD_FAILURE() << name;
+  return -1;
+}
+
+TEST(CocoPanoptic, CategoryTableAndTheReferenceMapping) {
+  EXPECT_EQ(CocoCategoryName(0, CocoCategoryIds::kContiguous), "person");
+  EXPECT_EQ(CocoCategoryName(79, CocoCategoryIds::kContiguous), "toothbrush");  // the last thing
+  EXPECT_EQ(CocoCategoryName(80, CocoCategoryIds::kContiguous), "banner");      // the first stuff class
+  EXPECT_EQ(CocoCategoryName(132, CocoCategoryIds::kContiguous), "rug-merged");
+  EXPECT_EQ(CocoCategoryName(200, CocoCategoryIds::kCoco), "rug-merged");
+  EXPECT_EQ(CocoCategoryName(199, CocoCategoryIds::kCoco), "wall-other-merged");
+  EXPECT_EQ(CocoCategoryName(1, CocoCategoryIds::kCoco), "person");
+  EXPECT_THROW_WITH(CocoCategoryName(12, CocoCategoryIds::kCoco), "12 is not a COCO panoptic category id");
+  EXPECT_THROW_WITH(CocoCategoryName(133, CocoCategoryIds::kContiguous), "need --coco-ids coco");
+  // The reference's table (atlasgs-reference.md 1.3), but sky to our sky class.
+  for (const char* wall : {"wall-brick", "wall-stone", "wall-tile", "wall-wood", "wall-other-merged", "door-stuff",
+                           "window-blind", "window-other", "mountain-merged"})
+    EXPECT_EQ(CocoClassOfName(wall, CocoMapping::kIndoor), kWallLabel) << wall;
+  for (const char* floor : {"floor-wood", "floor-other-merged", "rug-merged"})
+    EXPECT_EQ(CocoClassOfName(floor, CocoMapping::kIndoor), kFloorLabel) << floor;
+  EXPECT_EQ(CocoClassOfName("ceiling-merged", CocoMapping::kIndoor), kCeilingLabel);
+  EXPECT_EQ(CocoClassOfName("sky-other-merged", CocoMapping::kIndoor), kSkyLabel);
+  for (const char* other : {"road", "building-other-merged", "roof", "chair", "table-merged"})
+    EXPECT_EQ(CocoClassOfName(other, CocoMapping::kIndoor), kOtherLabel) << other;
+  // Outdoors the ground is floor and the buildings are walls.
+  EXPECT_EQ(CocoClassOfName("road", CocoMapping::kOutdoor), kFloorLabel);
+  EXPECT_EQ(CocoClassOfName("pavement-merged", CocoMapping::kOutdoor), kFloorLabel);
+  EXPECT_EQ(CocoClassOfName("building-other-merged", CocoMapping::kOutdoor), kWallLabel);
+  EXPECT_EQ(CocoClassOfName("car", CocoMapping::kOutdoor), kOtherLabel);
+  EXPECT_THROW_WITH(CocoClassOfName("wall", CocoMapping::kIndoor), "'wall' is not a COCO panoptic category name");
+}
+
+// Files as detectron2 / Mask2Former write them: a segment-id PNG (COCO's RGB encoding, or one
+// channel) and its segments_info JSON.
+TEST(PriorImport, CocoPanopticSegmentsByCategory) {
+  const fs::path dir = MakeTestDir();
+  const fs::path scene = TwoFrameScene(dir / "scene");
+  fs::create_directories(dir / "pan1");
+  // a, RGB ids at half size: id 5 on the left (wall-other-merged), id 300 = (44, 1, 0) on the right
+  // (floor-wood), id 70000 = (112, 17, 1) in the top row (sky), id 0 at one pixel, id 9 (not listed) at another.
+  ImageU8 a{kW / 2, kH / 2, 3, std::vector<uint8_t>(kW / 2 * kH / 2 * 3)};
+  auto put = [&](int x, int y, int64_t id) {
+    for (int c = 0; c < 3; ++c) a.at(x, y, c) = uint8_t((id >> (8 * c)) & 255);
+  };
+  for (int y = 0; y < kH / 2; ++y)
+    for (int x = 0; x < kW / 2; ++x) put(x, y, y == 0 ? 70000 : x < kW / 4 ? 5 : 300);
+  put(3, 5, 0);
+  put(12, 8, 9);
+  WritePng(dir / "pan1" / "a.png", a);
+  std::ofstream(dir / "pan1" / "a.json")
+      << "[{\"id\": 5, \"isthing\": false, \"category_id\": " << ContiguousId("wall-other-merged")
+      << "}, {\"id\": 300, \"isthing\": false, \"category_id\": " << ContiguousId("floor-wood")
+      << "}, {\"id\": 70000, \"category_id\": " << ContiguousId("sky-other-merged") << "}]";
+  PriorImportOptions o;
+  o.semantic_dir = dir / "pan1";
+  o.semantic_format = SemanticFormat::kCocoPanoptic;
+  const PriorImportResult r = ImportPriors(scene, o);
+  EXPECT_EQ(r.semantic_imported, 1);
+  EXPECT_EQ(r.semantic_missing, std::vector<std::string>{"b"});
+  torch::Tensor prob, conf, sky;
+  LoadSemantics(scene / "semantics/a.png", kW, kH, &prob, &conf, &sky);
+  EXPECT_EQ(prob[5][3].argmax().item<int64_t>(), 0);   // wall
+  EXPECT_EQ(prob[5][20].argmax().item<int64_t>(), 1);  // floor
+  ASSERT_TRUE(sky.defined());
+  EXPECT_EQ(sky[0][10].item<float>(), 1.0f);
+  EXPECT_EQ(sky[5][3].item<float>(), 0.0f);
+  EXPECT_NEAR(conf[10][6].item<float>(), 0.1f, 1e-6);   // id 0: void
+  EXPECT_NEAR(conf[16][24].item<float>(), 0.1f, 1e-6);  // id 9, not in the JSON: void
+  EXPECT_NEAR(conf[5][3].item<float>(), 1.0f, 1e-6);
+
+  // b, one-channel ids with COCO annotation ids in an object holding segments_info, outdoors: road
+  // (149) below, a building (197) above, and a segment that names its category.
+  fs::create_directories(dir / "pan2");
+  ImageU8 b{kW, kH, 1, std::vector<uint8_t>(kW * kH)};
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) b.at(x, y, 0) = y < kH / 2 ? 2 : x < 4 ? 3 : 1;
+  WritePng(dir / "pan2" / "b.png", b);
+  std::ofstream(dir / "pan2" / "b_segments_info.json")
+      << R"({"file_name": "b.png", "segments_info": [{"id": 1, "category_id": 149}, {"id": 2, "category_id": 197},
+             {"id": 3, "category": "car"}]})";
+  o.semantic_dir = dir / "pan2";
+  o.coco_ids = CocoCategoryIds::kCoco;
+  o.coco_mapping = CocoMapping::kOutdoor;
+  EXPECT_EQ(ImportPriors(scene, o).semantic_imported, 1);
+  torch::Tensor prob_b, conf_b, sky_b;
+  LoadSemantics(scene / "semantics/b.png", kW, kH, &prob_b, &conf_b, &sky_b);
+  EXPECT_EQ(prob_b[2][10].argmax().item<int64_t>(), 0);   // building: wall
+  EXPECT_EQ(prob_b[20][10].argmax().item<int64_t>(), 1);  // road: floor
+  EXPECT_EQ(prob_b[20][1].argmax().item<int64_t>(), 3);   // car: other
+
+  // Bad input names the file and the segment.
+  o.overwrite = true;
+  o.coco_ids = CocoCategoryIds::kContiguous;
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "b_segments_info.json: segment 0 (id 1): category_id 149 is not a contiguous");
+  std::ofstream(dir / "pan2" / "b_segments_info.json") << R"([{"id": 1}])";
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "segment 0 (id 1): it has neither an integer \"category_id\"");
+  std::ofstream(dir / "pan2" / "b_segments_info.json") << "{not json";
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "b_segments_info.json: not valid JSON");
+  fs::remove(dir / "pan2" / "b_segments_info.json");
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "b.png: no b.json or b_segments_info.json beside it");
+  o.label_map = dir / "pan2" / "b.png";
+  EXPECT_THROW_WITH(ImportPriors(scene, o), "--label-map is for label images");
+}
+
 }  // namespace
 }  // namespace atlasgs
