@@ -69,6 +69,7 @@ expect_error "give --depth, --normal and/or --semantic" "$bin" priors import "$t
 expect_error "--semantic needs --label-map" "$bin" priors import "$tmp/scene" --semantic "$tmp/scene/semantics"
 expect_error "--label-map is for label images" "$bin" priors import "$tmp/scene" --semantic "$tmp/scene/semantics" \
   --semantic-format coco-panoptic --label-map "$tmp/scene/gt/scene.json"
+expect_error "semantics/000000.npz: exists (pass --overwrite" "$bin" priors labels "$tmp/scene"
 expect_error "unknown COCO category ids 'detectron'" "$bin" priors import "$tmp/scene" --semantic "$tmp/scene/semantics" \
   --semantic-format coco-panoptic --coco-ids detectron
 expect_error "$tmp/nope: folder not found" "$bin" priors import "$tmp/scene" --depth "$tmp/nope"

@@ -1,9 +1,14 @@
-// `atlasgs priors import <scene> --depth DIR --normal DIR`: monocular priors in the files their tools
-// write, into the scene's depths/ and normals/ (see scene/prior_import.h).
+// `atlasgs priors import <scene> --depth DIR --normal DIR --semantic DIR`: monocular priors in the files
+// their tools write, into the scene's layout (see scene/prior_import.h); `atlasgs priors labels <scene>`:
+// pseudo-labels from the geometry for a scene without semantic priors (train/geometric_labels.h).
 #include <cstdio>
 
 #include "atlasgs/cli/command.h"
+#include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/scene/prior_import.h"
+#include "atlasgs/train/geometric_labels.h"
+#include "atlasgs/util/error.h"
+#include "atlasgs/util/image_io.h"
 #include "atlasgs/util/log.h"
 
 namespace atlasgs {
@@ -19,6 +24,53 @@ std::string FirstFew(const std::vector<std::string>& names) {
   std::string s;
   for (size_t i = 0; i < names.size() && i < 5; ++i) s += (i ? ", " : "") + names[i];
   return names.size() > 5 ? s + ", ..." : s;
+}
+
+struct LabelArgs {
+  std::string scene;
+  bool overwrite = false;
+  GeometricLabelOptions options;
+};
+
+// `priors labels`: pseudo-labels from the normal and depth priors (train/geometric_labels.h) into
+// semantics/<stem>.png, for a scene without semantic priors.
+int WriteGeometricLabels(const LabelArgs& a) {
+  namespace fs = std::filesystem;
+  const fs::path scene = a.scene, out = scene / "semantics";
+  const Dataset ds = LoadDataset(scene);
+  ATLASGS_CHECK(ds.layout != DatasetLayout::kMonoSDF, scene.string(),
+                ": write labels into an AtlasGS-layout scene (images/, sparse/); a MonoSDF scene has no semantics/");
+  int with_normals = 0;
+  for (const Frame& f : ds.frames) {
+    with_normals += f.HasNormal();
+    for (const char* ext : {".png", ".npz"})
+      ATLASGS_CHECK(a.overwrite || !fs::exists(out / (f.stem + ext)), (out / (f.stem + ext)).string(),
+                    ": exists (pass --overwrite to replace the scene's semantic priors)");
+  }
+  ATLASGS_CHECK(with_normals > 0, scene.string(), ": no frame has a normal prior (normals/); labels need them");
+  std::vector<int> all(ds.frames.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  DepthAnchoringOptions anchoring;  // as the fast preset trains: propagation and consensus
+  anchoring.consensus_rounds = 2;
+  anchoring.smooth_map = true;
+  const DepthAnchoring anchored = AnchorDepthPriors(ds, all, anchoring);
+  LogInfo("priors labels: depth anchoring: ", anchored.Summary());
+  const GeometricLabels labels = LabelFromGeometry(ds, anchored, a.options);
+  fs::create_directories(out);
+  int written = 0;
+  for (size_t v = 0; v < ds.frames.size(); ++v) {
+    if (labels.labels[v].empty()) continue;
+    const Frame& f = ds.frames[v];
+    const int w = f.camera.intrinsics.width, h = f.camera.intrinsics.height;
+    fs::remove(out / (f.stem + ".npz"));  // the reader would take an npz first
+    WritePng(out / (f.stem + ".png"), ImageU8{w, h, 1, labels.labels[v]});
+    ++written;
+  }
+  std::printf("priors: geometric labels for %d of %zu frames in %s: %s\n", written, ds.frames.size(), out.c_str(),
+              labels.Summary().c_str());
+  if (written < static_cast<int>(ds.frames.size()))
+    LogWarning("priors labels: ", ds.frames.size() - written, " frames have no normal prior and got no labels");
+  return 0;
 }
 
 CommandRunner Setup(CLI::App& app) {
@@ -51,7 +103,16 @@ CommandRunner Setup(CLI::App& app) {
                   "indoor (the reference's table, sky to sky) or outdoor (also ground to floor, buildings to wall)")
       ->capture_default_str();
   imp->add_flag("--overwrite", a->options.overwrite, "Replace existing depths/ and normals/ files");
-  return [a] {
+  auto l = std::make_shared<LabelArgs>();
+  CLI::App* lab = priors->add_subcommand(
+      "labels", "Wall / floor / ceiling / other pseudo-labels from the normal and depth priors and the cameras, into "
+                "<scene>/semantics, for a scene without semantic priors");
+  lab->add_option("scene", l->scene, "AtlasGS-layout scene with normals/, depths/ and an SfM cloud")->required();
+  lab->add_option("--max-angle", l->options.max_angle_deg, "Degrees from horizontal / vertical a surface may tilt")
+      ->capture_default_str();
+  lab->add_flag("--overwrite", l->overwrite, "Replace existing semantics/ files");
+  return [a, l, lab] {
+    if (lab->parsed()) return WriteGeometricLabels(*l);
     PriorImportOptions o = a->options;
     o.depth_dir = a->depth;
     o.normal_dir = a->normal;
