@@ -39,6 +39,22 @@ double Median(std::vector<double> v) {
   return v[mid];
 }
 
+// One round of the robust fits' trimming: keep the samples whose residual is within
+// max(3 * 1.4826 * MAD of the kept ones, floor_threshold). Returns whether the kept set changed.
+bool KeepInliers(const std::vector<double>& residuals, double floor_threshold, std::vector<char>* use) {
+  std::vector<double> in_res;
+  for (size_t i = 0; i < residuals.size(); ++i)
+    if ((*use)[i]) in_res.push_back(residuals[i]);
+  const double threshold = std::max(3 * 1.4826 * Median(in_res), floor_threshold);
+  bool changed = false;
+  for (size_t i = 0; i < residuals.size(); ++i) {
+    const char keep = residuals[i] <= threshold;
+    changed |= keep != (*use)[i];
+    (*use)[i] = keep;
+  }
+  return changed;
+}
+
 }  // namespace
 
 DepthAlignment FitDepthSamples(const std::vector<DepthSample>& samples, int min_inliers, const AffineRidge& ridge) {
@@ -55,17 +71,7 @@ DepthAlignment FitDepthSamples(const std::vector<DepthSample>& samples, int min_
     if (!FitAffine(samples, use, ridge, &a, &b)) return out;
     std::vector<double> res(samples.size());
     for (size_t i = 0; i < samples.size(); ++i) res[i] = std::abs(a * samples[i].prior + b - samples[i].z);
-    std::vector<double> in_res;
-    for (size_t i = 0; i < samples.size(); ++i)
-      if (use[i]) in_res.push_back(res[i]);
-    const double threshold = std::max(3 * 1.4826 * Median(in_res), floor_threshold);
-    bool changed = false;
-    for (size_t i = 0; i < samples.size(); ++i) {
-      const char keep = res[i] <= threshold;
-      changed |= keep != use[i];
-      use[i] = keep;
-    }
-    if (!changed) break;
+    if (!KeepInliers(res, floor_threshold, &use)) break;
   }
   double sq = 0;
   out.inliers = 0;
@@ -240,19 +246,10 @@ SmoothAffineMap FitSmoothAffine(const std::vector<DepthSample>& samples, int wid
       m.scale[i] = sol(2 * i) / p0;
       m.shift[i] = sol(2 * i + 1);
     }
-    std::vector<double> res(samples.size()), in_res;
-    for (size_t i = 0; i < samples.size(); ++i) {
+    std::vector<double> res(samples.size());
+    for (size_t i = 0; i < samples.size(); ++i)
       res[i] = std::abs(m.Apply(samples[i].x, samples[i].y, samples[i].prior) - samples[i].z);
-      if (use[i]) in_res.push_back(res[i]);
-    }
-    const double threshold = std::max(3 * 1.4826 * Median(in_res), floor_threshold);
-    bool changed = false;
-    for (size_t i = 0; i < samples.size(); ++i) {
-      const char keep = res[i] <= threshold;
-      changed |= keep != use[i];
-      use[i] = keep;
-    }
-    if (!changed) break;
+    if (!KeepInliers(res, floor_threshold, &use)) break;
   }
   for (double s : m.scale)
     if (!(s > 0)) return {};

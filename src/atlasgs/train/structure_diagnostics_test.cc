@@ -45,23 +45,29 @@ TEST(DepthRatioByClass, PerClassPercentiles) {
 
 // On a short run of a tiny synth room (every 8th view held out), the test views' per-class pixel counts
 // are those of the GT files: GT depth > 0 and the class in gt/semantic/<stem>.png.
-TEST(StructureDiagnostics, DepthRatioPerClassOfTheTestViews) {
-  const fs::path dir = MakeTestDir();
+// A short test-preset run of a 9-view 64 x 48 synth room (every 8th view held out) into dir/run.
+void TrainTinyRoom(const fs::path& dir, int seed, int iterations, bool sfm_depth) {
   SynthOptions so;
   so.num_views = 9;
   so.width = 64;
   so.height = 48;
-  so.seed = 5;
+  so.seed = seed;
   so.sfm_candidates_per_view = 300;
   GenerateDataset(so, dir / "scene");
   TrainRunOptions run;
   run.scene = dir / "scene";
   run.run_dir = dir / "run";
   run.train = PresetOptions("test");
-  run.train.iterations = 10;
+  run.train.iterations = iterations;
   run.train.checkpoints = {1.0};
   run.train.eval = true;
+  run.train.loss.sfm_depth = sfm_depth;
   RunTraining(run, nullptr, nullptr);
+}
+
+TEST(StructureDiagnostics, DepthRatioPerClassOfTheTestViews) {
+  const fs::path dir = MakeTestDir();
+  TrainTinyRoom(dir, 5, 10, false);
 
   StructureDiagnosticsOptions o;
   o.split = "test";
@@ -102,22 +108,7 @@ TEST(StructureDiagnostics, DepthRatioPerClassOfTheTestViews) {
 // GT: the synth prior's affine error is undone by the SfM fit, its 5 % distortion is what remains.
 TEST(StructureDiagnostics, AnchoredTargetRatioOfTheTrainingViews) {
   const fs::path dir = MakeTestDir();
-  SynthOptions so;
-  so.num_views = 9;
-  so.width = 64;
-  so.height = 48;
-  so.seed = 6;
-  so.sfm_candidates_per_view = 300;
-  GenerateDataset(so, dir / "scene");
-  TrainRunOptions run;
-  run.scene = dir / "scene";
-  run.run_dir = dir / "run";
-  run.train = PresetOptions("test");
-  run.train.iterations = 20;  // the shortest run whose growth interval is one iteration
-  run.train.checkpoints = {1.0};
-  run.train.eval = true;
-  run.train.loss.sfm_depth = true;
-  RunTraining(run, nullptr, nullptr);
+  TrainTinyRoom(dir, 6, 20, true);  // 20: the shortest run whose growth interval is one iteration
   const nlohmann::json j = StructureDiagnostics(dir / "run");
   ASSERT_TRUE(j["depth"].contains("target_ratio_by_class")) << j.dump(2);
   EXPECT_EQ(j["depth"]["target_ratio_by_class_views"], 7);  // the training views, all anchored

@@ -108,9 +108,12 @@ void Trainer::AnchorDepthPriors() {
   o.propagate = options_.loss.sfm_depth_propagate;
   o.consensus_rounds = options_.loss.sfm_depth_consensus;
   o.smooth_map = options_.loss.sfm_depth_smooth_map;
+  const auto start = std::chrono::steady_clock::now();
   anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o);
   structure_->SetDepthTolerance(anchoring_.relative_tolerance);
-  LogInfo("depth anchoring: ", anchoring_.Summary());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  LogInfo("depth anchoring: ", anchoring_.Summary(), " (", std::lround(seconds * 10) / 10.0, " s",
+          o.consensus_rounds > 0 ? StrCat(", ", o.consensus_rounds, " consensus rounds") : std::string(), ")");
 }
 
 PointCloud Trainer::InitialCloud() const {
