@@ -47,6 +47,16 @@
 // surfels instead of the rendered surface scored 74.8 %: the anchors decode surfels around and
 // behind the surface, so every plane's tolerance sat at its 15 cm cap and the planes jumped between
 // clusterings.
+// fast: multi-view consensus of the depth targets (loss.sfm_depth_consensus 2, loss.sfm_depth_smooth_map;
+// depth_anchoring.h, not in the reference). Each frame's metric target extrapolates its SfM fit to the
+// plain walls, and one scale and shift per image cannot undo the prior's low-frequency error, so the
+// targets of one wall disagree by a few per cent between frames and the rendered walls sat in front
+// of the GT (realistic room: training-view wall targets p10/median/p90 of target / GT depth
+// 0.945/0.988/1.028, rendered walls 0.956/0.989/1.003). Two rounds fitting every frame's smooth affine
+// map to the other frames' targets: targets 0.970/0.993/1.013; F 84.7 -> 87.1 % (walls P/R 93.4/83.5
+// -> 96.6/86.9, Acc 2.48 -> 1.96 cm, test PSNR 25.4 -> 25.9 dB; a second run 87.9 %); clean room
+// 95.05 -> 95.44 % (walls 98.5/94.6 -> 99.4/95.7); synth street 85.10 -> 85.17 % (every frame there
+// has its SfM points; test PSNR 27.1 -> 28.3 dB; docs/results.md).
 // test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
 // anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
@@ -63,7 +73,7 @@ const char* const kPresets = R"json({
     "iterations": 3000,
     "anchor": {"voxel_size": 0.02},
     "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0,
-             "sfm_depth_propagate": true},
+             "sfm_depth_propagate": true, "sfm_depth_consensus": 2, "sfm_depth_smooth_map": true},
     "init": {"prior_points": true, "drop_depth_outliers": true},
     "structure": {"prior_planes": true, "refit_only_missing": true, "learn_measured_planes": false, "wall_planes": true,
                   "wall_planes_2d": true},
