@@ -95,14 +95,14 @@ CocoMapping ParseCocoMapping(const std::string& name) {
   throw Error(StrCat("unknown COCO mapping '", name, "' (expected indoor or outdoor)"));
 }
 
-const std::string& CocoCategoryName(int id, CocoCategoryIds ids) {
+const std::string& CocoCategoryName(int64_t id, CocoCategoryIds ids) {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> n;
     for (const Category& c : kCategories) n.push_back(c.name);
     return n;
   }();
-  static const std::map<int, int> by_coco_id = [] {
-    std::map<int, int> m;
+  static const std::map<int64_t, int> by_coco_id = [] {
+    std::map<int64_t, int> m;
     for (int i = 0; i < kNumCategories; ++i) m[kCategories[i].coco_id] = i;
     return m;
   }();
@@ -145,7 +145,7 @@ std::map<int64_t, uint8_t> ReadPanopticSegments(const std::filesystem::path& pat
       else if (s.contains("category_name") && s["category_name"].is_string())
         name = s["category_name"].get<std::string>();
       else if (s.contains("category_id") && s["category_id"].is_number_integer())
-        name = CocoCategoryName(s["category_id"].get<int>(), ids);
+        name = CocoCategoryName(s["category_id"].get<int64_t>(), ids);
       else
         throw Error("it has neither an integer \"category_id\" nor a \"category\" name");
       out[id] = CocoClassOfName(name, mapping);

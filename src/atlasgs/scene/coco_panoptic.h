@@ -30,7 +30,7 @@ constexpr uint8_t kWallLabel = 0, kFloorLabel = 1, kCeilingLabel = 2, kOtherLabe
                   kVoidLabel = 255;
 
 // The name of a category (e.g. "wall-other-merged"); throws for an id the convention does not have.
-const std::string& CocoCategoryName(int id, CocoCategoryIds ids);
+const std::string& CocoCategoryName(int64_t id, CocoCategoryIds ids);
 // The layout label of a COCO panoptic category name; throws for a name that is not one of the 133.
 uint8_t CocoClassOfName(const std::string& name, CocoMapping mapping);
 
