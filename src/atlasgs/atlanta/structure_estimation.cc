@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/median.h"
 
 namespace atlasgs {
 
@@ -30,11 +31,6 @@ bool SampleProbabilities(const torch::TensorAccessor<float, 3>& p, int w, int h,
   for (int c = 0; c < 4; ++c)
     out[c] = (1 - fy) * ((1 - fx) * p[y0][x0][c] + fx * p[y0][x1][c]) + fy * ((1 - fx) * p[y1][x0][c] + fx * p[y1][x1][c]);
   return true;
-}
-
-double Median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
 }
 
 }  // namespace

@@ -9,16 +9,10 @@
 
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
+#include "atlasgs/util/median.h"
 
 namespace atlasgs {
 namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + mid, v.end());
-  return v[mid];
-}
 
 // Row-major float view of an [H,W] tensor (contiguous float32).
 struct DepthMap {
@@ -185,10 +179,10 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
       return std::abs(p.z - expected) <= tol * expected;
     });
     const std::vector<DepthSample> own = SfmDepthSamples(ds.frames[v], v, ds.points, nullptr);
-    FrameDepthAnchor& f = fits[i];
-    f.fit = FitWithOwn(samples, own, o.min_points, ridge);
-    if (!f.fit.ok || !o.smooth_map) continue;
     samples.insert(samples.end(), own.begin(), own.end());
+    FrameDepthAnchor& f = fits[i];
+    f.fit = FitWithOwn(samples, {}, o.min_points, ridge);
+    if (!f.fit.ok || !o.smooth_map) continue;
     const int w = static_cast<int>(ds.frames[v].depth.size(1)), h = static_cast<int>(ds.frames[v].depth.size(0));
     f.map = FitSmoothAffine(samples, w, h, f.fit, o.smooth);
   }

@@ -6,17 +6,12 @@
 #include <map>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/median.h"
 
 namespace atlasgs {
 namespace {
 
 constexpr uint8_t kVoid = 255;
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 // The most common value of `heights` in bins of band / 2 (each bin counting its two neighbours),
 // refined to the median of the values within `band` of it.
@@ -41,6 +36,19 @@ double Mode(const std::vector<double>& heights, double band) {
 }
 
 Eigen::Matrix3d WorldFromCamera(const Frame& f) { return f.camera.cam_from_world.rotation.transpose(); }
+
+// The unit world normal of a prior normal (camera frame, xyz at `n`); false where the prior has none.
+bool WorldNormal(const Eigen::Matrix3d& world_from_cam, const float* n, Eigen::Vector3d* out) {
+  const Eigen::Vector3d w = world_from_cam * Eigen::Vector3d(n[0], n[1], n[2]);
+  if (w.norm() < 0.5) return false;
+  *out = w.normalized();
+  return true;
+}
+
+// n_g . x of the point at metric depth z through pixel (x, y) of frame f, whose centre is `centre`.
+double Height(const Eigen::Vector3d& g, const Frame& f, const Eigen::Vector3d& centre, double z, int x, int y) {
+  return g.dot(centre + z * f.camera.RayDirectionInWorld(x + 0.5, y + 0.5));
+}
 
 }  // namespace
 
@@ -96,10 +104,9 @@ GeometricLabels LabelFromGeometry(const Dataset& ds, const DepthAnchoring& ancho
       const Eigen::Matrix3d r = WorldFromCamera(f);
       for (int y = 0; y < h; y += o.sample_stride)
         for (int x = 0; x < w; x += o.sample_stride) {
-          const float* c = p + 3 * (static_cast<int64_t>(y) * w + x);
-          const Eigen::Vector3d nw = r * Eigen::Vector3d(c[0], c[1], c[2]);
-          if (nw.norm() < 0.5 || std::abs(nw.normalized().dot(g)) < cos_h) continue;
-          m += nw.normalized() * nw.normalized().transpose();
+          Eigen::Vector3d nw;
+          if (!WorldNormal(r, p + 3 * (static_cast<int64_t>(y) * w + x), &nw) || std::abs(nw.dot(g)) < cos_h) continue;
+          m += nw * nw.transpose();
           ++n;
         }
     }
@@ -137,10 +144,10 @@ GeometricLabels LabelFromGeometry(const Dataset& ds, const DepthAnchoring& ancho
         if (!(z > 0)) continue;
         ++sampled;
         depths.push_back(z);
-        const Eigen::Vector3d nw = r * Eigen::Vector3d(pn[3 * i], pn[3 * i + 1], pn[3 * i + 2]);
-        if (nw.norm() < 0.5) continue;
-        const double c = nw.normalized().dot(g);
-        const double height = g.dot(centre + z * f.camera.RayDirectionInWorld(x + 0.5, y + 0.5));
+        Eigen::Vector3d nw;
+        if (!WorldNormal(r, pn + 3 * i, &nw)) continue;
+        const double c = nw.dot(g);
+        const double height = Height(g, f, centre, z, x, y);
         if (c > cos_h && height < lowest_camera) up_heights.push_back(height);
         if (c < -cos_h && height > camera_p90) down_heights.push_back(height);
       }
@@ -172,15 +179,15 @@ GeometricLabels LabelFromGeometry(const Dataset& ds, const DepthAnchoring& ancho
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
         const int64_t i = static_cast<int64_t>(y) * w + x;
-        const Eigen::Vector3d nw = r * Eigen::Vector3d(pn[3 * i], pn[3 * i + 1], pn[3 * i + 2]);
+        Eigen::Vector3d nw;
         uint8_t label = kVoid;
-        if (nw.norm() >= 0.5) {
-          const double c = nw.normalized().dot(g);
+        if (WorldNormal(r, pn + 3 * i, &nw)) {
+          const double c = nw.dot(g);
           label = 3;  // other
           if (std::abs(c) < sin_v) {
             label = 0;
           } else if (metric && pt[i] > 0 && (c > cos_h || c < -cos_h)) {
-            const double height = g.dot(centre + pt[i] * f.camera.RayDirectionInWorld(x + 0.5, y + 0.5));
+            const double height = Height(g, f, centre, pt[i], x, y);
             if (c > cos_h && has_floor && std::abs(height - out.floor_height) <= out.band) label = 1;
             if (c < -cos_h && out.has_ceiling && std::abs(height - out.ceiling_height) <= out.band) label = 2;
           }

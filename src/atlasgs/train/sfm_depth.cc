@@ -5,6 +5,8 @@
 
 #include <Eigen/Dense>
 
+#include "atlasgs/util/median.h"
+
 namespace atlasgs {
 namespace {
 
@@ -30,13 +32,6 @@ bool FitAffine(const std::vector<DepthSample>& s, const std::vector<char>& use, 
   *a = (r0 * m11 - m01 * r1) / det;
   *b = (m00 * r1 - m01 * r0) / det;
   return true;
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + mid, v.end());
-  return v[mid];
 }
 
 // One round of the robust fits' trimming: keep the samples whose residual is within
