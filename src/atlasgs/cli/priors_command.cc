@@ -7,6 +7,7 @@
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/scene/prior_import.h"
 #include "atlasgs/train/geometric_labels.h"
+#include "atlasgs/train/trainer.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
 #include "atlasgs/util/log.h"
@@ -50,10 +51,8 @@ int WriteGeometricLabels(const LabelArgs& a) {
   ATLASGS_CHECK(with_normals > 0, scene.string(), ": no frame has a normal prior (normals/); labels need them");
   std::vector<int> all(ds.frames.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-  DepthAnchoringOptions anchoring;  // as the fast preset trains: propagation and consensus
-  anchoring.consensus_rounds = 2;
-  anchoring.smooth_map = true;
-  const DepthAnchoring anchored = AnchorDepthPriors(ds, all, anchoring);
+  // Metric depths as the fast preset trains with them (propagation, consensus, smooth maps).
+  const DepthAnchoring anchored = AnchorDepthPriors(ds, all, DepthAnchoringOptionsFor(PresetOptions("fast")));
   LogInfo("priors labels: depth anchoring: ", anchored.Summary());
   const GeometricLabels labels = LabelFromGeometry(ds, anchored, a.options);
   fs::create_directories(out);

@@ -102,12 +102,17 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
     AnchorDepthPriors();
 }
 
-void Trainer::AnchorDepthPriors() {
+DepthAnchoringOptions DepthAnchoringOptionsFor(const TrainOptions& t) {
   DepthAnchoringOptions o;
-  o.min_points = options_.loss.sfm_depth_min_points;
-  o.propagate = options_.loss.sfm_depth_propagate;
-  o.consensus_rounds = options_.loss.sfm_depth_consensus;
-  o.smooth_map = options_.loss.sfm_depth_smooth_map;
+  o.min_points = t.loss.sfm_depth_min_points;
+  o.propagate = t.loss.sfm_depth_propagate;
+  o.consensus_rounds = t.loss.sfm_depth_consensus;
+  o.smooth_map = t.loss.sfm_depth_smooth_map;
+  return o;
+}
+
+void Trainer::AnchorDepthPriors() {
+  const DepthAnchoringOptions o = DepthAnchoringOptionsFor(options_);
   const auto start = std::chrono::steady_clock::now();
   anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o);
   structure_->SetDepthTolerance(anchoring_.relative_tolerance);

@@ -124,4 +124,8 @@ class Trainer {
 // Train/test split of the reference: with eval, every llffhold-th frame (by sorted name) is a test view.
 void SplitViews(int num_frames, bool eval, int llffhold, std::vector<int>* train, std::vector<int>* test);
 
+// The depth anchoring a training with these options runs (loss.sfm_depth_min_points, _propagate,
+// _consensus, _smooth_map).
+DepthAnchoringOptions DepthAnchoringOptionsFor(const TrainOptions& options);
+
 }  // namespace atlasgs
