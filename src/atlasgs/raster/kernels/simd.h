@@ -8,6 +8,10 @@
 #include <cstdint>
 #include <cstring>
 
+#if defined(__AVX__)
+#include <immintrin.h>
+#endif
+
 #ifndef ATLASGS_RASTER_ISA
 #define ATLASGS_RASTER_ISA isa_generic
 #endif
@@ -70,8 +74,17 @@ inline S Sum(const V<S>& v) {
   for (int i = 0; i < kLanes; ++i) s += v[i];
   return s;
 }
+// Masks are all-ones or all-zeros per lane, so the sign bits decide. With AVX one movemask
+// instead of the eight lane extracts GCC makes of a loop over the lanes.
 template <typename S>
 inline bool Any(const M<S>& m) {
+#if defined(__AVX__)
+  if constexpr (sizeof(M<S>) == 32) {
+    __m256 bits;
+    std::memcpy(&bits, &m, sizeof(bits));
+    return _mm256_movemask_ps(bits) != 0;
+  }
+#endif
   for (int i = 0; i < kLanes; ++i)
     if (m[i]) return true;
   return false;
