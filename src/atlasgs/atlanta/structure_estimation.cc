@@ -144,17 +144,27 @@ StructureEstimate EstimateStructure(const Dataset& ds, const std::vector<int>& c
   PlaneFit fit;
   if (est.floor_points >= opt.min_floor_points) fit = FitPlaneRansac(floor, opt.ransac);
   const bool sfm_floor = fit.ok && fit.inliers >= opt.min_floor_points;
-  if (!sfm_floor && supplement) {
-    // Too few SfM floor points, or no plane among them: the floor-labelled points of the supplement.
+  if (supplement) {
+    // The floor-labelled points of the supplement, when the SfM cloud's fit no plane (too few SfM
+    // floor points), or when their plane holds only a minority of them and the supplement's a
+    // larger fraction (COLMAP on a plain road: 12 % of the floor points on the plane, the rest
+    // metres off). A majority-supported SfM plane is kept: its points are more precise than the
+    // priors' (clean room: 0.01 deg gravity error from the SfM floor, 0.2 deg from the priors').
     std::vector<Eigen::Vector3d> more;
     for (size_t i = 0; i < supplement->xyz.size(); ++i)
       if (supplement->classes[i] == kFloor) more.push_back(supplement->xyz[i]);
     PlaneFit prior_fit;
     if (static_cast<int64_t>(more.size()) >= opt.min_floor_points) prior_fit = FitPlaneRansac(more, opt.ransac);
-    if (prior_fit.ok && prior_fit.inliers >= opt.min_floor_points) {
+    const bool prior_floor = prior_fit.ok && prior_fit.inliers >= opt.min_floor_points;
+    auto fraction = [](const PlaneFit& f, size_t n) { return n > 0 ? static_cast<double>(f.inliers) / n : 0.0; };
+    auto percent = [](double f) { return StrCat(std::round(1000 * f) / 10, " %"); };
+    const double sfm_fraction = fit.ok ? fraction(fit, floor.size()) : 0.0;
+    const double prior_fraction = prior_floor ? fraction(prior_fit, more.size()) : 0.0;
+    if (prior_floor && (!sfm_floor || (sfm_fraction < 0.5 && prior_fraction > sfm_fraction))) {
       est.warnings.push_back(StrCat("only ", fit.ok ? fit.inliers : 0, " of ", est.floor_points,
-                                    " floor-labelled SfM points fit a plane: floor from ", prior_fit.inliers, " of ",
-                                    more.size(), " floor-labelled points of the depth priors"));
+                                    " floor-labelled SfM points fit a plane (", percent(sfm_fraction),
+                                    "): floor from ", prior_fit.inliers, " of ", more.size(),
+                                    " floor-labelled points of the depth priors (", percent(prior_fraction), ")"));
       fit = prior_fit;
       est.floor_points = static_cast<int64_t>(more.size());
       est.floor_source = "depth priors";

@@ -179,5 +179,46 @@ TEST(StructureEstimation, FloorFromTheSupplementWhenTheSfmFloorFitsNoPlane) {
   EXPECT_EQ(est.ceiling_source, "SfM points");
 }
 
+// COLMAP on a plain road: most floor-labelled SfM points lie far off the floor, and the few on it
+// are biased (here 4 cm above). Their RANSAC plane holds a minority of them; the depth priors'
+// floor points hold a majority, and give the floor. A majority-supported SfM floor is kept.
+TEST(StructureEstimation, FloorFromTheSupplementWhenMostSfmFloorPointsAreOffThePlane) {
+  const fs::path dir = Scene("room_default", SynthSceneType::kRoom, PriorNoiseLevel::kDefault);
+  const Dataset clean = LoadDataset(dir);
+  const AtlantaStructure gt = ReadStructureFile(dir / "gt" / "structure.txt");
+  const std::vector<int> classes = LiftSemantics(clean);
+  const Eigen::Vector3d n = gt.gravity_normal, u = n.unitOrthogonal(), v = n.cross(u);
+  Dataset ds = clean;
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> off(0.3, 3.0), unit(0, 1);
+  int floor_points = 0, moved = 0;
+  for (size_t i = 0; i < classes.size(); ++i) {
+    if (classes[i] != kFloor) continue;
+    ++floor_points;
+    Eigen::Vector3d& p = ds.points.xyz[i];
+    const bool far = unit(rng) < 0.85;
+    moved += far;
+    p += (far ? (unit(rng) < 0.5 ? -1 : 1) * off(rng) : 0.04) * n;
+  }
+  ASSERT_GT(floor_points - moved, 30);  // the biased plane still has RANSAC's minimum support
+  LabelledPoints more;
+  std::normal_distribution<double> spread(0, 0.01);
+  std::uniform_real_distribution<double> plane(-2, 2);
+  for (int i = 0; i < 500; ++i) {
+    more.xyz.push_back((gt.floor_offset + (i % 5 ? spread(rng) : off(rng))) * n + plane(rng) * u + plane(rng) * v);
+    more.classes.push_back(kFloor);
+  }
+  const StructureEstimate est = EstimateStructure(ds, classes, {}, &more);
+  EXPECT_EQ(est.floor_source, "depth priors");
+  EXPECT_NEAR(est.structure.floor_offset, gt.floor_offset, 0.01);
+  EXPECT_LT(AngleDeg(est.structure.gravity_normal, gt.gravity_normal), 0.5);
+  // The clean cloud's floor plane holds nearly all its floor points: kept, although the
+  // supplement (here moved 2 cm up) fits a plane too.
+  for (auto& p : more.xyz) p += 0.02 * n;
+  const StructureEstimate kept = EstimateStructure(clean, classes, {}, &more);
+  EXPECT_EQ(kept.floor_source, "SfM points");
+  EXPECT_NEAR(kept.structure.floor_offset, gt.floor_offset, 0.005);
+}
+
 }  // namespace
 }  // namespace atlasgs

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include <Eigen/Dense>
 
@@ -50,6 +51,48 @@ bool KeepInliers(const std::vector<double>& residuals, double floor_threshold, s
   return changed;
 }
 
+// Robust start of the affine fit: of up to kPairs lines z = s * prior + t through two samples, the
+// one with the least median relative residual |s p + t - z| / z (least median of squares,
+// Rousseeuw 1984), evaluated on at most kMedianSamples samples. It survives up to half the samples
+// being gross outliers (COLMAP points on a plain road, metres off), where a least-squares start
+// lands between the inliers and the outliers and the trimming keeps the wrong side. Marks in `use`
+// the samples that are not gross outliers of it; false if no pair gives s > 0.
+bool LeastMedianStart(const std::vector<DepthSample>& s, std::vector<char>* use) {
+  constexpr int kPairs = 400, kMedianSamples = 1500;
+  // Only gross outliers are set aside (beyond 5 robust sigmas and 5 %): the trimming that follows
+  // then starts from nearly every sample where the data are clean, as it did without this start,
+  // and a tighter start would settle on a tighter, start-dependent subset.
+  constexpr double kGross = 5, kGrossMin = 0.05;
+  const size_t n = s.size();
+  const size_t stride = std::max<size_t>(1, n / kMedianSamples);
+  uint64_t state = 0x9e3779b97f4a7c15ULL ^ n;  // deterministic: the same samples give the same start
+  auto next = [&state]() {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return state >> 33;
+  };
+  std::vector<double> rel;
+  double best = INFINITY, best_a = 0, best_b = 0;
+  for (int k = 0; k < kPairs; ++k) {
+    const size_t i = next() % n, j = next() % n;
+    const double dp = s[j].prior - s[i].prior;
+    if (!(std::abs(dp) > 1e-6 * std::max(1.0, std::abs(s[i].prior)))) continue;
+    const double a = (s[j].z - s[i].z) / dp, b = s[i].z - a * s[i].prior;
+    if (!(a > 0) || !std::isfinite(b)) continue;
+    rel.clear();
+    for (size_t m = 0; m < n; m += stride) rel.push_back(std::abs(a * s[m].prior + b - s[m].z) / s[m].z);
+    const double med = Median(rel);
+    if (med < best) best = med, best_a = a, best_b = b;
+  }
+  if (!(best < INFINITY)) return false;
+  const double threshold = std::max(kGross * 1.4826 * best, kGrossMin);
+  int kept = 0;
+  for (size_t m = 0; m < n; ++m) {
+    (*use)[m] = std::abs(best_a * s[m].prior + best_b - s[m].z) <= threshold * s[m].z;
+    kept += (*use)[m];
+  }
+  return kept >= 2;
+}
+
 }  // namespace
 
 DepthAlignment FitDepthSamples(const std::vector<DepthSample>& samples, int min_inliers, const AffineRidge& ridge) {
@@ -60,13 +103,38 @@ DepthAlignment FitDepthSamples(const std::vector<DepthSample>& samples, int min_
   for (const auto& s : samples) zs.push_back(s.z);
   out.median_depth = Median(zs);
   const double floor_threshold = 0.005 * out.median_depth;
+  // The trimming from a start set to its fixed point; false if a fit is degenerate.
+  auto refine = [&](std::vector<char>* use, double* a, double* b) {
+    for (int round = 0; round < 9; ++round) {
+      if (!FitAffine(samples, *use, ridge, a, b)) return false;
+      std::vector<double> res(samples.size());
+      for (size_t i = 0; i < samples.size(); ++i) res[i] = std::abs(*a * samples[i].prior + *b - samples[i].z);
+      if (!KeepInliers(res, floor_threshold, use)) break;
+    }
+    return true;
+  };
+  auto median_relative_residual = [&](double a, double b) {
+    std::vector<double> rel;
+    for (const auto& s : samples) rel.push_back(std::abs(a * s.prior + b - s.z) / s.z);
+    return Median(rel);
+  };
   std::vector<char> use(samples.size(), 1);
   double a = 1, b = 0;
-  for (int round = 0; round < 9; ++round) {
-    if (!FitAffine(samples, use, ridge, &a, &b)) return out;
-    std::vector<double> res(samples.size());
-    for (size_t i = 0; i < samples.size(); ++i) res[i] = std::abs(a * samples[i].prior + b - samples[i].z);
-    if (!KeepInliers(res, floor_threshold, &use)) break;
+  if (!refine(&use, &a, &b)) return out;
+  // The trimming from every sample settles between inliers and outliers when many points are far
+  // off; the same trimming from the least-median start (gross outliers set aside) is kept instead
+  // when it fits the samples clearly better (median relative residual over all of them below 3/4
+  // of the other's); on clean samples both ends agree and the first is kept.
+  constexpr size_t kLeastMedianMinSamples = 10;
+  constexpr double kClearlyBetter = 0.75;
+  std::vector<char> use_lm(samples.size(), 1);
+  double a_lm = 1, b_lm = 0;
+  if (ridge.weight <= 0 && samples.size() >= kLeastMedianMinSamples && LeastMedianStart(samples, &use_lm) &&
+      refine(&use_lm, &a_lm, &b_lm) &&
+      median_relative_residual(a_lm, b_lm) < kClearlyBetter * median_relative_residual(a, b)) {
+    use = std::move(use_lm);
+    a = a_lm;
+    b = b_lm;
   }
   double sq = 0;
   out.inliers = 0;
@@ -187,7 +255,9 @@ SmoothAffineMap FitSmoothAffine(const std::vector<DepthSample>& samples, int wid
   const double p0 = Median(priors);  // scales the scale unknowns to metres, as the shift
   std::vector<NodeWeights> weights;
   for (const auto& s : samples) weights.push_back(WeightsAt(m, s.x, s.y));
-  std::vector<char> use(samples.size(), 1);
+  // Start from the global fit's inliers (when it was fitted to these samples): its robust start
+  // has already set the gross outliers aside.
+  std::vector<char> use = global.inlier.size() == samples.size() ? global.inlier : std::vector<char>(samples.size(), 1);
   Eigen::VectorXd sol(2 * k);
   std::vector<double> z_all;
   for (const auto& s : samples) z_all.push_back(s.z);

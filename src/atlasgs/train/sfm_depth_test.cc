@@ -52,6 +52,33 @@ TEST(SfmDepth, RecoversTheAffineDespiteOccludedAndFarPoints) {
   EXPECT_LT(a.rms, 1e-5);
 }
 
+// COLMAP on a plain road: 45 % of the points lie metres off, most of them in front of the surface
+// (mismatches along repeated markings), the inliers are noisy. The least-squares start lands
+// between the two groups; the least-median start recovers the inliers' scale and shift.
+TEST(SfmDepth, RecoversTheAffineWhenNearlyHalfThePointsAreGrossOutliers) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> prior(3, 30), unit(0, 1);
+  std::normal_distribution<double> noise(0, 0.01);
+  std::vector<DepthSample> samples;
+  for (int i = 0; i < 300; ++i) {
+    const double p = prior(rng), z = kScale * p + kShift;
+    const bool gross = i % 20 < 9;
+    // Gross outliers: 0.25-0.6 of the true depth, or up to 3x behind for one in nine.
+    const double zi = gross ? (i % 20 == 0 ? z * (1.5 + 1.5 * unit(rng)) : z * (0.25 + 0.35 * unit(rng)))
+                            : z * (1 + noise(rng));
+    samples.push_back({p, zi, 0, 0});
+  }
+  const DepthAlignment a = FitDepthSamples(samples, 20);
+  ASSERT_TRUE(a.ok);
+  EXPECT_NEAR(a.scale, kScale, 0.02 * kScale);
+  EXPECT_NEAR(a.shift, kShift, 0.3);
+  // Nearly all of the 165 inliers kept, none of the 135 outliers.
+  int kept_outliers = 0, kept_inliers = 0;
+  for (int i = 0; i < 300; ++i) (i % 20 < 9 ? kept_outliers : kept_inliers) += a.inlier[i];
+  EXPECT_EQ(kept_outliers, 0);
+  EXPECT_GE(kept_inliers, 155);
+}
+
 TEST(SfmDepth, UsesOnlyTrackedPointsAndRefusesTooFew) {
   const Frame f = PlaneFrame();
   PointCloud cloud;
