@@ -14,10 +14,11 @@
 namespace atlasgs {
 namespace {
 
-// The per-class depth ratios of the JSON as a small table.
-void PrintRatioTable(std::ostream& out, const nlohmann::json& d, const std::string& key, const char* what) {
+// A per-class percentile table of the JSON (`title` names the values).
+void PrintClassTable(std::ostream& out, const nlohmann::json& d, const std::string& key, const std::string& title,
+                     const std::string& views_key) {
   if (!d.contains(key)) return;
-  out << what << " / GT depth per GT class (" << d[key + "_views"] << " " << d["split"].get<std::string>()
+  out << title << " per GT class (" << d[views_key] << " " << d["split"].get<std::string>()
       << " views):\n  class      pixels     p10  median     p90\n";
   char buf[128];
   for (const char* name : kSemanticClassNames) {
@@ -33,8 +34,12 @@ void PrintRatioTable(std::ostream& out, const nlohmann::json& d, const std::stri
 
 void PrintDepthRatios(std::ostream& out, const nlohmann::json& j) {
   if (!j.contains("depth")) return;
-  PrintRatioTable(out, j["depth"], "ratio_by_class", "rendered");
-  PrintRatioTable(out, j["depth"], "target_ratio_by_class", "anchored depth target (loss.sfm_depth)");
+  PrintClassTable(out, j["depth"], "ratio_by_class", "rendered / GT depth", "ratio_by_class_views");
+  PrintClassTable(out, j["depth"], "target_ratio_by_class", "anchored depth target (loss.sfm_depth) / GT depth",
+                  "target_ratio_by_class_views");
+  PrintClassTable(out, j["depth"], "rendered_normal_by_class",
+                  "rendered normal against GT gravity (walls |n.g|, floor and ceiling 1-|n.g|, alpha > 0.5)",
+                  "ratio_by_class_views");
 }
 
 struct StatsArgs {

@@ -42,9 +42,12 @@ void DepthRatioByClass::Add(const torch::Tensor& rendered, const torch::Tensor& 
   ATLASGS_CHECK(rendered.sizes() == gt.sizes() && gt.sizes() == labels.sizes(), "depth ratio: rendered ",
                 rendered.sizes(), ", GT ", gt.sizes(), " and labels ", labels.sizes(), " differ in size");
   const torch::Tensor valid = gt > 0;
-  const torch::Tensor ratio = rendered / torch::where(valid, gt, torch::ones_like(gt));
+  AddValues(rendered / torch::where(valid, gt, torch::ones_like(gt)), valid, labels);
+}
+
+void DepthRatioByClass::AddValues(const torch::Tensor& values, const torch::Tensor& valid, const torch::Tensor& labels) {
   const torch::Tensor l = labels.to(torch::kInt64);
-  for (int c = 0; c < kNumSemanticClasses; ++c) ratios_[c].push_back(ratio.masked_select(valid & (l == c)));
+  for (int c = 0; c < kNumSemanticClasses; ++c) ratios_[c].push_back(values.masked_select(valid & (l == c)));
 }
 
 nlohmann::json DepthRatioByClass::ToJson() const {
@@ -62,6 +65,17 @@ nlohmann::json DepthRatioByClass::ToJson() const {
   return j;
 }
 
+torch::Tensor GravityTilt(const torch::Tensor& normal_cam, const Eigen::Matrix3d& cam_from_world_rotation,
+                          const Eigen::Vector3d& up, const torch::Tensor& labels) {
+  ATLASGS_CHECK(normal_cam.dim() == 3 && normal_cam.size(2) == 3 && labels.sizes() == normal_cam.sizes().slice(0, 2),
+                "gravity tilt: normals ", normal_cam.sizes(), " and labels ", labels.sizes(), " differ in size");
+  const Eigen::Vector3d g = cam_from_world_rotation * up.normalized();  // gravity in the camera frame
+  const torch::Tensor gc = torch::tensor({g.x(), g.y(), g.z()}, normal_cam.scalar_type());
+  const torch::Tensor cosine = torch::matmul(normal_cam, gc).abs();
+  const torch::Tensor l = labels.to(torch::kInt64);
+  return torch::where((l == kFloor) | (l == kCeiling), 1 - cosine, cosine);
+}
+
 nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiagnosticsOptions& opt) {
   ATLASGS_CHECK(opt.split == "train" || opt.split == "test", "split must be train or test, got '", opt.split, "'");
   const TrainedRun opened = OpenTrainedRun(run_dir);
@@ -73,9 +87,28 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
   nlohmann::json j = {{"run", run_dir.string()}, {"iteration", trainer.iteration()}, {"model", run.train.model}};
   const auto raw = trainer.structure().Raw();
   j["structure"] = std::vector<double>(raw.begin(), raw.end());
-  const DecodedSurfels all = trainer.model().DecodeAll();
+  // The surfels as training decodes them, for up to kStatViews training views (evenly spaced): the
+  // anchor model's MLPs take the viewing direction and distance, so a decode from one fixed point
+  // (the world origin) gives opacities and rotations no training view saw. A surfel seen by several
+  // of these views counts once per view.
+  constexpr size_t kStatViews = 16;
+  const std::vector<int>& train_views = trainer.train_views();
+  std::vector<torch::Tensor> means, quats, opacities, semantics;
+  const size_t num_stat_views = std::min(kStatViews, train_views.size());
+  for (size_t k = 0; k < num_stat_views; ++k) {
+    const int v = train_views[k * train_views.size() / num_stat_views];
+    const DecodedSurfels d = trainer.model().DecodeForView(ds.frames[v].camera);
+    means.push_back(d.means);
+    quats.push_back(d.quats);
+    opacities.push_back(d.opacities.reshape({-1}));
+    semantics.push_back(d.semantics);
+  }
+  ATLASGS_CHECK(!means.empty(), run_dir.string(), ": the run has no training views");
+  const torch::Tensor all_means = torch::cat(means), all_quats = torch::cat(quats),
+                      all_opacities = torch::cat(opacities), all_semantics = torch::cat(semantics);
+  j["surfel_stats_views"] = num_stat_views;
   auto stats = [&](const AtlantaStructure& s) {
-    return ToJson(ComputeStructureStats(all.means, all.quats, all.opacities, all.semantics, s, opt.min_opacity));
+    return ToJson(ComputeStructureStats(all_means, all_quats, all_opacities, all_semantics, s, opt.min_opacity));
   };
   j["stats_vs_learned"] = stats(trainer.structure().Current());
   const fs::path gt_structure = ds.root / "gt" / "structure.txt";
@@ -92,7 +125,11 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
   if (opt.depth && fs::exists(gt_depth)) {
     const std::vector<int>& views = opt.split == "train" ? trainer.train_views() : trainer.test_views();
     std::vector<torch::Tensor> errors;
-    DepthRatioByClass ratios, target_ratios;
+    DepthRatioByClass ratios, target_ratios, normal_tilts;
+    const fs::path gt_structure_file = ds.root / "gt" / "structure.txt";
+    const bool has_gt_structure = fs::exists(gt_structure_file);
+    const Eigen::Vector3d gt_up = has_gt_structure ? ReadStructureFile(gt_structure_file).gravity_normal.normalized()
+                                                   : Eigen::Vector3d::UnitZ();
     int labelled_views = 0, labelled_targets = 0;
     for (int v : views) {
       const Frame& f = ds.frames[v];
@@ -112,6 +149,10 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
         const torch::Tensor labels = ReadLabelImage(semantic, f, run.train.resolution);
         ratios.Add(m.depth, gt, labels);
         ++labelled_views;
+        if (has_gt_structure) {
+          normal_tilts.AddValues(GravityTilt(m.normal, f.camera.cam_from_world.rotation, gt_up, labels),
+                                 m.alpha > 0.5, labels);
+        }
         // The metric depth target the run trained this view against (loss.sfm_depth), 0 where invalid.
         const torch::Tensor target = trainer.anchored_depth(v);
         if (target.defined()) {
@@ -131,6 +172,7 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
         j["depth"]["ratio_by_class"] = ratios.ToJson();
         j["depth"]["ratio_by_class_views"] = labelled_views;
       }
+      if (labelled_views > 0 && has_gt_structure) j["depth"]["rendered_normal_by_class"] = normal_tilts.ToJson();
       if (labelled_targets > 0) {
         j["depth"]["target_ratio_by_class"] = target_ratios.ToJson();
         j["depth"]["target_ratio_by_class_views"] = labelled_targets;

@@ -24,6 +24,8 @@ class DepthRatioByClass {
  public:
   // [H, W] each: float depths, labels as integers.
   void Add(const torch::Tensor& rendered, const torch::Tensor& gt, const torch::Tensor& labels);
+  // Any per-pixel value over the `valid` pixels (the percentiles are of the values, not ratios).
+  void AddValues(const torch::Tensor& values, const torch::Tensor& valid, const torch::Tensor& labels);
   // {"wall": {"pixels", "median", "p10", "p90"}, "floor": ..., "ceiling": ..., "other": ...};
   // percentiles linearly interpolated between ranks (numpy's default); null for a class without pixels.
   nlohmann::json ToJson() const;
@@ -38,12 +40,22 @@ struct StructureDiagnosticsOptions {
   double min_opacity = 0.05;    // surfels counted in the statistics
 };
 
+// Per pixel of a rendered normal map n [H, W, 3] (camera frame, unit): |n . g| for wall and other
+// labels (0 for a vertical surface), 1 - |n . g| for floor and ceiling (0 when horizontal), with g the
+// world `up` rotated into the camera. labels [H, W] as in DepthRatioByClass.
+torch::Tensor GravityTilt(const torch::Tensor& normal_cam, const Eigen::Matrix3d& cam_from_world_rotation,
+                          const Eigen::Vector3d& up, const torch::Tensor& labels);
+
 // JSON: {"run", "iteration", "structure": [raw 5], "stats_vs_learned": {...}, "gt_structure": [5] and
 // "stats_vs_gt": {...} if the scene has gt/structure.txt, "depth": {"views", "pixels",
 // "mean_abs_error", "median_abs_error"} (m, over GT-valid pixels of the `split` views) if the scene
 // has gt/depth/, with "ratio_by_class" (DepthRatioByClass, the same pixels) if it has gt/semantic/, and
 // "target_ratio_by_class" for the anchored metric depth targets the views were trained against
-// (loss.sfm_depth; where the target is valid), which tells a biased target from a loss that misses it}.
+// (loss.sfm_depth; where the target is valid), which tells a biased target from a loss that misses it,
+// and "rendered_normal_by_class": |n . n_g| of the rendered normal per GT class with the GT gravity
+// (0 for a vertical wall; floor and ceiling pixels give 1 - |n . n_g|, 0 when horizontal), over the
+// pixels with alpha > 0.5}. "surfel_stats_views": the training views whose decoded surfels the
+// statistics pool.
 // Statistics keys: see ToJson(StructureStats) in atlanta/structure_stats.h.
 nlohmann::json StructureDiagnostics(const std::filesystem::path& run_dir,
                                     const StructureDiagnosticsOptions& options = {});

@@ -43,6 +43,32 @@ TEST(DepthRatioByClass, PerClassPercentiles) {
   EXPECT_THROW(r.Add(rendered, gt, labels.view({5, 2})), Error);
 }
 
+// A camera turned about all three axes: a wall normal (horizontal in the world) and the floor's
+// (up) read in that camera give 0; a floor pixel whose normal is horizontal gives 1; the inverse
+// rotation (world_from_cam) would not.
+TEST(GravityTilt, ReadsTheNormalsInTheCameraFrame) {
+  const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX()) *
+                             Eigen::AngleAxisd(-0.7, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(1.1, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+  const Eigen::Vector3d up(0, 0, 1), wall(0.6, 0.8, 0);
+  auto cam = [&](const Eigen::Vector3d& w) {
+    const Eigen::Vector3d c = r * w;
+    return std::vector<float>{float(c.x()), float(c.y()), float(c.z())};
+  };
+  std::vector<float> n;
+  for (const auto& v : {cam(wall), cam(-up), cam(up), cam(wall)}) n.insert(n.end(), v.begin(), v.end());
+  const torch::Tensor normals = torch::tensor(n).view({2, 2, 3});
+  const torch::Tensor labels = torch::tensor({int64_t(kWall), int64_t(kFloor), int64_t(kCeiling), int64_t(kFloor)}).view({2, 2});
+  const torch::Tensor tilt = GravityTilt(normals, r, up, labels).reshape({-1});
+  EXPECT_NEAR(tilt[0].item<float>(), 0, 1e-6);
+  EXPECT_NEAR(tilt[1].item<float>(), 0, 1e-6);
+  EXPECT_NEAR(tilt[2].item<float>(), 0, 1e-6);
+  EXPECT_NEAR(tilt[3].item<float>(), 1, 1e-6);
+  const torch::Tensor wrong = GravityTilt(normals, r.transpose(), up, labels).reshape({-1});
+  EXPECT_GT(wrong[0].item<float>(), 0.1);
+  EXPECT_THROW(GravityTilt(normals, r, up, labels.view({4, 1})), Error);
+}
+
 // On a short run of a tiny synth room (every 8th view held out), the test views' per-class pixel counts
 // are those of the GT files: GT depth > 0 and the class in gt/semantic/<stem>.png.
 // A short test-preset run of a 9-view 64 x 48 synth room (every 8th view held out) into dir/run.
@@ -102,6 +128,14 @@ TEST(StructureDiagnostics, DepthRatioPerClassOfTheTestViews) {
   EXPECT_EQ(total, d["pixels"].get<int64_t>());  // the depth error's pixels, all of them classed in a room
   EXPECT_GT(expected[kWall], 0);
   EXPECT_GT(expected[kFloor], 0);
+  // The scene has gt/structure.txt: the rendered normals' tilt per class, in [0, 1].
+  ASSERT_TRUE(d.contains("rendered_normal_by_class")) << d.dump(2);
+  const nlohmann::json& wall_tilt = d["rendered_normal_by_class"]["wall"];
+  if (wall_tilt["pixels"].get<int64_t>() > 0) {
+    EXPECT_GE(wall_tilt["p10"].get<double>(), 0);
+    EXPECT_LE(wall_tilt["p90"].get<double>(), 1);
+  }
+  EXPECT_EQ(j["surfel_stats_views"], 7);  // every training view: fewer than 16
 }
 
 // With the anchored depth loss the training views also get the ratio of their metric targets to the
