@@ -117,6 +117,13 @@ std::vector<DepthSample> CellSamples(const ProjectedPool& pool, Keep&& keep) {
   return samples;
 }
 
+// A frame's own samples: its SfM points', then the extra ones (AnchorDepthPriors).
+std::vector<DepthSample> OwnSamples(const Dataset& ds, int v, const std::vector<std::vector<DepthSample>>* extra) {
+  std::vector<DepthSample> own = SfmDepthSamples(ds.frames[v], v, ds.points, nullptr);
+  if (extra) own.insert(own.end(), (*extra)[v].begin(), (*extra)[v].end());
+  return own;
+}
+
 // The robust affine fit to `samples` and the frame's own SfM samples; not ok below `need` of them.
 DepthAlignment FitWithOwn(std::vector<DepthSample> samples, const std::vector<DepthSample>& own, int need,
                           const AffineRidge& ridge) {
@@ -160,6 +167,7 @@ DepthAlignment PropagatedFit(const ProjectedPool& pool, const std::vector<DepthS
 // surface it sees), and its own SfM points: first the global affine fit, then (o.smooth_map) the
 // smooth map regularised towards it. All frames are fitted to the targets of the round before.
 void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const DepthAnchoringOptions& o,
+                    const std::vector<std::vector<DepthSample>>* extra,
                     const AffineRidge& ridge, DepthAnchoring* out) {
   std::vector<int> anchored;
   for (int v : views)
@@ -178,7 +186,7 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
       const double expected = CurrentDepth(current, p.x, p.y, p.prior);
       return std::abs(p.z - expected) <= tol * expected;
     });
-    const std::vector<DepthSample> own = SfmDepthSamples(ds.frames[v], v, ds.points, nullptr);
+    const std::vector<DepthSample> own = OwnSamples(ds, v, extra);
     samples.insert(samples.end(), own.begin(), own.end());
     FrameDepthAnchor& f = fits[i];
     f.fit = FitWithOwn(samples, {}, o.min_points, ridge);
@@ -199,6 +207,7 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
 
 // Anchors the `unanchored` frames from the anchored ones, round by round (depth_anchoring.h).
 void Propagate(const Dataset& ds, const std::vector<int>& views, const DepthAnchoringOptions& o,
+               const std::vector<std::vector<DepthSample>>* extra,
                const AffineRidge& ridge, std::vector<int> unanchored, DepthAnchoring* anchoring) {
   DepthAnchoring& out = *anchoring;
   std::vector<int> pool;
@@ -210,7 +219,7 @@ void Propagate(const Dataset& ds, const std::vector<int>& views, const DepthAnch
     for (size_t i = 0; i < unanchored.size(); ++i) {
       const int v = unanchored[i];
       const ProjectedPool projected = ProjectPool(ds, v, pool, out.frames, o.cell_px);
-      const std::vector<DepthSample> own = SfmDepthSamples(ds.frames[v], v, ds.points, nullptr);
+      const std::vector<DepthSample> own = OwnSamples(ds, v, extra);
       const int need =
           std::max(o.min_points, static_cast<int>(std::ceil(o.min_cell_fraction * projected.valid_cells)));
       fits[i] = PropagatedFit(projected, own, out.relative_tolerance, need, ridge);
@@ -263,7 +272,38 @@ std::string DepthAnchoring::Summary() const {
   return s;
 }
 
-DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& views, const DepthAnchoringOptions& o) {
+std::vector<DepthSample> FloorPlaneSamples(const Frame& frame, const Eigen::Vector3d& up, double floor_offset,
+                                           int stride_px, int max_samples) {
+  ATLASGS_CHECK(stride_px >= 1 && max_samples >= 0, "floor plane samples: stride ", stride_px, ", max ", max_samples);
+  std::vector<DepthSample> samples;
+  if (!frame.HasDepth() || !frame.HasSemantics()) return samples;
+  const DepthMap prior = View(frame.depth.contiguous());
+  const torch::Tensor prob_t = frame.semantic_prob.contiguous();
+  const float* prob = prob_t.data_ptr<float>();
+  const Intrinsics& k = frame.camera.intrinsics;
+  const Eigen::Matrix3d world_from_cam = frame.camera.cam_from_world.rotation.transpose();
+  const Eigen::Vector3d n = up.normalized(), c = frame.camera.Center();
+  const double height = floor_offset - n.dot(c);  // signed: negative when the camera is above the floor
+  const double min_sin = std::sin(10.0 * M_PI / 180);
+  for (int y = stride_px / 2; y < prior.height; y += stride_px)
+    for (int x = stride_px / 2; x < prior.width; x += stride_px) {
+      const float p = prior.At(x, y);
+      if (!(p > 0) || !(prob[(int64_t(y) * prior.width + x) * kNumSemanticClasses + kFloor] > 0.5f)) continue;
+      // The ray through the pixel centre, with z = 1 in the camera: depth z is its parameter.
+      const Eigen::Vector3d ray_cam((x + 0.5 - k.cx) / k.fx, (y + 0.5 - k.cy) / k.fy, 1.0);
+      const double along = n.dot(world_from_cam * ray_cam);
+      if (std::abs(along) < min_sin * ray_cam.norm()) continue;
+      const double z = height / along;
+      if (z > 0 && std::isfinite(z)) samples.push_back({p, z, x + 0.5, y + 0.5});
+    }
+  if (static_cast<int>(samples.size()) <= max_samples) return samples;
+  std::vector<DepthSample> kept;
+  for (int i = 0; i < max_samples; ++i) kept.push_back(samples[i * samples.size() / max_samples]);
+  return kept;
+}
+
+DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& views, const DepthAnchoringOptions& o,
+                                 const std::vector<std::vector<DepthSample>>* extra) {
   o.Validate();
   DepthAnchoring out;
   out.frames.resize(ds.frames.size());
@@ -276,7 +316,16 @@ DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& view
     if (!f.HasDepth()) continue;
     ++out.with_depth;
     FrameDepthAnchor& a = out.frames[v];
-    a.fit = FitDepthPriorToPoints(f, v, ds.points, o.min_points);
+    if (extra && !(*extra)[v].empty()) {
+      std::vector<int> ids;
+      std::vector<DepthSample> samples = SfmDepthSamples(f, v, ds.points, &ids);
+      samples.insert(samples.end(), (*extra)[v].begin(), (*extra)[v].end());  // after the SfM ones: ids stay aligned
+      a.fit = static_cast<int>(samples.size()) >= o.min_points ? FitDepthSamples(samples, o.min_points) : DepthAlignment{};
+      a.fit.points = static_cast<int>(samples.size());
+      a.fit.point_ids = std::move(ids);
+    } else {
+      a.fit = FitDepthPriorToPoints(f, v, ds.points, o.min_points);
+    }
     if (!a.fit.ok) {
       LogDebug("depth anchoring: frame ", f.name, " has ", a.fit.points, " SfM points (", a.fit.inliers, " inliers)");
       unanchored.push_back(v);
@@ -299,8 +348,8 @@ DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& view
   if (out.by_sfm == 0) return out;
 
   const AffineRidge ridge{o.ridge, Median(scales), Median(shifts)};
-  if (o.propagate) Propagate(ds, views, o, ridge, std::move(unanchored), &out);
-  for (int round = 0; round < o.consensus_rounds; ++round) ConsensusRound(ds, views, o, ridge, &out);
+  if (o.propagate) Propagate(ds, views, o, extra, ridge, std::move(unanchored), &out);
+  for (int round = 0; round < o.consensus_rounds; ++round) ConsensusRound(ds, views, o, extra, ridge, &out);
   return out;
 }
 

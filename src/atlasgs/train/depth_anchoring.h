@@ -83,9 +83,20 @@ struct DepthAnchoring {
   std::string Summary() const;
 };
 
-// Anchors the depth priors of `views` (dataset frame indices; the training views).
+// Anchors the depth priors of `views` (dataset frame indices; the training views). `extra` (may be
+// null; per dataset frame) adds samples to each frame's own SfM samples in every fit.
 DepthAnchoring AnchorDepthPriors(const Dataset& dataset, const std::vector<int>& views,
-                                 const DepthAnchoringOptions& options);
+                                 const DepthAnchoringOptions& options,
+                                 const std::vector<std::vector<DepthSample>>* extra = nullptr);
+
+// Samples of a measured floor plane n . x = floor_offset (n = up, unit) for the depth fits: at the
+// pixels of a stride grid whose semantic prior says floor (probability > 0.5) and whose depth prior is
+// valid, the depth where the pixel's ray meets the plane, in front of the camera and at least 10 deg
+// from grazing (there a small plane error is a large depth error). At most max_samples of them, evenly
+// spread over the grid, so that the plane is one more source, not the only one. Empty without
+// semantic or depth priors.
+std::vector<DepthSample> FloorPlaneSamples(const Frame& frame, const Eigen::Vector3d& up, double floor_offset,
+                                           int stride_px, int max_samples);
 
 struct PriorCloudOptions {
   int stride_px = 8;        // back-projection grid (pixels)

@@ -8,6 +8,7 @@
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/image_io.h"
 #include "atlasgs/util/npy.h"
 #include "atlasgs/util/testing.h"
 
@@ -198,6 +199,42 @@ TEST(DepthAnchoring, PriorCloudLiesOnTheSurfaceAndSkipsCellsWithSfmPoints) {
   ASSERT_GT(errors.size(), cloud.size() / 2);
   std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
   EXPECT_LT(errors[errors.size() / 2], 0.03);
+}
+
+// The floor plane's samples: on the GT floor their depth is the GT depth (the plane is the GT's),
+// each lies on the plane, none falls where the prior does not say floor, and the cap holds.
+TEST(DepthAnchoring, FloorPlaneSamplesLieOnThePlaneAndMatchTheGtDepthOnTheFloor) {
+  const Dataset& ds = Room();
+  const AtlantaStructure gt = ReadStructureFile(ds.root / "gt" / "structure.txt");
+  int64_t on_floor = 0, total = 0;
+  std::vector<double> errors;
+  for (const Frame& f : ds.frames) {
+    const std::vector<DepthSample> samples = FloorPlaneSamples(f, gt.gravity_normal, gt.floor_offset, 4, 1000);
+    const torch::Tensor depth = GtDepth(ds, f);
+    const ImageU8 labels = ReadImage(ds.root / "gt" / "semantic" / (f.stem + ".png"), 1);
+    const torch::Tensor prob = f.semantic_prob.contiguous();
+    const Intrinsics& k = f.camera.intrinsics;
+    for (const DepthSample& s : samples) {
+      const int x = static_cast<int>(s.x), y = static_cast<int>(s.y);
+      EXPECT_GT(prob[y][x][kFloor].item<float>(), 0.5f);
+      EXPECT_FLOAT_EQ(static_cast<float>(s.prior), f.depth[y][x].item<float>());
+      const Eigen::Vector3d cam((s.x - k.cx) / k.fx * s.z, (s.y - k.cy) / k.fy * s.z, s.z);
+      const Eigen::Vector3d world = f.camera.cam_from_world.Inverse() * cam;
+      EXPECT_NEAR(gt.gravity_normal.dot(world), gt.floor_offset, 1e-9);
+      ++total;
+      if (labels.pixels[y * k.width + x] != kFloor) continue;
+      ++on_floor;
+      errors.push_back(std::abs(s.z / depth[y][x].item<float>() - 1));
+    }
+    EXPECT_LE(FloorPlaneSamples(f, gt.gravity_normal, gt.floor_offset, 4, 7).size(), 7u);
+  }
+  ASSERT_GT(on_floor, 200);
+  // The synth prior's labels are wrong along boundaries (2.5 px) and in blobs (5 %): at 96 x 72 about
+  // 81 % of the floor-labelled samples are on the GT floor.
+  EXPECT_GT(on_floor, 0.75 * total);
+  std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 1e-3);
+  EXPECT_THROW(FloorPlaneSamples(ds.frames[0], gt.gravity_normal, gt.floor_offset, 0, 10), Error);
 }
 
 TEST(DepthAnchoring, RejectsBadOptions) {

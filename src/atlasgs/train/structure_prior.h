@@ -41,6 +41,7 @@ class StructurePrior {
   // Replaces the value (normal normalised) and resets the Adam moments.
   void Set(const AtlantaStructure& structure);
   AtlantaStructure Current() const;      // unit normal; ceiling_offset 0 without a ceiling
+  bool floor_measured() const { return floor_measured_; }  // by RANSAC on floor points at the start
   std::array<double, 5> Raw() const;     // the learnable vector as the reference stores it (structure.txt)
   const std::string& source() const { return source_; }
   const std::vector<Eigen::Vector3d>& wall_directions() const { return wall_directions_; }

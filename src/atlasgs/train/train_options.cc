@@ -121,6 +121,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("loss.sfm_depth_propagate", l.sfm_depth_propagate);
   v("loss.sfm_depth_consensus", l.sfm_depth_consensus);
   v("loss.sfm_depth_smooth_map", l.sfm_depth_smooth_map);
+  v("loss.sfm_depth_floor_plane", l.sfm_depth_floor_plane);
   StructureOptions& st = o.structure;
   v("structure.enabled", st.enabled);
   v("structure.l3d", st.l3d);

@@ -74,6 +74,10 @@ struct LossOptions {
   // prior (sfm_depth.h, SmoothAffineMap) instead of one scale and shift.
   int sfm_depth_consensus = 0;
   bool sfm_depth_smooth_map = false;
+  // Once the structure is estimated with a measured floor, the anchoring is run again with samples
+  // of the floor plane in every frame's fit (FloorPlaneSamples): a plain floor or road that SfM
+  // leaves empty or gets metres wrong still gets a metric target.
+  bool sfm_depth_floor_plane = false;
 
   double NormalPriorWeight(double progress) const;
 };

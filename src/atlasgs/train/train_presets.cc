@@ -57,6 +57,10 @@
 // -> 96.6/86.9, Acc 2.48 -> 1.96 cm, test PSNR 25.4 -> 25.9 dB; a second run 87.9 %); clean room
 // 95.05 -> 95.44 % (walls 98.5/94.6 -> 99.4/95.7); synth street 85.10 -> 85.17 % (every frame there
 // has its SfM points; test PSNR 27.1 -> 28.3 dB; docs/results.md).
+// fast: the anchoring again with samples of the measured floor plane (loss.sfm_depth_floor_plane, not in
+// the reference): on a road or plain floor that COLMAP leaves empty or metres wrong, the frames' fits
+// had only the facades' points and extrapolated the prior's error onto the ground (realistic street:
+// floor targets / GT p10 0.89 -> 0.98; F 33.0 -> 87.2 %; realistic room 87.8 -> 89.1 %; docs/results.md).
 // test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
 // anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
@@ -73,7 +77,8 @@ const char* const kPresets = R"json({
     "iterations": 3000,
     "anchor": {"voxel_size": 0.02},
     "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0,
-             "sfm_depth_propagate": true, "sfm_depth_consensus": 2, "sfm_depth_smooth_map": true},
+             "sfm_depth_propagate": true, "sfm_depth_consensus": 2, "sfm_depth_smooth_map": true,
+             "sfm_depth_floor_plane": true},
     "init": {"prior_points": true, "drop_depth_outliers": true},
     "structure": {"prior_planes": true, "refit_only_missing": true, "learn_measured_planes": false, "wall_planes": true,
                   "wall_planes_2d": true},

@@ -121,6 +121,26 @@ void Trainer::AnchorDepthPriors() {
           o.consensus_rounds > 0 ? StrCat(", ", o.consensus_rounds, " consensus rounds") : std::string(), ")");
 }
 
+void Trainer::AnchorDepthPriorsWithFloor(const Eigen::Vector3d& up, double floor_offset) {
+  const DepthAnchoringOptions o = DepthAnchoringOptionsFor(options_);
+  anchoring_floor_ = Eigen::Vector4d(up.x(), up.y(), up.z(), floor_offset);
+  std::vector<std::vector<DepthSample>> extra(dataset_.frames.size());
+  int64_t total = 0;
+  for (int v : train_views_) {
+    // As many plane samples as the frame has SfM samples (at least min_points): one more source.
+    const int own = static_cast<int>(SfmDepthSamples(dataset_.frames[v], v, dataset_.points, nullptr).size());
+    extra[v] = FloorPlaneSamples(dataset_.frames[v], up, floor_offset, kFloorSampleStridePx,
+                                 std::max(own, o.min_points));
+    total += static_cast<int64_t>(extra[v].size());
+  }
+  const auto start = std::chrono::steady_clock::now();
+  anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o, &extra);
+  structure_->SetDepthTolerance(anchoring_.relative_tolerance);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  LogInfo("depth anchoring with ", total, " samples of the floor plane: ", anchoring_.Summary(), " (",
+          std::lround(seconds * 10) / 10.0, " s)");
+}
+
 PointCloud Trainer::InitialCloud() const {
   PointCloud points;
   const PointCloud& sfm = dataset_.points;
@@ -165,6 +185,11 @@ void Trainer::Initialize() {
     structure_->Initialize(&labelled);
   } else {
     structure_->Initialize();
+  }
+  anchoring_floor_.reset();
+  if (options_.loss.sfm_depth_floor_plane && !anchoring_.frames.empty() && structure_->floor_measured()) {
+    const AtlantaStructure st = structure_->Current();
+    AnchorDepthPriorsWithFloor(st.gravity_normal, st.floor_offset);
   }
   iteration_ = 0;
   view_stack_.clear();
@@ -391,6 +416,9 @@ void Trainer::SaveCheckpoint(const std::filesystem::path& path) const {
   a.write("trainer/rng", StringToTensor(rng_state.str()));
   a.write("trainer/view_stack", IntsToTensor(view_stack_));
   a.write("trainer/options", StringToTensor(ToJson(options_).dump()));
+  if (anchoring_floor_)  // the plane the depth targets were anchored with, to anchor them again on resume
+    a.write("trainer/anchoring_floor", torch::tensor({anchoring_floor_->x(), anchoring_floor_->y(),
+                                                      anchoring_floor_->z(), anchoring_floor_->w()}, torch::kFloat64));
   // Serialised in memory, then written with checked writes: torch's own file writer aborts the
   // process (an exception through its zip writer) when the disk fills up.
   std::ostringstream bytes;
@@ -414,6 +442,13 @@ void Trainer::LoadCheckpoint(const std::filesystem::path& path) {
   std::istringstream rng_state(TensorToString(ReadTensor(a, "trainer/rng")));
   rng_state >> rng_;
   view_stack_ = TensorToInts(ReadTensor(a, "trainer/view_stack"));
+  torch::Tensor floor;
+  if (a.try_read("trainer/anchoring_floor", floor) && options_.loss.sfm_depth_floor_plane && !anchoring_.frames.empty()) {
+    ATLASGS_CHECK(floor.numel() == 4, path.string(), ": trainer/anchoring_floor has ", floor.numel(), " values, not 4");
+    const torch::Tensor f = floor.to(torch::kFloat64).contiguous();
+    const double* p = f.data_ptr<double>();
+    AnchorDepthPriorsWithFloor(Eigen::Vector3d(p[0], p[1], p[2]), p[3]);
+  }
 }
 
 }  // namespace atlasgs

@@ -8,6 +8,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <utility>
@@ -101,6 +102,9 @@ class Trainer {
   std::string NonFiniteGradient();  // "gradient of <parameter>" or ""
   // Counts a skipped step (warning; throws after max_bad_steps in a row).
   void CountBadStep(StepReport& rep, const Frame& frame);
+  // The anchoring again, with samples of the measured floor plane (loss.sfm_depth_floor_plane).
+  void AnchorDepthPriorsWithFloor(const Eigen::Vector3d& up, double floor_offset);
+  static constexpr int kFloorSampleStridePx = 8;
   void AnchorDepthPriors();  // fills anchoring_ (loss.sfm_depth, init.prior_points, init.drop_depth_outliers)
   PointCloud InitialCloud() const;
 
@@ -113,6 +117,7 @@ class Trainer {
   SkyBackground sky_;
   int64_t anchor_budget_ = 0;
   std::vector<int> train_views_, test_views_, view_stack_;
+  std::optional<Eigen::Vector4d> anchoring_floor_;  // (up, d_f) of the floor-plane re-anchoring, if any
   DepthAnchoring anchoring_;  // metric depth targets per frame; empty when no option needs them
   std::mt19937_64 rng_;
   int iteration_ = 0;

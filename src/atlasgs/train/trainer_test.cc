@@ -161,6 +161,29 @@ TEST(Trainer, ResumeEqualsUninterruptedTraining) {
   EXPECT_NEAR(exported.floor_offset, ta.structure().Current().floor_offset, 1e-6);
 }
 
+// With the floor-plane re-anchoring (loss.sfm_depth_floor_plane) the targets depend on the plane
+// estimated at the start: the checkpoint keeps it, so a resumed run trains against the same targets
+// and ends bit for bit where the straight one does.
+TEST(Trainer, ResumeWithFloorPlaneAnchoringEqualsUninterruptedTraining) {
+  TrainOptions options = PresetOptions("test");
+  options.loss.sfm_depth = true;
+  options.loss.sfm_depth_floor_plane = true;
+  const fs::path room = SmallRoom();
+  const auto [straight, interrupted] = StraightAndResumed(room, options, "floor", 23);
+  const Dataset ds = LoadDataset(room);
+  Trainer ta(options, ds), tb(options, ds), fresh(options, ds);
+  const torch::Tensor before = fresh.anchored_depth(fresh.train_views()[0]).clone();  // the first anchoring
+  fresh.Initialize();
+  ASSERT_TRUE(fresh.structure().floor_measured());
+  const torch::Tensor with_floor = fresh.anchored_depth(fresh.train_views()[0]);
+  ASSERT_TRUE(before.defined() && with_floor.defined());
+  EXPECT_FALSE(before.equal(with_floor));  // the plane's samples changed the fit
+  ta.LoadCheckpoint(LatestCheckpoint(straight));
+  tb.LoadCheckpoint(LatestCheckpoint(interrupted));
+  ExpectSameModel(ta, tb);
+  for (int v : ta.train_views()) EXPECT_TRUE(ta.anchored_depth(v).equal(fresh.anchored_depth(v))) << v;
+}
+
 // The structure loss terms on the first training view at the last iteration (when every term is on).
 std::map<std::string, torch::Tensor> LastIterationStructureTerms(Trainer& t, const Dataset& ds);
 
