@@ -316,16 +316,8 @@ DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& view
     if (!f.HasDepth()) continue;
     ++out.with_depth;
     FrameDepthAnchor& a = out.frames[v];
-    if (extra && !(*extra)[v].empty()) {
-      std::vector<int> ids;
-      std::vector<DepthSample> samples = SfmDepthSamples(f, v, ds.points, &ids);
-      samples.insert(samples.end(), (*extra)[v].begin(), (*extra)[v].end());  // after the SfM ones: ids stay aligned
-      a.fit = static_cast<int>(samples.size()) >= o.min_points ? FitDepthSamples(samples, o.min_points) : DepthAlignment{};
-      a.fit.points = static_cast<int>(samples.size());
-      a.fit.point_ids = std::move(ids);
-    } else {
-      a.fit = FitDepthPriorToPoints(f, v, ds.points, o.min_points);
-    }
+    static const std::vector<DepthSample> kNone;
+    a.fit = FitDepthPriorToPoints(f, v, ds.points, o.min_points, extra ? (*extra)[v] : kNone);
     if (!a.fit.ok) {
       LogDebug("depth anchoring: frame ", f.name, " has ", a.fit.points, " SfM points (", a.fit.inliers, " inliers)");
       unanchored.push_back(v);

@@ -177,9 +177,11 @@ std::vector<DepthSample> SfmDepthSamples(const Frame& frame, int frame_index, co
   return samples;
 }
 
-DepthAlignment FitDepthPriorToPoints(const Frame& frame, int frame_index, const PointCloud& points, int min_points) {
+DepthAlignment FitDepthPriorToPoints(const Frame& frame, int frame_index, const PointCloud& points, int min_points,
+                                     const std::vector<DepthSample>& extra) {
   std::vector<int> ids;
-  const std::vector<DepthSample> samples = SfmDepthSamples(frame, frame_index, points, &ids);
+  std::vector<DepthSample> samples = SfmDepthSamples(frame, frame_index, points, &ids);
+  samples.insert(samples.end(), extra.begin(), extra.end());  // after the SfM ones: ids index the first
   if (static_cast<int>(samples.size()) < min_points) {
     DepthAlignment out;
     out.points = static_cast<int>(samples.size());

@@ -87,9 +87,10 @@ std::vector<DepthSample> SfmDepthSamples(const Frame& frame, int frame_index, co
 // Robust fit of z = s * prior(x, y) + t over the SfM points the frame observes (its tracks when the
 // cloud has tracks, otherwise every point that projects into the image in front of it; occluded
 // ones are rejected as outliers). Least squares, then up to 8 rounds dropping points whose
-// residual exceeds max(3 * 1.4826 * MAD, 0.5 % of the median depth).
+// residual exceeds max(3 * 1.4826 * MAD, 0.5 % of the median depth). `extra` samples join the
+// SfM ones (after them: point_ids and the first inlier flags are the SfM points').
 DepthAlignment FitDepthPriorToPoints(const Frame& frame, int frame_index, const PointCloud& points,
-                                     int min_points);
+                                     int min_points, const std::vector<DepthSample>& extra = {});
 
 // Mean over mask of |depth - target| / target (target > 0 where mask is set).
 torch::Tensor AnchoredDepthLoss(const torch::Tensor& depth, const torch::Tensor& target, const torch::Tensor& mask);

@@ -1,6 +1,7 @@
 #include "atlasgs/train/structure_diagnostics.h"
 
 #include <algorithm>
+#include <optional>
 
 #include "atlasgs/atlanta/structure_stats.h"
 #include "atlasgs/scene/dataset_readers.h"
@@ -111,9 +112,11 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
     return ToJson(ComputeStructureStats(all_means, all_quats, all_opacities, all_semantics, s, opt.min_opacity));
   };
   j["stats_vs_learned"] = stats(trainer.structure().Current());
-  const fs::path gt_structure = ds.root / "gt" / "structure.txt";
-  if (fs::exists(gt_structure)) {
-    const AtlantaStructure gt = ReadStructureFile(gt_structure);
+  const fs::path gt_structure_file = ds.root / "gt" / "structure.txt";
+  const std::optional<AtlantaStructure> gt_structure =
+      fs::exists(gt_structure_file) ? std::optional<AtlantaStructure>(ReadStructureFile(gt_structure_file)) : std::nullopt;
+  if (gt_structure) {
+    const AtlantaStructure& gt = *gt_structure;
     j["gt_structure"] = {gt.gravity_normal.x(), gt.gravity_normal.y(), gt.gravity_normal.z(), gt.floor_offset,
                          gt.has_ceiling ? gt.ceiling_offset : 0.0};
     j["stats_vs_gt"] = stats(gt);
@@ -126,10 +129,6 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
     const std::vector<int>& views = opt.split == "train" ? trainer.train_views() : trainer.test_views();
     std::vector<torch::Tensor> errors;
     DepthRatioByClass ratios, target_ratios, normal_tilts;
-    const fs::path gt_structure_file = ds.root / "gt" / "structure.txt";
-    const bool has_gt_structure = fs::exists(gt_structure_file);
-    const Eigen::Vector3d gt_up = has_gt_structure ? ReadStructureFile(gt_structure_file).gravity_normal.normalized()
-                                                   : Eigen::Vector3d::UnitZ();
     int labelled_views = 0, labelled_targets = 0;
     for (int v : views) {
       const Frame& f = ds.frames[v];
@@ -149,10 +148,10 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
         const torch::Tensor labels = ReadLabelImage(semantic, f, run.train.resolution);
         ratios.Add(m.depth, gt, labels);
         ++labelled_views;
-        if (has_gt_structure) {
-          normal_tilts.AddValues(GravityTilt(m.normal, f.camera.cam_from_world.rotation, gt_up, labels),
-                                 m.alpha > 0.5, labels);
-        }
+        if (gt_structure)
+          normal_tilts.AddValues(
+              GravityTilt(m.normal, f.camera.cam_from_world.rotation, gt_structure->gravity_normal, labels),
+              m.alpha > 0.5, labels);
         // The metric depth target the run trained this view against (loss.sfm_depth), 0 where invalid.
         const torch::Tensor target = trainer.anchored_depth(v);
         if (target.defined()) {
@@ -172,7 +171,7 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
         j["depth"]["ratio_by_class"] = ratios.ToJson();
         j["depth"]["ratio_by_class_views"] = labelled_views;
       }
-      if (labelled_views > 0 && has_gt_structure) j["depth"]["rendered_normal_by_class"] = normal_tilts.ToJson();
+      if (labelled_views > 0 && gt_structure) j["depth"]["rendered_normal_by_class"] = normal_tilts.ToJson();
       if (labelled_targets > 0) {
         j["depth"]["target_ratio_by_class"] = target_ratios.ToJson();
         j["depth"]["target_ratio_by_class_views"] = labelled_targets;

@@ -111,34 +111,31 @@ DepthAnchoringOptions DepthAnchoringOptionsFor(const TrainOptions& t) {
   return o;
 }
 
-void Trainer::AnchorDepthPriors() {
+void Trainer::AnchorDepthPriors(const std::vector<std::vector<DepthSample>>* floor_samples) {
   const DepthAnchoringOptions o = DepthAnchoringOptionsFor(options_);
   const auto start = std::chrono::steady_clock::now();
-  anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o);
+  anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o, floor_samples);
   structure_->SetDepthTolerance(anchoring_.relative_tolerance);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  LogInfo("depth anchoring: ", anchoring_.Summary(), " (", std::lround(seconds * 10) / 10.0, " s",
+  int64_t plane_samples = 0;
+  if (floor_samples)
+    for (const auto& f : *floor_samples) plane_samples += static_cast<int64_t>(f.size());
+  LogInfo("depth anchoring", floor_samples ? StrCat(" with ", plane_samples, " samples of the floor plane") : "", ": ",
+          anchoring_.Summary(), " (", std::lround(seconds * 10) / 10.0, " s",
           o.consensus_rounds > 0 ? StrCat(", ", o.consensus_rounds, " consensus rounds") : std::string(), ")");
 }
 
 void Trainer::AnchorDepthPriorsWithFloor(const Eigen::Vector3d& up, double floor_offset) {
-  const DepthAnchoringOptions o = DepthAnchoringOptionsFor(options_);
+  const int min_points = options_.loss.sfm_depth_min_points;
   anchoring_floor_ = Eigen::Vector4d(up.x(), up.y(), up.z(), floor_offset);
-  std::vector<std::vector<DepthSample>> extra(dataset_.frames.size());
-  int64_t total = 0;
+  std::vector<std::vector<DepthSample>> samples(dataset_.frames.size());
   for (int v : train_views_) {
     // As many plane samples as the frame has SfM samples (at least min_points): one more source.
     const int own = static_cast<int>(SfmDepthSamples(dataset_.frames[v], v, dataset_.points, nullptr).size());
-    extra[v] = FloorPlaneSamples(dataset_.frames[v], up, floor_offset, kFloorSampleStridePx,
-                                 std::max(own, o.min_points));
-    total += static_cast<int64_t>(extra[v].size());
+    samples[v] = FloorPlaneSamples(dataset_.frames[v], up, floor_offset, kFloorSampleStridePx,
+                                   std::max(own, min_points));
   }
-  const auto start = std::chrono::steady_clock::now();
-  anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o, &extra);
-  structure_->SetDepthTolerance(anchoring_.relative_tolerance);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  LogInfo("depth anchoring with ", total, " samples of the floor plane: ", anchoring_.Summary(), " (",
-          std::lround(seconds * 10) / 10.0, " s)");
+  AnchorDepthPriors(&samples);
 }
 
 PointCloud Trainer::InitialCloud() const {

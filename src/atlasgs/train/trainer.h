@@ -105,7 +105,9 @@ class Trainer {
   // The anchoring again, with samples of the measured floor plane (loss.sfm_depth_floor_plane).
   void AnchorDepthPriorsWithFloor(const Eigen::Vector3d& up, double floor_offset);
   static constexpr int kFloorSampleStridePx = 8;
-  void AnchorDepthPriors();  // fills anchoring_ (loss.sfm_depth, init.prior_points, init.drop_depth_outliers)
+  // Fills anchoring_ (loss.sfm_depth, init.prior_points, init.drop_depth_outliers), with the floor
+  // plane's samples (per dataset frame) in the fits when given.
+  void AnchorDepthPriors(const std::vector<std::vector<DepthSample>>* floor_samples = nullptr);
   PointCloud InitialCloud() const;
 
   TrainOptions options_;
