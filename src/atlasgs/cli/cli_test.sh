@@ -93,6 +93,8 @@ expect_error "unknown preset" "$bin" train "$tmp/scene" -o "$tmp/run2" --preset 
 expect_error "$tmp/nope_run/config.json" "$bin" export-splats "$tmp/nope_run" -o "$tmp/s.ply"
 expect_error "$tmp/nope_run/config.json" "$bin" report "$tmp/nope_run"
 expect_error "$tmp/nope_scene: scene folder not found" "$bin" ablate "$tmp/nope_scene" -o "$tmp/abl"
+expect_error "$tmp/none.sens: .sens file not found" "$bin" import scannet "$tmp/none.sens" -o "$tmp/imp"
+expect_error "$tmp/scene/dslr: not found" "$bin" import scannetpp "$tmp/scene" -o "$tmp/imp"
 expect_error "unknown ablation row 'bogus'" "$bin" ablate "$tmp/scene" -o "$tmp/abl" --rows full,bogus
 expect_error "unknown option 'nope.key'" "$bin" ablate "$tmp/scene" -o "$tmp/abl" --preset test --set nope.key=1
 "$bin" train "$tmp/scene" -o "$tmp/tiny" --preset test --set iterations=20 --set checkpoints=[1.0] >/dev/null 2>&1 \

@@ -200,7 +200,7 @@ PlyContents ParsePly(const std::vector<uint8_t>& bytes, const std::string& sourc
     ATLASGS_CHECK(!face || !seen_face, source, ": PLY header has more than one face element");
     seen_vertex |= vertex;
     seen_face |= face;
-    int x = -1, y = -1, z = -1, red = -1, green = -1, blue = -1, indices = -1;
+    int x = -1, y = -1, z = -1, red = -1, green = -1, blue = -1, label = -1, indices = -1;
     for (size_t i = 0; i < e.properties.size(); ++i) {
       const std::string& n = e.properties[i].name;
       const int k = static_cast<int>(i);
@@ -211,6 +211,7 @@ PlyContents ParsePly(const std::vector<uint8_t>& bytes, const std::string& sourc
         if (n == "red" || n == "r") red = k;
         if (n == "green" || n == "g") green = k;
         if (n == "blue" || n == "b") blue = k;
+        if (n == "label") label = k;
       }
       if (face && e.properties[i].list && (n == "vertex_indices" || n == "vertex_index")) indices = k;
     }
@@ -218,6 +219,7 @@ PlyContents ParsePly(const std::vector<uint8_t>& bytes, const std::string& sourc
       ATLASGS_CHECK(x >= 0 && y >= 0 && z >= 0, source, ": PLY vertex element without x, y, z properties");
       out.vertices.reserve(e.count);
       if (red >= 0 && green >= 0 && blue >= 0) out.colors.reserve(e.count);
+      if (label >= 0) out.vertex_labels.reserve(e.count);
     }
     std::vector<double> values(e.properties.size());
     std::vector<int64_t> face_indices;
@@ -250,6 +252,11 @@ PlyContents ParsePly(const std::vector<uint8_t>& bytes, const std::string& sourc
           out.colors.emplace_back(values[red] / ColorScale(e.properties[red].type),
                                   values[green] / ColorScale(e.properties[green].type),
                                   values[blue] / ColorScale(e.properties[blue].type));
+        if (label >= 0) {
+          ATLASGS_CHECK(std::isfinite(values[label]) && std::abs(values[label]) < 9.0e15, source, ": PLY vertex ",
+                        rec, " has the label ", values[label]);
+          out.vertex_labels.push_back(static_cast<int64_t>(values[label]));
+        }
       }
       if (face && face_indices.size() >= 3) {
         for (size_t j = 1; j + 1 < face_indices.size(); ++j)

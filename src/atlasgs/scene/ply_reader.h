@@ -17,6 +17,9 @@ struct PlyContents {
   std::vector<Eigen::Vector3d> vertices;
   std::vector<Eigen::Vector3d> colors;     // [0, 1]; empty without red/green/blue vertex properties
   std::vector<Eigen::Vector3i> triangles;  // faces of n > 3 vertices as a fan (v0, vi, vi+1)
+  // A vertex property named "label" (ScanNet's *_vh_clean_2.labels.ply: the NYU40 class id); empty
+  // without one.
+  std::vector<int64_t> vertex_labels;
 };
 
 // Parses a whole PLY file; `source` names it in errors. Throws atlasgs::Error on anything malformed:

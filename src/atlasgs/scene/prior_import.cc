@@ -86,17 +86,9 @@ std::vector<Map> MapsFromNpy(const NpyArray& a, int channels, const fs::path& pa
 // A one-channel PNG (8 or 16 bit) as its grey levels. `only_16_bit` (the reason): an 8-bit file is
 // refused with it.
 Map GreyLevels(const fs::path& path, const char* only_16_bit = nullptr) {
-  const std::vector<uint8_t> bytes = ReadFileBytes(path);
-  if (!stbi_is_16_bit_from_memory(bytes.data(), int(bytes.size()))) {
-    ATLASGS_CHECK(!only_16_bit, path.string(), ": not a 16-bit PNG (", only_16_bit, ")");
-    const ImageU8 img = ReadImage(path, 1);
-    return {img.width, img.height, std::vector<float>(img.pixels.begin(), img.pixels.end())};
-  }
-  int w = 0, h = 0, c = 0;
-  std::unique_ptr<uint16_t, void (*)(void*)> px(stbi_load_16_from_memory(bytes.data(), int(bytes.size()), &w, &h, &c, 1),
-                                                stbi_image_free);
-  ATLASGS_CHECK(px, path.string(), ": cannot decode: ", stbi_failure_reason());
-  return {w, h, std::vector<float>(px.get(), px.get() + size_t(w) * h)};
+  const GreyLevels16 g = ReadGreyLevels(path);
+  ATLASGS_CHECK(!only_16_bit || g.bits == 16, path.string(), ": not a 16-bit PNG (", only_16_bit, ")");
+  return {g.width, g.height, std::vector<float>(g.levels.begin(), g.levels.end())};
 }
 
 bool ValidDepth(float d) { return std::isfinite(d) && d > 0; }

@@ -42,52 +42,6 @@ fs::path TwoFrameScene(const fs::path& dir) {
   return dir;
 }
 
-uint32_t Crc32(const uint8_t* p, size_t n, uint32_t crc = 0xffffffffu) {
-  for (size_t i = 0; i < n; ++i) {
-    crc ^= p[i];
-    for (int k = 0; k < 8; ++k) crc = crc & 1 ? (crc >> 1) ^ 0xedb88320u : crc >> 1;
-  }
-  return crc;
-}
-
-// A 16-bit greyscale PNG written here (zlib stored blocks), as ScanNet's depth PNGs are stored.
-void WritePng16(const fs::path& path, int w, int h, const std::vector<uint16_t>& v) {
-  std::vector<uint8_t> raw;
-  for (int y = 0; y < h; ++y) {
-    raw.push_back(0);  // filter: none
-    for (int x = 0; x < w; ++x) raw.push_back(uint8_t(v[y * w + x] >> 8)), raw.push_back(uint8_t(v[y * w + x] & 255));
-  }
-  std::vector<uint8_t> z = {0x78, 0x01};
-  for (size_t at = 0; at < raw.size(); at += 65535) {
-    const size_t n = std::min<size_t>(65535, raw.size() - at);
-    z.push_back(at + n == raw.size());
-    z.push_back(uint8_t(n & 255)), z.push_back(uint8_t(n >> 8));
-    z.push_back(uint8_t(~n & 255)), z.push_back(uint8_t((~n >> 8) & 255));
-    z.insert(z.end(), raw.begin() + at, raw.begin() + at + n);
-  }
-  uint32_t a = 1, b = 0;
-  for (uint8_t c : raw) a = (a + c) % 65521, b = (b + a) % 65521;
-  for (int s : {24, 16, 8, 0}) z.push_back(uint8_t(((b << 16) | a) >> s));
-  std::ofstream out(path, std::ios::binary);
-  const uint8_t sig[8] = {137, 80, 78, 71, 13, 10, 26, 10};
-  out.write(reinterpret_cast<const char*>(sig), 8);
-  auto chunk = [&](const char* type, const std::vector<uint8_t>& data) {
-    std::vector<uint8_t> body(type, type + 4);
-    body.insert(body.end(), data.begin(), data.end());
-    const uint32_t len = uint32_t(data.size()), crc = ~Crc32(body.data(), body.size());
-    for (int s : {24, 16, 8, 0}) out.put(char(len >> s));
-    out.write(reinterpret_cast<const char*>(body.data()), std::streamsize(body.size()));
-    for (int s : {24, 16, 8, 0}) out.put(char(crc >> s));
-  };
-  std::vector<uint8_t> ihdr;
-  for (uint32_t v32 : {uint32_t(w), uint32_t(h)})
-    for (int s : {24, 16, 8, 0}) ihdr.push_back(uint8_t(v32 >> s));
-  ihdr.insert(ihdr.end(), {16, 0, 0, 0, 0});  // 16-bit greyscale
-  chunk("IHDR", ihdr);
-  chunk("IDAT", z);
-  chunk("IEND", {});
-}
-
 TEST(PriorImport, DepthFromDepthAnythingNpyAndMillimetrePng) {
   const fs::path dir = MakeTestDir();
   const fs::path scene = TwoFrameScene(dir / "scene");
@@ -102,7 +56,7 @@ TEST(PriorImport, DepthFromDepthAnythingNpyAndMillimetrePng) {
   // b: a 16-bit PNG in millimetres at the image size.
   std::vector<uint16_t> mm(kW * kH);
   for (int i = 0; i < kW * kH; ++i) mm[i] = uint16_t(1500 + i);
-  WritePng16(dir / "da" / "b.png", kW, kH, mm);
+  WritePngGrey16(dir / "da" / "b.png", kW, kH, mm);
 
   PriorImportOptions o;
   o.depth_dir = dir / "da";
@@ -195,7 +149,7 @@ TEST(PriorImport, SemanticLabelsThroughALabelMap) {
   // b, 16-bit, at the image size: ceiling (300) above, sky (301) below.
   std::vector<uint16_t> b(kW * kH);
   for (int i = 0; i < kW * kH; ++i) b[i] = i < kW * kH / 2 ? 300 : 301;
-  WritePng16(dir / "seg" / "b_seg.png", kW, kH, b);
+  WritePngGrey16(dir / "seg" / "b_seg.png", kW, kH, b);
   std::ofstream(dir / "map.json") << R"({"0": "void", "1": "wall", "4": "floor", "300": "ceiling", "301": "sky",
                                         "default": "other"})";
   PriorImportOptions o;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <memory>
 
 #include "atlasgs/util/error.h"
@@ -45,6 +46,14 @@ void CheckClaimedSize(const std::filesystem::path& path, int w, int h, int c) {
                 " pixels, more than its ", bytes, " bytes can hold (truncated or damaged file)");
 }
 
+// stb's decoded pixels (null: the decoder failed) copied into an image and freed.
+ImageU8 TakeDecoded(uint8_t* data, int w, int h, int channels, const std::string& source) {
+  ATLASGS_CHECK(data != nullptr, source, ": cannot decode image (", stbi_failure_reason(), ")");
+  ImageU8 img{w, h, channels, std::vector<uint8_t>(data, data + static_cast<size_t>(w) * h * channels)};
+  stbi_image_free(data);
+  return img;
+}
+
 }  // namespace
 
 ImageU8 ReadImage(const std::filesystem::path& path, int desired_channels) {
@@ -53,15 +62,8 @@ ImageU8 ReadImage(const std::filesystem::path& path, int desired_channels) {
   ATLASGS_CHECK(stbi_info(path.c_str(), &w, &h, &c) == 1, path.string(), ": cannot decode image (",
                 stbi_failure_reason(), ")");
   CheckClaimedSize(path, w, h, c);
-  uint8_t* data = stbi_load(path.c_str(), &w, &h, &c, desired_channels);
-  ATLASGS_CHECK(data != nullptr, path.string(), ": cannot decode image (", stbi_failure_reason(), ")");
-  ImageU8 img;
-  img.width = w;
-  img.height = h;
-  img.channels = desired_channels ? desired_channels : c;
-  img.pixels.assign(data, data + static_cast<size_t>(w) * h * img.channels);
-  stbi_image_free(data);
-  return img;
+  return TakeDecoded(stbi_load(path.c_str(), &w, &h, &c, desired_channels), w, h,
+                     desired_channels ? desired_channels : c, path.string());
 }
 
 void ReadImageSize(const std::filesystem::path& path, int* width, int* height) {
@@ -78,6 +80,116 @@ void WritePng(const std::filesystem::path& path, const ImageU8& img) {
   ATLASGS_CHECK(stbi_write_png(tmp.c_str(), img.width, img.height, img.channels, img.pixels.data(),
                                img.width * img.channels) != 0,
                 path.string(), ": failed to write PNG");
+  std::filesystem::rename(tmp, path);
+}
+
+ImageU8 DecodeImage(const std::vector<uint8_t>& bytes, const std::string& source, int desired_channels) {
+  ATLASGS_CHECK(!bytes.empty() && bytes.size() <= static_cast<size_t>(std::numeric_limits<int>::max()), source,
+                ": cannot decode image of ", bytes.size(), " bytes");
+  const int n = static_cast<int>(bytes.size());
+  int w = 0, h = 0, c = 0;
+  ATLASGS_CHECK(stbi_info_from_memory(bytes.data(), n, &w, &h, &c) == 1, source, ": cannot decode image (",
+                stbi_failure_reason(), ")");
+  ATLASGS_CHECK(w > 0 && h > 0 && static_cast<int64_t>(w) * h <= kMaxPixels, source, ": image header claims ", w,
+                " x ", h, " pixels (at most ", kMaxPixels, " are read)");
+  static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  const bool png = bytes.size() >= 8 && std::memcmp(bytes.data(), kPng, 8) == 0;
+  ATLASGS_CHECK(!png || static_cast<uint64_t>(w) * h * std::max(c, 1) <= 1032 * bytes.size() + 4096, source,
+                ": PNG header claims ", w, " x ", h, " pixels, more than its ", bytes.size(),
+                " bytes can hold (truncated or damaged)");
+  return TakeDecoded(stbi_load_from_memory(bytes.data(), n, &w, &h, &c, desired_channels), w, h,
+                     desired_channels ? desired_channels : c, source);
+}
+
+std::vector<uint8_t> EncodeJpeg(const ImageU8& img, int quality) {
+  ATLASGS_CHECK(img.width > 0 && img.height > 0 && (img.channels == 1 || img.channels == 3) &&
+                    img.pixels.size() == static_cast<size_t>(img.width) * img.height * img.channels,
+                "EncodeJpeg: invalid image (", img.width, " x ", img.height, " x ", img.channels, ")");
+  ATLASGS_CHECK(quality >= 1 && quality <= 100, "EncodeJpeg: quality must be in 1..100, got ", quality);
+  std::vector<uint8_t> out;
+  auto append = [](void* context, void* data, int size) {
+    auto* v = static_cast<std::vector<uint8_t>*>(context);
+    v->insert(v->end(), static_cast<uint8_t*>(data), static_cast<uint8_t*>(data) + size);
+  };
+  ATLASGS_CHECK(stbi_write_jpg_to_func(append, &out, img.width, img.height, img.channels, img.pixels.data(),
+                                       quality) != 0,
+                "EncodeJpeg: the encoder failed");
+  return out;
+}
+
+GreyLevels16 ReadGreyLevels(const std::filesystem::path& path) {
+  int w = 0, h = 0;
+  ReadImageSize(path, &w, &h);  // existence, decodability and the claimed size
+  GreyLevels16 out;
+  if (!stbi_is_16_bit(path.c_str())) {
+    const ImageU8 img = ReadImage(path, 1);
+    out.width = img.width, out.height = img.height;
+    out.levels.assign(img.pixels.begin(), img.pixels.end());
+    return out;
+  }
+  int c = 0;
+  std::unique_ptr<uint16_t, void (*)(void*)> px(stbi_load_16(path.c_str(), &w, &h, &c, 1), stbi_image_free);
+  ATLASGS_CHECK(px != nullptr, path.string(), ": cannot decode image (", stbi_failure_reason(), ")");
+  out.width = w, out.height = h, out.bits = 16;
+  out.levels.assign(px.get(), px.get() + static_cast<size_t>(w) * h);
+  return out;
+}
+
+namespace {
+uint32_t Crc32(const uint8_t* p, size_t n, uint32_t crc = 0xffffffffu) {
+  for (size_t i = 0; i < n; ++i) {
+    crc ^= p[i];
+    for (int k = 0; k < 8; ++k) crc = crc & 1 ? (crc >> 1) ^ 0xedb88320u : crc >> 1;
+  }
+  return crc;
+}
+}  // namespace
+
+void WritePngGrey16(const std::filesystem::path& path, int w, int h, const std::vector<uint16_t>& v) {
+  ATLASGS_CHECK(w > 0 && h > 0 && v.size() == static_cast<size_t>(w) * h, path.string(),
+                ": invalid 16-bit image (", w, " x ", h, ", ", v.size(), " values)");
+  std::vector<uint8_t> raw;
+  raw.reserve(static_cast<size_t>(h) * (2 * w + 1));
+  for (int y = 0; y < h; ++y) {
+    raw.push_back(0);  // filter: none
+    for (int x = 0; x < w; ++x) {
+      const uint16_t l = v[static_cast<size_t>(y) * w + x];
+      raw.push_back(static_cast<uint8_t>(l >> 8)), raw.push_back(static_cast<uint8_t>(l & 255));
+    }
+  }
+  std::vector<uint8_t> z = {0x78, 0x01};
+  for (size_t at = 0; at < raw.size(); at += 65535) {
+    const size_t n = std::min<size_t>(65535, raw.size() - at);
+    z.push_back(at + n == raw.size());
+    z.push_back(static_cast<uint8_t>(n & 255)), z.push_back(static_cast<uint8_t>(n >> 8));
+    z.push_back(static_cast<uint8_t>(~n & 255)), z.push_back(static_cast<uint8_t>((~n >> 8) & 255));
+    z.insert(z.end(), raw.begin() + at, raw.begin() + at + n);
+  }
+  uint32_t a = 1, b = 0;
+  for (uint8_t c : raw) a = (a + c) % 65521, b = (b + a) % 65521;
+  for (int s : {24, 16, 8, 0}) z.push_back(static_cast<uint8_t>(((b << 16) | a) >> s));
+  std::vector<uint8_t> file = {137, 80, 78, 71, 13, 10, 26, 10};
+  auto chunk = [&](const char* type, const std::vector<uint8_t>& data) {
+    std::vector<uint8_t> body(type, type + 4);
+    body.insert(body.end(), data.begin(), data.end());
+    const uint32_t len = static_cast<uint32_t>(data.size()), crc = ~Crc32(body.data(), body.size());
+    for (int s : {24, 16, 8, 0}) file.push_back(static_cast<uint8_t>(len >> s));
+    file.insert(file.end(), body.begin(), body.end());
+    for (int s : {24, 16, 8, 0}) file.push_back(static_cast<uint8_t>(crc >> s));
+  };
+  std::vector<uint8_t> ihdr;
+  for (uint32_t d : {static_cast<uint32_t>(w), static_cast<uint32_t>(h)})
+    for (int s : {24, 16, 8, 0}) ihdr.push_back(static_cast<uint8_t>(d >> s));
+  ihdr.insert(ihdr.end(), {16, 0, 0, 0, 0});  // 16-bit greyscale
+  chunk("IHDR", ihdr);
+  chunk("IDAT", z);
+  chunk("IEND", {});
+  const std::string tmp = path.string() + ".tmp.png";
+  {
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(tmp.c_str(), "wb"), &std::fclose);
+    ATLASGS_CHECK(f && std::fwrite(file.data(), 1, file.size(), f.get()) == file.size(), path.string(),
+                  ": failed to write PNG");
+  }
   std::filesystem::rename(tmp, path);
 }
 

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/npy.h"  // ReadFileBytes, WriteFileBytesAtomic
 #include "atlasgs/util/testing.h"
@@ -27,6 +29,36 @@ TEST(ImageIo, PngRoundTripIsLossless) {
   ReadImageSize(dir / "a.png", &w, &h);
   EXPECT_EQ(w, 7);
   EXPECT_EQ(h, 5);
+}
+
+// A smooth image survives JPEG at quality 95 within a few grey levels; DecodeImage reads both the JPEG
+// and a PNG's bytes from memory, and names its source when the bytes are no image.
+TEST(ImageIo, JpegEncodeAndInMemoryDecode) {
+  ImageU8 img{40, 24, 3, std::vector<uint8_t>(40 * 24 * 3)};
+  for (int y = 0; y < 24; ++y)
+    for (int x = 0; x < 40; ++x)
+      for (int c = 0; c < 3; ++c) img.at(x, y, c) = static_cast<uint8_t>(40 + 4 * x + 3 * y + 20 * c);
+  const std::vector<uint8_t> jpeg = EncodeJpeg(img, 95);
+  ASSERT_GT(jpeg.size(), 4u);
+  EXPECT_EQ(jpeg[0], 0xFF);
+  EXPECT_EQ(jpeg[1], 0xD8);  // SOI marker
+  const ImageU8 back = DecodeImage(jpeg, "frame 3");
+  ASSERT_EQ(back.width, 40);
+  ASSERT_EQ(back.height, 24);
+  ASSERT_EQ(back.channels, 3);
+  double err = 0;
+  for (size_t i = 0; i < img.pixels.size(); ++i) err += std::abs(int(back.pixels[i]) - int(img.pixels[i]));
+  EXPECT_LT(err / img.pixels.size(), 3.0);
+
+  const auto dir = MakeTestDir();
+  WritePng(dir / "a.png", img);
+  EXPECT_EQ(DecodeImage(ReadFileBytes(dir / "a.png"), "a.png").pixels, img.pixels);
+  try {
+    DecodeImage(std::vector<uint8_t>(100, 7), "scene.sens frame 12 colour");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("scene.sens frame 12 colour"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ImageIo, MissingOrCorruptFileNamesTheFile) {
