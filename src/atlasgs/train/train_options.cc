@@ -135,6 +135,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("structure.update_full", st.update_full);
   v("structure.refit_only_missing", st.refit_only_missing);
   v("structure.prior_planes", st.prior_planes);
+  v("structure.floor_photometric", st.floor_photometric);
   v("structure.learnable", st.learnable);
   v("structure.learn_measured_planes", st.learn_measured_planes);
   v("structure.planes_from_render", st.planes_from_render);

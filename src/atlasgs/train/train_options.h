@@ -115,6 +115,11 @@ struct StructureOptions {
   // Beyond the reference: a floor or ceiling the SfM cloud has too few points of is estimated from the
   // floor- or ceiling-labelled points of the anchored depth priors (train/depth_anchoring.h).
   bool prior_planes = false;
+  // Beyond the reference: a measured floor plane is refined from the training images before training
+  // (atlanta/floor_refine.h: offset and tilt swept for the best NCC of floor patches between nearby
+  // frames). RANSAC on a realistic capture's SfM or depth-prior points left the realistic street's
+  // floor 4-5 cm off, and its road-only evaluation scores that offset at half the F-score.
+  bool floor_photometric = false;
   bool update_full = false;               // the re-fit also replaces the normal
   bool learnable = true;                  // false: the planes stay at the SfM estimate (or the re-fit)
   // Beyond the reference: false holds the planes measured at the start (gravity and floor offset by

@@ -61,6 +61,8 @@
 // the reference): on a road or plain floor that COLMAP leaves empty or metres wrong, the frames' fits
 // had only the facades' points and extrapolated the prior's error onto the ground (realistic street:
 // floor targets / GT p10 0.89 -> 0.98; F 33.0 -> 87.2 %; realistic room 87.8 -> 89.1 %; docs/results.md).
+// fast: the measured floor refined from the images (structure.floor_photometric, not in the reference):
+// the realistic street's COLMAP and prior floors were 5 and 4 cm off (docs/results.md).
 // test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
 // anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
@@ -80,7 +82,7 @@ const char* const kPresets = R"json({
              "sfm_depth_propagate": true, "sfm_depth_consensus": 2, "sfm_depth_smooth_map": true,
              "sfm_depth_floor_plane": true},
     "init": {"prior_points": true, "drop_depth_outliers": true},
-    "structure": {"prior_planes": true, "refit_only_missing": true, "learn_measured_planes": false, "wall_planes": true,
+    "structure": {"prior_planes": true, "floor_photometric": true, "refit_only_missing": true, "learn_measured_planes": false, "wall_planes": true,
                   "wall_planes_2d": true},
     "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
     "log_every": 25

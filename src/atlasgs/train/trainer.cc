@@ -5,6 +5,7 @@
 #include <chrono>
 #include <sstream>
 
+#include "atlasgs/atlanta/floor_refine.h"
 #include "atlasgs/scene/point_filter.h"
 #include "atlasgs/train/losses.h"
 #include "atlasgs/train/sfm_depth.h"
@@ -125,6 +126,29 @@ void Trainer::AnchorDepthPriors(const std::vector<std::vector<DepthSample>>* flo
           o.consensus_rounds > 0 ? StrCat(", ", o.consensus_rounds, " consensus rounds") : std::string(), ")");
 }
 
+void Trainer::RefineFloorFromImages() {
+  AtlantaStructure st = structure_->Current();
+  const auto start = std::chrono::steady_clock::now();
+  const FloorRefineResult r = RefineFloorPlane(dataset_, train_views_, st.gravity_normal, st.floor_offset);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!r.applied) {
+    LogWarning("structure: the floor is kept as estimated; the images did not refine it (", r.note, ")");
+    return;
+  }
+  if (st.has_ceiling) {
+    // The ceiling was measured on its own points: it keeps its point above the cameras' mean centre.
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (int v : train_views_) centre += dataset_.frames[v].camera.Center() / train_views_.size();
+    const Eigen::Vector3d above = centre + (st.ceiling_offset - st.gravity_normal.dot(centre)) * st.gravity_normal;
+    st.ceiling_offset = r.up.dot(above);
+  }
+  st.gravity_normal = r.up;
+  st.floor_offset = r.offset;
+  structure_->Set(st);
+  LogInfo("structure: floor refined from the images (", seconds, " s): ", r.note, ": n_g = (", r.up.x(), ", ",
+          r.up.y(), ", ", r.up.z(), "), d_f = ", r.offset);
+}
+
 void Trainer::AnchorDepthPriorsWithFloor(const Eigen::Vector3d& up, double floor_offset) {
   const int min_points = options_.loss.sfm_depth_min_points;
   anchoring_floor_ = Eigen::Vector4d(up.x(), up.y(), up.z(), floor_offset);
@@ -183,6 +207,7 @@ void Trainer::Initialize() {
   } else {
     structure_->Initialize();
   }
+  if (options_.structure.floor_photometric && structure_->floor_measured()) RefineFloorFromImages();
   anchoring_floor_.reset();
   if (options_.loss.sfm_depth_floor_plane && !anchoring_.frames.empty() && structure_->floor_measured()) {
     const AtlantaStructure st = structure_->Current();

@@ -102,6 +102,8 @@ class Trainer {
   std::string NonFiniteGradient();  // "gradient of <parameter>" or ""
   // Counts a skipped step (warning; throws after max_bad_steps in a row).
   void CountBadStep(StepReport& rep, const Frame& frame);
+  // The measured floor refined from the training images (structure.floor_photometric).
+  void RefineFloorFromImages();
   // The anchoring again, with samples of the measured floor plane (loss.sfm_depth_floor_plane).
   void AnchorDepthPriorsWithFloor(const Eigen::Vector3d& up, double floor_offset);
   static constexpr int kFloorSampleStridePx = 8;
