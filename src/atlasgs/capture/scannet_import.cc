@@ -221,9 +221,10 @@ ScanNetImportResult ImportScanNetSens(const fs::path& sens, const fs::path& out,
     im.tvec = cam.cam_from_world.translation;
     model.images.emplace(image_id, im);
 
-    const ImageU8 colour = reader.Color(i);
+    std::vector<uint8_t> stored;
+    const ImageU8 colour = reader.Color(i, &stored);
     if (h.color_compression == SensColorCompression::kRaw) WritePng(out / "images" / im.name, colour);
-    else WriteFileBytesAtomic(out / "images" / im.name, reader.ColorBytes(i));
+    else WriteFileBytesAtomic(out / "images" / im.name, stored);
 
     const std::vector<uint16_t> units = reader.DepthUnits(i);
     std::vector<float> depth(units.size());

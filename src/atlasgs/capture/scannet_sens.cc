@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <utility>
 
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/npy.h"  // WriteFileBytesAtomic
@@ -156,18 +157,20 @@ std::vector<uint8_t> SensReader::ColorBytes(size_t frame) {
   return ReadAt(frames_[frame].color_offset, frames_[frame].color_bytes);
 }
 
-ImageU8 SensReader::Color(size_t frame) {
-  const std::vector<uint8_t> bytes = ColorBytes(frame);
+ImageU8 SensReader::Color(size_t frame, std::vector<uint8_t>* stored) {
+  std::vector<uint8_t> bytes = ColorBytes(frame);
   const std::string source = StrCat(path_.string(), " frame ", frame, " colour");
   const int w = header_.color_width, h = header_.color_height;
   if (header_.color_compression == SensColorCompression::kRaw) {
     ATLASGS_CHECK(bytes.size() == static_cast<size_t>(w) * h * 3, source, ": ", bytes.size(),
                   " bytes of raw RGB, expected ", w, " x ", h, " x 3");
-    return ImageU8{w, h, 3, bytes};
+    if (stored) *stored = bytes;
+    return ImageU8{w, h, 3, std::move(bytes)};
   }
   ImageU8 img = DecodeImage(bytes, source, 3);
   ATLASGS_CHECK(img.width == w && img.height == h, source, ": decodes to ", img.width, " x ", img.height,
                 ", the header says ", w, " x ", h);
+  if (stored) *stored = std::move(bytes);
   return img;
 }
 

@@ -55,8 +55,8 @@ class SensReader {
 
   // The frame's colour as stored (JPEG or PNG bytes; raw RGB8 for kRaw).
   std::vector<uint8_t> ColorBytes(size_t frame);
-  // Decoded to RGB8 at the header's colour size.
-  ImageU8 Color(size_t frame);
+  // Decoded to RGB8 at the header's colour size; `stored`, when given, also gets the bytes as stored.
+  ImageU8 Color(size_t frame, std::vector<uint8_t>* stored = nullptr);
   // Depth in stored units (0: no measurement), depth_width x depth_height, row-major.
   std::vector<uint16_t> DepthUnits(size_t frame);
 
