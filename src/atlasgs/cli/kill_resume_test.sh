@@ -18,12 +18,22 @@ fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
 opts=(--preset test --set iterations=600 --set num_threads=1 --set checkpoint_minutes=0.0015)
 train() { "$bin" train "$tmp/scene" "${opts[@]}" "$@"; }
 
+# wait_for_iterations <log> <pid>: returns once the run logs its first iteration (start-up over)
+# or has exited. Start-up (loading libtorch and the scene) takes from under a second on an idle
+# machine to several on a busy CI runner, so the kills are timed from here, not from the launch.
+wait_for_iterations() {
+  while kill -0 "$2" 2>/dev/null && ! grep -q '^it ' "$1" 2>/dev/null; do sleep 0.02; done
+}
+
+train -o "$tmp/straight" >"$tmp/straight.log" 2>&1 &
+pid=$!
+wait_for_iterations "$tmp/straight.log" "$pid"
 t0=$(date +%s.%N)
-train -o "$tmp/straight" >"$tmp/straight.log" 2>&1 || { cat "$tmp/straight.log"; echo "FAIL: straight run"; exit 1; }
+wait "$pid" || { cat "$tmp/straight.log"; echo "FAIL: straight run"; exit 1; }
 t1=$(date +%s.%N)
-run_s=$(awk -v a="$t0" -v b="$t1" 'BEGIN { print b - a }')
+train_s=$(awk -v a="$t0" -v b="$t1" 'BEGIN { print b - a }')
 final="$(cat "$tmp/straight/checkpoints/latest")"
-echo "straight run: ${run_s} s, final $final"
+echo "straight run: ${train_s} s after start-up, final $final"
 
 # latest_named <run>: the checkpoint `latest` names, or "none".
 latest_named() { if [ -f "$1/checkpoints/latest" ]; then cat "$1/checkpoints/latest"; else echo none; fi; }
@@ -32,12 +42,13 @@ run="$tmp/killed"
 resume=()
 for ((i = 1; i <= rounds; i++)); do
   before="$(latest_named "$run")"
-  # A kill after 15-45 % of an uninterrupted run's time (start-up included), so that the rounds
-  # together cover the run. The binary itself runs in the background (not a subshell), so that the
-  # kill reaches it.
-  delay=$(awk -v s="$RANDOM" -v t="$run_s" 'BEGIN { srand(s); print t * (0.15 + 0.3 * rand()) }')
+  # A kill 0-25 % of an uninterrupted run's training time after this round's first iteration, so
+  # that the rounds together cover the run; every 4th round is killed during start-up instead. The
+  # binary itself runs in the background (not a subshell), so that the kill reaches it.
+  delay=$(awk -v s="$RANDOM" -v t="$train_s" 'BEGIN { srand(s); print t * 0.25 * rand() }')
   "$bin" train "$tmp/scene" "${opts[@]}" -o "$run" "${resume[@]}" >"$tmp/round$i.log" 2>&1 &
   pid=$!
+  if ((i % 4 == 0)); then delay=0.2; else wait_for_iterations "$tmp/round$i.log" "$pid"; fi
   sleep "$delay"
   kill -9 "$pid" 2>/dev/null
   wait "$pid" 2>/dev/null
