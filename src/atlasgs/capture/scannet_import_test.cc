@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "atlasgs/capture/scannet_sens.h"
@@ -181,6 +182,15 @@ TEST(ScanNetSens, DamagedFilesAreErrorsNamingTheFile) {
   for (size_t k = 2; k < 12; ++k) v[good.frames()[5].depth_offset + k] ^= 0x5A;
   SensReader damaged(variant("zlib.sens", v));
   EXPECT_THROW_WITH(damaged.DepthUnits(5), "zlib.sens frame 5 depth: zlib stream");
+  // A header whose depth size no frame's zlib stream can inflate to: refused before allocating it.
+  v = bytes;
+  for (const size_t at : {depth_type_at + 12, depth_type_at + 16}) {
+    const uint32_t side = 8192;
+    std::memcpy(&v[at], &side, 4);
+  }
+  SensReader huge(variant("huge.sens", v));
+  EXPECT_THROW_WITH(huge.DepthUnits(0), "huge.sens frame 0 depth: ");
+  EXPECT_THROW_WITH(huge.DepthUnits(0), "zlib bytes cannot inflate to 8192 x 8192");
   EXPECT_THROW_WITH(SensReader(dir / "missing.sens"), "missing.sens: .sens file not found");
 }
 

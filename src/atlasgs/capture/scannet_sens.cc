@@ -178,13 +178,18 @@ std::vector<uint16_t> SensReader::DepthUnits(size_t frame) {
   ATLASGS_CHECK(frame < frames_.size(), path_.string(), ": no frame ", frame, " (", frames_.size(), " frames)");
   const std::vector<uint8_t> bytes = ReadAt(frames_[frame].depth_offset, frames_[frame].depth_bytes);
   const size_t n = static_cast<size_t>(header_.depth_width) * header_.depth_height;
-  std::vector<uint16_t> depth(n);
   const std::string source = StrCat(path_.string(), " frame ", frame, " depth");
   if (header_.depth_compression == SensDepthCompression::kRawU16) {
     ATLASGS_CHECK(bytes.size() == 2 * n, source, ": ", bytes.size(), " bytes, expected ", 2 * n);
+    std::vector<uint16_t> depth(n);
     std::memcpy(depth.data(), bytes.data(), 2 * n);
     return depth;
   }
+  // zlib inflates at most ~1032:1: a stream too short for the header's image size is refused before
+  // the image is allocated (a damaged header would otherwise cost up to 128 MB per frame).
+  ATLASGS_CHECK(2 * n <= 1032 * bytes.size() + 4096, source, ": ", bytes.size(), " zlib bytes cannot inflate to ",
+                header_.depth_width, " x ", header_.depth_height, " 16-bit depths (truncated or damaged)");
+  std::vector<uint16_t> depth(n);
   uLongf out_len = static_cast<uLongf>(2 * n);
   const int rc = uncompress(reinterpret_cast<Bytef*>(depth.data()), &out_len, bytes.data(),
                             static_cast<uLong>(bytes.size()));

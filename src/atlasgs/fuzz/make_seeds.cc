@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <iostream>
 
+#include "atlasgs/capture/scannet_sens.h"
 #include "atlasgs/fuzz/fuzz_input.h"
 #include "atlasgs/scene/colmap_io.h"
 #include "atlasgs/scene/dataset.h"
@@ -12,6 +13,7 @@
 #include "atlasgs/train/train_options.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/file_io.h"
+#include "atlasgs/util/image_io.h"
 #include "atlasgs/util/npy.h"
 
 namespace fs = std::filesystem;
@@ -133,6 +135,34 @@ int main(int argc, char** argv) {
     const std::string sum = ToString(FingerprintFile(scratch / "ckpt.pt")) + "\n";
     Seed(corpus, "checkpoint", "good", fuzz::PackParts({Bytes(ckpt), Bytes(sum), Bytes("ckpt_100.pt\n")}));
     Seed(corpus, "checkpoint", "damaged", fuzz::PackParts({Bytes(ckpt + "!"), Bytes(sum), Bytes("ckpt_100.pt\n")}));
+
+    // A two-frame ScanNet .sens: 16 x 12 JPEG colour of the scene's first image's corner, 8 x 6 depth,
+    // zlib-compressed and raw.
+    const ImageU8 rgb = ReadImage(Files(scene / "images", ".png", 1).at(0), 3);
+    ImageU8 corner{16, 12, 3, std::vector<uint8_t>(16 * 12 * 3)};
+    for (int y = 0; y < 12; ++y)
+      for (int x = 0; x < 16; ++x)
+        for (int c = 0; c < 3; ++c)
+          corner.pixels[(y * 16 + x) * 3 + c] = rgb.pixels[(static_cast<size_t>(y) * rgb.width + x) * rgb.channels + c];
+    SensHeader sens;
+    sens.sensor_name = "seed";
+    sens.color_width = 16, sens.color_height = 12, sens.depth_width = 8, sens.depth_height = 6;
+    sens.intrinsic_color(0, 0) = sens.intrinsic_color(1, 1) = 14;
+    sens.intrinsic_depth(0, 0) = sens.intrinsic_depth(1, 1) = 7;
+    std::vector<SensFrameData> frames(2);
+    for (size_t f = 0; f < frames.size(); ++f) {
+      frames[f].color = EncodeJpeg(corner, 90);
+      frames[f].camera_to_world(0, 3) = 0.1 * static_cast<double>(f);
+      for (int k = 0; k < 48; ++k) frames[f].depth.push_back(static_cast<uint16_t>(1500 + 10 * k));
+    }
+    for (const auto depth : {SensDepthCompression::kZlibU16, SensDepthCompression::kRawU16}) {
+      sens.depth_compression = depth;
+      const std::string name = depth == SensDepthCompression::kZlibU16 ? "zlib" : "raw";
+      WriteSensFile(scratch / (name + ".sens"), sens, frames);
+      Seed(corpus, "sens", name, ReadFileBytes(scratch / (name + ".sens")));
+    }
+    Seed(corpus, "panoptic", "list", Bytes(R"([{"id": 1, "category_id": 131, "isthing": false}, {"id": 2, "category_id": 122}, {"id": 7, "category": "ceiling-merged"}])"));
+    Seed(corpus, "panoptic", "object", Bytes(R"({"segments_info": [{"id": 3, "category_name": "floor-wood"}, {"id": 4, "category_id": 0}]})"));
 
     Seed(corpus, "config", "fast", Bytes(ToJson(PresetOptions("fast")).dump(1)));
     Seed(corpus, "config", "overrides", Bytes(R"({"iterations": 300, "structure": {"l3d": false}, "sky": {"lambda": 0.5}})"));
