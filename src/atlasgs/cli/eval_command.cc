@@ -2,7 +2,6 @@
 // [--scene <dir>] [--labels gt_face_labels.npy]`: surface metrics (docs/evaluation.md), per class when
 // the GT has face labels (--labels, or <scene>/gt/mesh_labels.npy for <scene>/gt/mesh.ply), a human
 // table and metrics.json.
-#include <fstream>
 #include <iostream>
 
 #include "atlasgs/cli/command.h"
@@ -10,6 +9,7 @@
 #include "atlasgs/eval/protocol.h"
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -98,9 +98,7 @@ CommandRunner Setup(CLI::App& app) {
     j["gt"] = a->gt;
     if (!a->scene.empty()) j["scene"] = a->scene;
     if (!labels.faces.empty()) j["labels"] = labels.path.string();
-    std::ofstream f(out);
-    ATLASGS_CHECK(f.good(), out.string(), ": cannot write metrics");
-    f << j.dump(2) << "\n";
+    WriteTextFileDurable(out, j.dump(2) + "\n");
     std::cout << "wrote " << out.string() << "\n";
     return 0;
   };

@@ -3,13 +3,13 @@
 // and its expected-depth error against GT depth, with the rendered / GT depth ratio per GT class; JSON
 // on stdout or to -o, the per-class ratios also as a table (on stderr when stdout carries the JSON).
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 
 #include "atlasgs/cli/command.h"
 #include "atlasgs/eval/labels.h"
 #include "atlasgs/train/structure_diagnostics.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace {
@@ -67,9 +67,7 @@ CommandRunner Setup(CLI::App& app) {
       PrintDepthRatios(std::cerr, j);
     } else {
       PrintDepthRatios(std::cout, j);
-      std::ofstream out(a->output);
-      ATLASGS_CHECK(out.good(), a->output, ": cannot write");
-      out << j.dump(2) << "\n";
+      WriteTextFileDurable(a->output, j.dump(2) + "\n");
       std::cout << "wrote " << a->output << "\n";
     }
     return 0;

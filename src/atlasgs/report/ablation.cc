@@ -11,6 +11,7 @@
 #include "atlasgs/scene/ply_io.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -20,15 +21,7 @@ double Since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-void WriteJsonAtomic(const fs::path& path, const nlohmann::json& j) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp);
-    ATLASGS_CHECK(out.good(), tmp.string(), ": cannot write");
-    out << j.dump(2) << "\n";
-  }
-  fs::rename(tmp, path);
-}
+void WriteJsonAtomic(const fs::path& path, const nlohmann::json& j) { WriteTextFileDurable(path, j.dump(2) + "\n"); }
 
 std::string Cell(const nlohmann::json& m, const char* key, double scale, const char* format) {
   if (!m.is_object() || !m.contains(key) || !m[key].is_number()) return "-";
@@ -296,11 +289,7 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
   md << "; protocol " << (has_gt ? protocol.name : std::string("none (no GT mesh)")) << "; CD = (Acc + Comp) / 2"
      << "; F-score at " << protocol.metrics.threshold * 100 << " cm; times are wall seconds of the invocation that ran the row.\n\n"
      << AblationMarkdown(records);
-  {
-    std::ofstream out(result.markdown);
-    ATLASGS_CHECK(out.good(), result.markdown.string(), ": cannot write");
-    out << md.str();
-  }
+  WriteTextFileDurable(result.markdown, md.str());
   WriteJsonAtomic(result.json, {{"scene", fs::absolute(scene).string()},
                                 {"preset", options.preset},
                                 {"settings", options.settings},

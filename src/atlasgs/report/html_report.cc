@@ -20,6 +20,7 @@
 #include "atlasgs/util/colormap.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -317,13 +318,7 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
   h << "<section id=\"views\"><h2>Views (" << summary.split << ")</h2>\n" << views_html.str() << "</section>\n";
   h << "<section id=\"mesh\"><h2>Mesh</h2>\n" << mesh_html.str() << "</section>\n</body></html>\n";
 
-  const fs::path tmp = summary.path.string() + ".tmp";
-  {
-    std::ofstream out(tmp);
-    ATLASGS_CHECK(out.good(), tmp.string(), ": cannot write");
-    out << h.str();
-  }
-  fs::rename(tmp, summary.path);
+  WriteTextFileDurable(summary.path, h.str());
   summary.images = images;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return summary;

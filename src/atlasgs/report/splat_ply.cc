@@ -11,6 +11,7 @@
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/train/training_run.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -153,7 +154,7 @@ void WriteSplatPly(const fs::path& path, const SplatCloud& s) {
 
   const size_t stride = names.size();
   std::vector<float> row(stride);
-  const fs::path tmp = path.string() + ".tmp";
+  const fs::path tmp = TemporaryPathFor(path);
   {
     std::ofstream f(tmp, std::ios::binary);
     ATLASGS_CHECK(f.good(), tmp.string(), ": cannot write");
@@ -178,9 +179,15 @@ void WriteSplatPly(const fs::path& path, const SplatCloud& s) {
         buffer.clear();
       }
     }
-    ATLASGS_CHECK(f.good(), tmp.string(), ": write failed");
+    f.flush();
+    if (!f.good()) {
+      f.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);  // no partial file beside the previous one
+      throw Error(StrCat(tmp.string(), ": write error (disk full or over the file-size limit?)"));
+    }
   }
-  fs::rename(tmp, path);
+  CommitFile(tmp, path);
 }
 
 }  // namespace atlasgs

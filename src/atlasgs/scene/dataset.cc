@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 
@@ -28,11 +29,11 @@ AtlantaStructure ReadStructureFile(const std::filesystem::path& path) {
 }
 
 void WriteStructureFile(const std::filesystem::path& path, const AtlantaStructure& s) {
-  std::ofstream out(path);
-  ATLASGS_CHECK(out.good(), path.string(), ": cannot write structure file");
+  std::ostringstream out;
   out << std::setprecision(10) << s.gravity_normal.x() << " " << s.gravity_normal.y() << " "
       << s.gravity_normal.z() << " " << s.floor_offset << " " << (s.has_ceiling ? s.ceiling_offset : 0.0)
       << "\n";
+  WriteTextFileDurable(path, out.str());
 }
 
 const char* LayoutName(DatasetLayout layout) {

@@ -1,16 +1,48 @@
 #include "atlasgs/scene/ply_io.h"
 
-#include <open3d/geometry/PointCloud.h>
-#include <open3d/geometry/TriangleMesh.h>
-#include <open3d/io/PointCloudIO.h>
-#include <open3d/io/TriangleMeshIO.h>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string>
 
 #include "atlasgs/scene/ply_reader.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 #include "atlasgs/util/npy.h"  // ReadFileBytes
 
 namespace atlasgs {
 namespace fs = std::filesystem;
+
+namespace {
+
+// A binary little-endian PLY written durably: header and records are buffered in memory, written to
+// a temporary name and renamed over `path` only when every byte reached the disk (util/file_io.h),
+// so that a full disk or an unwritable folder is an error naming the file and never leaves a
+// truncated file in place of the previous one. Open3D's writers reported success on a disk that
+// took 1 KB of a 300 KB mesh.
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "PlyBuffer writes the host's bytes as little-endian");
+class PlyBuffer {
+ public:
+  explicit PlyBuffer(const std::string& header) : bytes_(header.begin(), header.end()) {}
+  template <typename T>
+  void Put(T v) {
+    const auto* p = reinterpret_cast<const uint8_t*>(&v);
+    bytes_.insert(bytes_.end(), p, p + sizeof(T));
+  }
+  void Commit(const fs::path& path) const {
+    const fs::path tmp = TemporaryPathFor(path);
+    WriteFileBytes(tmp, bytes_.data(), bytes_.size());
+    CommitFile(tmp, path);
+  }
+  void Reserve(size_t n) { bytes_.reserve(bytes_.size() + n); }
+
+ private:
+  std::vector<uint8_t> bytes_;
+};
+
+uint8_t ColorByte(double c) { return static_cast<uint8_t>(std::lround(std::clamp(c, 0.0, 1.0) * 255.0)); }
+
+}  // namespace
 
 PointCloud ReadPointCloudPly(const fs::path& path) {
   ATLASGS_CHECK(fs::exists(path), path.string(), ": file not found");
@@ -24,11 +56,19 @@ PointCloud ReadPointCloudPly(const fs::path& path) {
 }
 
 void WritePointCloudPly(const fs::path& path, const PointCloud& cloud) {
-  open3d::geometry::PointCloud pc;
-  pc.points_ = cloud.xyz;
-  for (const auto& c : cloud.rgb) pc.colors_.push_back(c.cast<double>());
-  ATLASGS_CHECK(open3d::io::WritePointCloud(path.string(), pc, {true, false, false}), path.string(),
-                ": cannot write PLY");
+  const bool colors = !cloud.rgb.empty();
+  ATLASGS_CHECK(!colors || cloud.rgb.size() == cloud.xyz.size(), path.string(), ": ", cloud.rgb.size(),
+                " colours for ", cloud.xyz.size(), " points");
+  PlyBuffer ply(StrCat("ply\nformat binary_little_endian 1.0\nelement vertex ", cloud.xyz.size(),
+                       "\nproperty double x\nproperty double y\nproperty double z\n",
+                       colors ? "property uchar red\nproperty uchar green\nproperty uchar blue\n" : "", "end_header\n"));
+  ply.Reserve(cloud.xyz.size() * (24 + 3));
+  for (size_t i = 0; i < cloud.xyz.size(); ++i) {
+    for (int k = 0; k < 3; ++k) ply.Put(cloud.xyz[i][k]);
+    if (colors)
+      for (int k = 0; k < 3; ++k) ply.Put(ColorByte(cloud.rgb[i][k]));
+  }
+  ply.Commit(path);
 }
 
 TriangleMesh ReadMeshPly(const fs::path& path) {
@@ -39,11 +79,28 @@ TriangleMesh ReadMeshPly(const fs::path& path) {
 }
 
 void WriteMeshPly(const fs::path& path, const TriangleMesh& mesh) {
-  open3d::geometry::TriangleMesh m;
-  m.vertices_ = mesh.vertices;
-  m.triangles_ = mesh.triangles;
-  m.vertex_colors_ = mesh.vertex_colors;
-  ATLASGS_CHECK(open3d::io::WriteTriangleMesh(path.string(), m, true), path.string(), ": cannot write mesh");
+  const bool colors = !mesh.vertex_colors.empty();
+  ATLASGS_CHECK(!colors || mesh.vertex_colors.size() == mesh.vertices.size(), path.string(), ": ",
+                mesh.vertex_colors.size(), " colours for ", mesh.vertices.size(), " vertices");
+  const int64_t n = static_cast<int64_t>(mesh.vertices.size());
+  for (const Eigen::Vector3i& t : mesh.triangles)
+    ATLASGS_CHECK((t.array() >= 0).all() && (t.cast<int64_t>().array() < n).all(), path.string(),
+                  ": a triangle names a vertex beyond the ", n, " vertices");
+  PlyBuffer ply(StrCat("ply\nformat binary_little_endian 1.0\nelement vertex ", n,
+                       "\nproperty double x\nproperty double y\nproperty double z\n",
+                       colors ? "property uchar red\nproperty uchar green\nproperty uchar blue\n" : "",
+                       "element face ", mesh.triangles.size(), "\nproperty list uchar int vertex_indices\nend_header\n"));
+  ply.Reserve(mesh.vertices.size() * (24 + 3) + mesh.triangles.size() * 13);
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    for (int k = 0; k < 3; ++k) ply.Put(mesh.vertices[i][k]);
+    if (colors)
+      for (int k = 0; k < 3; ++k) ply.Put(ColorByte(mesh.vertex_colors[i][k]));
+  }
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    ply.Put(static_cast<uint8_t>(3));
+    for (int k = 0; k < 3; ++k) ply.Put(static_cast<int32_t>(t[k]));
+  }
+  ply.Commit(path);
 }
 
 }  // namespace atlasgs

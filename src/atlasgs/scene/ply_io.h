@@ -1,4 +1,6 @@
-// PLY point clouds and triangle meshes (via Open3D).
+// PLY point clouds and triangle meshes: read by our own parser (scene/ply_reader.h: ascii and binary,
+// any scalar type), written as binary little-endian PLY (double coordinates, uchar colours), durably:
+// a full disk or an unwritable folder is an error naming the file, and the previous file stays.
 #pragma once
 
 #include <Eigen/Core>

@@ -8,6 +8,8 @@
 #include <fstream>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
+#include "atlasgs/util/npy.h"  // ReadFileBytes
 #include "atlasgs/util/testing.h"
 
 namespace atlasgs {
@@ -44,6 +46,50 @@ TEST(PlyIo, MeshRoundTripAndErrors) {
   EXPECT_LT((back.vertices[3] - m.vertices[3]).norm(), 1e-12);
   EXPECT_THROW(ReadMeshPly(dir / "missing.ply"), Error);
   EXPECT_THROW(ReadPointCloudPly(dir / "missing.ply"), Error);
+}
+
+// A full disk (a file-size limit far below the mesh's size): the write is an error naming the file,
+// the previous mesh stays as it was, and no temporary file is left. (Open3D's writer, used before,
+// reported success after writing the first KB.)
+TEST(PlyIo, WriteOnAFullDiskIsAnErrorAndKeepsThePreviousFile) {
+  const auto dir = MakeTestDir();
+  TriangleMesh small;
+  small.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  small.triangles = {{0, 1, 2}};
+  WriteMeshPly(dir / "m.ply", small);
+  const std::vector<uint8_t> before = ReadFileBytes(dir / "m.ply");
+  TriangleMesh big;
+  for (int i = 0; i < 3000; ++i) big.vertices.emplace_back(0.01 * i, std::sin(i), 1.0);
+  for (int i = 0; i + 2 < 3000; ++i) big.triangles.emplace_back(i, i + 1, i + 2);
+  PointCloud cloud;
+  cloud.xyz = big.vertices;
+  cloud.rgb.assign(cloud.xyz.size(), Eigen::Vector3f(0.2f, 0.4f, 0.6f));
+
+  std::string mesh_error, cloud_error;
+  {
+    ScopedFileSizeLimit full_disk(4096);
+    ASSERT_TRUE(full_disk.ok());
+    try {
+      WriteMeshPly(dir / "m.ply", big);
+    } catch (const Error& e) {
+      mesh_error = e.what();
+    }
+    try {
+      WritePointCloudPly(dir / "p.ply", cloud);
+    } catch (const Error& e) {
+      cloud_error = e.what();
+    }
+  }
+
+  EXPECT_NE(mesh_error.find("m.ply.tmp: write error (disk full"), std::string::npos) << mesh_error;
+  EXPECT_NE(cloud_error.find("p.ply.tmp: write error (disk full"), std::string::npos) << cloud_error;
+  EXPECT_EQ(ReadFileBytes(dir / "m.ply"), before);
+  EXPECT_FALSE(std::filesystem::exists(dir / "p.ply"));
+  EXPECT_FALSE(std::filesystem::exists(TemporaryPathFor(dir / "m.ply")));
+  EXPECT_FALSE(std::filesystem::exists(TemporaryPathFor(dir / "p.ply")));
+  // Without the limit the same mesh is written and reads back.
+  WriteMeshPly(dir / "m.ply", big);
+  EXPECT_EQ(ReadMeshPly(dir / "m.ply").triangles.size(), big.triangles.size());
 }
 
 void WriteText(const std::filesystem::path& p, const std::string& text) {

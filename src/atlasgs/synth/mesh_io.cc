@@ -1,12 +1,10 @@
 #include "atlasgs/synth/mesh_io.h"
 
-#include <open3d/geometry/TriangleMesh.h>
-#include <open3d/io/TriangleMeshIO.h>
-
 #include <cstring>
 #include <fstream>
 #include <sstream>
 
+#include "atlasgs/scene/ply_io.h"
 #include "atlasgs/synth/texture.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/npy.h"
@@ -14,18 +12,15 @@
 namespace atlasgs {
 
 void WriteSynthMeshPly(const std::filesystem::path& path, const SynthScene& scene) {
-  open3d::geometry::TriangleMesh mesh;
-  mesh.vertices_ = scene.vertices;
-  mesh.vertex_colors_.assign(scene.vertices.size(), Eigen::Vector3d(0.5, 0.5, 0.5));
+  TriangleMesh mesh;
+  mesh.vertices = scene.vertices;
+  mesh.vertex_colors.assign(scene.vertices.size(), Eigen::Vector3d(0.5, 0.5, 0.5));
   for (int f = 0; f < scene.NumFaces(); ++f) {
     const Eigen::Vector3d c = MaterialMeanColor(scene.materials[scene.face_materials[f]]).cwiseMin(1.0).cwiseMax(0.0);
-    for (int k = 0; k < 3; ++k) mesh.vertex_colors_[scene.triangles[f][k]] = c;
+    for (int k = 0; k < 3; ++k) mesh.vertex_colors[scene.triangles[f][k]] = c;
   }
-  mesh.triangles_ = scene.triangles;
-  ATLASGS_CHECK(open3d::io::WriteTriangleMesh(path.string(), mesh, /*write_ascii=*/false, /*compressed=*/false,
-                                              /*write_vertex_normals=*/false, /*write_vertex_colors=*/true,
-                                              /*write_triangle_uvs=*/false, /*print_progress=*/false),
-                "synth: could not write ", path.string());
+  mesh.triangles = scene.triangles;
+  WriteMeshPly(path, mesh);
 }
 
 void WritePointsPly(const std::filesystem::path& path, const ColmapModel& model) {

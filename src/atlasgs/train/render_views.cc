@@ -1,6 +1,5 @@
 #include "atlasgs/train/render_views.h"
 
-#include <fstream>
 
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/train/losses.h"
@@ -11,6 +10,7 @@
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
 #include "atlasgs/util/npy.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -58,7 +58,7 @@ RenderViewsReport RenderViews(const fs::path& run_dir, const std::string& split,
   }
   nlohmann::json j = {{"split", split},         {"iteration", trainer.iteration()}, {"views", per_view},
                       {"mean_psnr", report.mean_psnr}, {"mean_ssim", report.mean_ssim}};
-  std::ofstream(out_dir / "metrics.json") << j.dump(2) << "\n";
+  WriteTextFileDurable(out_dir / "metrics.json", j.dump(2) + "\n");
   return report;
 }
 

@@ -1,7 +1,6 @@
 #include "atlasgs/train/structure_prior.h"
 
 #include <cmath>
-#include <fstream>
 #include <iomanip>
 #include <sstream>
 
@@ -13,6 +12,7 @@
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
 #include "atlasgs/util/serialize.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace {
@@ -472,13 +472,9 @@ std::vector<std::string> StructurePrior::Describe() const {
 }
 
 void WriteRawStructure(const std::filesystem::path& path, const std::array<double, 5>& r) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp);
-    ATLASGS_CHECK(out.good(), tmp.string(), ": cannot write");
-    out << std::setprecision(10) << r[0] << " " << r[1] << " " << r[2] << " " << r[3] << " " << r[4] << "\n";
-  }
-  std::filesystem::rename(tmp, path);
+  std::ostringstream out;
+  out << std::setprecision(10) << r[0] << " " << r[1] << " " << r[2] << " " << r[3] << " " << r[4] << "\n";
+  WriteTextFileDurable(path, out.str());
 }
 
 }  // namespace atlasgs

@@ -62,6 +62,17 @@ void WriteFileBytes(const fs::path& path, const void* data, size_t size) {
   }
 }
 
+void WriteFileBytesAtomic(const fs::path& path, const void* data, size_t size) {
+  const fs::path tmp = TemporaryPathFor(path);
+  WriteFileBytes(tmp, data, size);
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw Error(StrCat(path.string(), ": cannot replace it (", ec.message(), ")"));
+  }
+}
+
 void WriteTextFileDurable(const fs::path& path, const std::string& text) {
   const fs::path tmp = TemporaryPathFor(path);
   WriteFileBytes(tmp, text);

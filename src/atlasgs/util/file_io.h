@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace atlasgs {
 
@@ -22,6 +23,14 @@ void CommitFile(const std::filesystem::path& tmp, const std::filesystem::path& p
 void WriteFileBytes(const std::filesystem::path& path, const void* data, size_t size);
 inline void WriteFileBytes(const std::filesystem::path& path, const std::string& bytes) {
   WriteFileBytes(path, bytes.data(), bytes.size());
+}
+
+// Writes `bytes` to TemporaryPathFor(path) and renames it over `path` (no fsync: for outputs that a
+// kill may lose but must never leave half-written, e.g. rendered images); throws naming the file when
+// the disk is full, leaving the previous file.
+void WriteFileBytesAtomic(const std::filesystem::path& path, const void* data, size_t size);
+inline void WriteFileBytesAtomic(const std::filesystem::path& path, const std::vector<uint8_t>& bytes) {
+  WriteFileBytesAtomic(path, bytes.data(), bytes.size());
 }
 
 // Writes `text` to `path` durably (TemporaryPathFor + CommitFile).

@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 
@@ -73,14 +74,22 @@ void ReadImageSize(const std::filesystem::path& path, int* width, int* height) {
   CheckClaimedSize(path, *width, *height, c);
 }
 
+// stb's write callback: appends the encoded bytes to a std::vector<uint8_t>.
+static void AppendToVector(void* context, void* data, int size) {
+  auto* v = static_cast<std::vector<uint8_t>*>(context);
+  v->insert(v->end(), static_cast<uint8_t*>(data), static_cast<uint8_t*>(data) + size);
+}
+
 void WritePng(const std::filesystem::path& path, const ImageU8& img) {
   ATLASGS_CHECK(img.width > 0 && img.height > 0 && img.channels >= 1 && img.channels <= 4, path.string(),
                 ": invalid image size for PNG");
-  const std::string tmp = path.string() + ".tmp.png";
-  ATLASGS_CHECK(stbi_write_png(tmp.c_str(), img.width, img.height, img.channels, img.pixels.data(),
-                               img.width * img.channels) != 0,
-                path.string(), ": failed to write PNG");
-  std::filesystem::rename(tmp, path);
+  // Encoded in memory, then written and renamed with every byte checked: stb's file writer reports
+  // success on a full disk after a short write, which left truncated PNGs in place of good ones.
+  std::vector<uint8_t> png;
+  ATLASGS_CHECK(stbi_write_png_to_func(AppendToVector, &png, img.width, img.height, img.channels, img.pixels.data(),
+                                       img.width * img.channels) != 0,
+                path.string(), ": the PNG encoder failed");
+  WriteFileBytesAtomic(path, png);
 }
 
 ImageU8 DecodeImage(const std::vector<uint8_t>& bytes, const std::string& source, int desired_channels) {
@@ -107,11 +116,7 @@ std::vector<uint8_t> EncodeJpeg(const ImageU8& img, int quality) {
                 "EncodeJpeg: invalid image (", img.width, " x ", img.height, " x ", img.channels, ")");
   ATLASGS_CHECK(quality >= 1 && quality <= 100, "EncodeJpeg: quality must be in 1..100, got ", quality);
   std::vector<uint8_t> out;
-  auto append = [](void* context, void* data, int size) {
-    auto* v = static_cast<std::vector<uint8_t>*>(context);
-    v->insert(v->end(), static_cast<uint8_t*>(data), static_cast<uint8_t*>(data) + size);
-  };
-  ATLASGS_CHECK(stbi_write_jpg_to_func(append, &out, img.width, img.height, img.channels, img.pixels.data(),
+  ATLASGS_CHECK(stbi_write_jpg_to_func(AppendToVector, &out, img.width, img.height, img.channels, img.pixels.data(),
                                        quality) != 0,
                 "EncodeJpeg: the encoder failed");
   return out;
@@ -184,13 +189,7 @@ void WritePngGrey16(const std::filesystem::path& path, int w, int h, const std::
   chunk("IHDR", ihdr);
   chunk("IDAT", z);
   chunk("IEND", {});
-  const std::string tmp = path.string() + ".tmp.png";
-  {
-    std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(tmp.c_str(), "wb"), &std::fclose);
-    ATLASGS_CHECK(f && std::fwrite(file.data(), 1, file.size(), f.get()) == file.size(), path.string(),
-                  ": failed to write PNG");
-  }
-  std::filesystem::rename(tmp, path);
+  WriteFileBytesAtomic(path, file);
 }
 
 }  // namespace atlasgs

@@ -61,6 +61,30 @@ TEST(ImageIo, JpegEncodeAndInMemoryDecode) {
   }
 }
 
+// A full disk: the PNG writers (8- and 16-bit) fail naming the file and leave the previous image as
+// it was, with no temporary file (stb's file writer reported success after a short write).
+TEST(ImageIo, PngWriteOnAFullDiskIsAnErrorAndKeepsThePreviousImage) {
+  const auto dir = MakeTestDir();
+  ImageU8 noise{64, 64, 3, std::vector<uint8_t>(64 * 64 * 3)};
+  for (size_t i = 0; i < noise.pixels.size(); ++i) noise.pixels[i] = static_cast<uint8_t>((i * 2654435761u) >> 13);
+  const std::vector<uint16_t> levels(64 * 64, 40000);
+  WritePng(dir / "rgb.png", ImageU8{2, 2, 3, std::vector<uint8_t>(12, 7)});
+  WritePngGrey16(dir / "depth.png", 2, 2, {1, 2, 3, 4});
+  const std::vector<uint8_t> rgb_before = ReadFileBytes(dir / "rgb.png"), depth_before = ReadFileBytes(dir / "depth.png");
+  {
+    ScopedFileSizeLimit full_disk(1024);
+    ASSERT_TRUE(full_disk.ok());
+    EXPECT_THROW_WITH(WritePng(dir / "rgb.png", noise), "rgb.png.tmp: write error (disk full");
+    EXPECT_THROW_WITH(WritePngGrey16(dir / "depth.png", 64, 64, levels), "depth.png.tmp: write error (disk full");
+  }
+  EXPECT_EQ(ReadFileBytes(dir / "rgb.png"), rgb_before);
+  EXPECT_EQ(ReadFileBytes(dir / "depth.png"), depth_before);
+  EXPECT_FALSE(std::filesystem::exists(dir / "rgb.png.tmp"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "depth.png.tmp"));
+  WritePng(dir / "rgb.png", noise);
+  EXPECT_EQ(ReadImage(dir / "rgb.png").pixels, noise.pixels);
+}
+
 TEST(ImageIo, MissingOrCorruptFileNamesTheFile) {
   const auto dir = MakeTestDir();
   try {

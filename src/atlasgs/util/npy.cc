@@ -237,12 +237,6 @@ std::vector<uint8_t> ReadFileBytes(const fs::path& path) {
   return bytes;
 }
 
-void WriteFileBytesAtomic(const fs::path& path, const std::vector<uint8_t>& bytes) {
-  const fs::path tmp = TemporaryPathFor(path);
-  WriteFileBytes(tmp, bytes.data(), bytes.size());
-  fs::rename(tmp, path);
-}
-
 NpyArray ReadNpy(const fs::path& path) { return ParseNpy(ReadFileBytes(path), path.string()); }
 
 void WriteNpy(const fs::path& path, const NpyArray& array) {
@@ -310,8 +304,16 @@ void WriteNpz(const fs::path& path, const std::map<std::string, NpyArray>& array
     // Fixed entry time (1980-01-01, the zip epoch) so identical arrays give identical files.
     zip_file_set_mtime(archive, idx, 315532800, 0);
   }
-  ATLASGS_CHECK(zip_close(archive) == 0, path.string(), ": failed to write npz");
-  fs::rename(tmp, path);
+  if (zip_close(archive) != 0) {
+    const std::string why = zip_strerror(archive);
+    zip_discard(archive);
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw Error(StrCat(tmp.string(), ": write error (", why, "; disk full or over the file-size limit?)"));
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  ATLASGS_CHECK(!ec, path.string(), ": cannot replace it (", ec.message(), ")");
 }
 
 }  // namespace atlasgs

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "atlasgs/util/file_io.h"  // WriteFileBytesAtomic, for the writers of npy files
+
 namespace atlasgs {
 
 // A dense array as NumPy stores it. Data is always kept in C (row-major) order: Fortran-ordered
@@ -40,7 +42,5 @@ void WriteNpz(const std::filesystem::path& path, const std::map<std::string, Npy
               bool compress = true);
 
 std::vector<uint8_t> ReadFileBytes(const std::filesystem::path& path);
-// Writes via a temporary file and rename, so readers never see a half-written file.
-void WriteFileBytesAtomic(const std::filesystem::path& path, const std::vector<uint8_t>& bytes);
 
 }  // namespace atlasgs

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
+#include <csignal>
 #include <filesystem>
 #include <string>
 
@@ -17,6 +19,31 @@ inline std::filesystem::path MakeTestDir() {
   std::filesystem::create_directories(dir);
   return dir;
 }
+
+// A full disk for the scope's writes: the file-size limit (RLIMIT_FSIZE) lowered to `bytes`, with
+// SIGXFSZ ignored as the CLI does, so that a write past it fails instead of killing the test.
+class ScopedFileSizeLimit {
+ public:
+  explicit ScopedFileSizeLimit(rlim_t bytes) {
+    previous_handler_ = std::signal(SIGXFSZ, SIG_IGN);
+    ok_ = getrlimit(RLIMIT_FSIZE, &old_) == 0;
+    rlimit limited = old_;
+    limited.rlim_cur = bytes;
+    ok_ = ok_ && setrlimit(RLIMIT_FSIZE, &limited) == 0;
+  }
+  ~ScopedFileSizeLimit() {
+    setrlimit(RLIMIT_FSIZE, &old_);
+    std::signal(SIGXFSZ, previous_handler_);
+  }
+  bool ok() const { return ok_; }
+  ScopedFileSizeLimit(const ScopedFileSizeLimit&) = delete;
+  ScopedFileSizeLimit& operator=(const ScopedFileSizeLimit&) = delete;
+
+ private:
+  rlimit old_{};
+  void (*previous_handler_)(int) = SIG_DFL;
+  bool ok_ = false;
+};
 
 }  // namespace atlasgs
 
