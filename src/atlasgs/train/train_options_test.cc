@@ -85,8 +85,10 @@ TEST(TrainOptions, StructureKeysAndAblationSwitches) {
   TrainOptions o = PresetOptions("fast");
   EXPECT_TRUE(o.structure.enabled && o.structure.l3d && o.structure.l2d);
   EXPECT_FALSE(o.structure.wall_directions);
-  // Reference schedule, scaled: re-fit at 7000/40000, L2D from 20000/40000, lr from the start.
-  EXPECT_EQ(o.At(o.structure.start), std::lround(7000.0 / 40000 * o.iterations));
+  // Reference schedule: re-fit at 7000 of 40000, L2D from 20000, lr from the start; the fast preset
+  // starts the structure terms at 35 % of its run (train_presets.cc) and keeps L2D at 50 %.
+  EXPECT_EQ(PresetOptions("paper").At(PresetOptions("paper").structure.start), 7000);
+  EXPECT_EQ(o.At(o.structure.start), std::lround(0.35 * o.iterations));
   EXPECT_EQ(PresetOptions("paper").At(o.structure.l2d_from), 20000);
   EXPECT_EQ(o.structure.Lr().At(o.structure.start * 0.99), 0.0);
   EXPECT_DOUBLE_EQ(o.structure.Lr().At(o.structure.start), 0.005);

@@ -63,6 +63,14 @@
 // floor targets / GT p10 0.89 -> 0.98; F 33.0 -> 87.2 %; realistic room 87.8 -> 89.1 %; docs/results.md).
 // fast: the measured floor refined from the images (structure.floor_photometric, not in the reference):
 // the realistic street's COLMAP and prior floors were 5 and 4 cm off (docs/results.md).
+// fast: the structure terms (re-fit, L3D, wall planes) start at 35 % of the run, not at the reference's
+// 7000/40000 = 17.5 %. At 17.5 % of 3000 iterations (it 525) a realistic capture's model is still a fog
+// of faint surfels (realistic street: 147 of ~70k decoded surfels above opacity 0.1, none above 0.2; the
+// re-fit found 0 floor surfels), and L3D stood the wall-labelled ones up into sheets in front of the
+// facades (`+l3d` row: mesh vertices up to 4 m above the road, F 37.5 %). Reference's 7000 iterations
+// leave its model formed. One run each, 1 thread (docs/results.md): realistic street full 80.9 -> 86.1 %,
+// `+l3d` 37.5 -> 85.4 % (structured 84.4: the ablation is monotone); clean street 84.2 -> 84.9 %; clean
+// room 93.5 -> 95.5 %; realistic room 88.5 (2 threads) -> 87.5 %.
 // test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
 // anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
@@ -82,7 +90,7 @@ const char* const kPresets = R"json({
              "sfm_depth_propagate": true, "sfm_depth_consensus": 2, "sfm_depth_smooth_map": true,
              "sfm_depth_floor_plane": true},
     "init": {"prior_points": true, "drop_depth_outliers": true},
-    "structure": {"prior_planes": true, "floor_photometric": true, "refit_only_missing": true, "learn_measured_planes": false, "wall_planes": true,
+    "structure": {"start": 0.35, "prior_planes": true, "floor_photometric": true, "refit_only_missing": true, "learn_measured_planes": false, "wall_planes": true,
                   "wall_planes_2d": true},
     "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
     "log_every": 25
