@@ -17,9 +17,10 @@ namespace {
 
 fs::path FingerprintPath(const fs::path& checkpoint) { return checkpoint.string() + ".sum"; }
 
-// The iteration of a checkpoint file name, or -1 when it is not one (temporaries included).
+// The iteration of a checkpoint file name, or -1 when it is not one (temporaries included). At most
+// nine digits: a damaged `latest` naming ckpt_99999999999.pt threw std::out_of_range from stoi (fuzz).
 int IterationOf(const fs::path& file) {
-  static const std::regex kName("ckpt_([0-9]{6,})\\.pt");
+  static const std::regex kName("ckpt_([0-9]{6,9})\\.pt");
   std::smatch m;
   const std::string name = file.filename().string();
   if (!std::regex_match(name, m, kName)) return -1;

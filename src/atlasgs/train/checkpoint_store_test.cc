@@ -54,6 +54,18 @@ TEST(CheckpointStore, LatestIsTheNewestWrittenAndTemporariesAreNotCheckpoints) {
   EXPECT_EQ(LoadedContents(store), "state of iteration 30");
 }
 
+// A `latest` naming an iteration beyond int (the checkpoint fuzz harness's finding) is not a
+// checkpoint name: the newest checkpoint on disk is loaded instead.
+TEST(CheckpointStore, LatestNamingAnIterationBeyondIntIsIgnored) {
+  const fs::path run = MakeTestDir();
+  CheckpointStore store = StoreWith(run, {10, 20});
+  WriteBytes(run / "checkpoints" / "latest", "ckpt_99999999999.pt\n");
+  WriteBytes(run / "checkpoints" / "ckpt_99999999999.pt", "not ours");
+  EXPECT_EQ(store.Iterations(), (std::vector<int>{10, 20}));
+  EXPECT_EQ(store.Candidates().front(), store.PathFor(20));
+  EXPECT_EQ(LoadedContents(store), "state of iteration 20");
+}
+
 TEST(CheckpointStore, DamagedLatestFallsBackToThePreviousGoodOne) {
   const fs::path run = MakeTestDir();
   CheckpointStore store = StoreWith(run, {10, 20, 30});
