@@ -28,6 +28,16 @@ void Sync(const fs::path& path, int flags) {
   ATLASGS_CHECK(rc == 0, path.string(), ": cannot flush to disk (", std::strerror(err), ")");
 }
 
+// Renames the complete `tmp` over `path`; on failure removes `tmp` and throws naming `path`.
+void RenameOver(const fs::path& tmp, const fs::path& path) {
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw Error(StrCat(path.string(), ": cannot replace it (", ec.message(), ")"));
+  }
+}
+
 }  // namespace
 
 fs::path TemporaryPathFor(const fs::path& path) { return path.string() + ".tmp"; }
@@ -40,11 +50,7 @@ void CommitFile(const fs::path& tmp, const fs::path& path) {
     fs::remove(tmp, ec);
     throw;
   }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error(StrCat(path.string(), ": cannot replace it (", ec.message(), ")"));
-  }
+  RenameOver(tmp, path);
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
   Sync(dir, O_RDONLY | O_DIRECTORY);
 }
@@ -65,12 +71,7 @@ void WriteFileBytes(const fs::path& path, const void* data, size_t size) {
 void WriteFileBytesAtomic(const fs::path& path, const void* data, size_t size) {
   const fs::path tmp = TemporaryPathFor(path);
   WriteFileBytes(tmp, data, size);
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error(StrCat(path.string(), ": cannot replace it (", ec.message(), ")"));
-  }
+  RenameOver(tmp, path);
 }
 
 void WriteTextFileDurable(const fs::path& path, const std::string& text) {
