@@ -35,7 +35,7 @@ GreyFrame ToGrey(const Frame& f) {
   g.camera = f.camera;
   g.width = f.camera.intrinsics.width;
   g.height = f.camera.intrinsics.height;
-  const torch::Tensor img = f.image.contiguous();
+  const torch::Tensor img = f.Image().contiguous();
   const float* p = img.data_ptr<float>();
   g.grey.resize(static_cast<size_t>(g.width) * g.height);
   for (size_t i = 0; i < g.grey.size(); ++i) g.grey[i] = 0.299f * p[3 * i] + 0.587f * p[3 * i + 1] + 0.114f * p[3 * i + 2];
@@ -197,7 +197,7 @@ FloorRefineResult RefineFloorPlane(const Dataset& dataset, const std::vector<int
   result.offset = floor_offset;
   std::vector<int> usable;
   for (int v : frames)
-    if (dataset.frames[v].image.defined() && dataset.frames[v].HasSemantics()) usable.push_back(v);
+    if (dataset.frames[v].HasImage() && dataset.frames[v].HasSemantics()) usable.push_back(v);
   if (usable.size() < 2) {
     result.note = "fewer than 2 frames with images and semantic priors";
     return result;
@@ -226,10 +226,10 @@ FloorRefineResult RefineFloorPlane(const Dataset& dataset, const std::vector<int
   for (int r : refs) {
     const Frame& f = dataset.frames[r];
     const GreyFrame& g = grey[grey_of[r]];
-    const torch::Tensor prob = f.semantic_prob.contiguous();
+    const torch::Tensor prob = f.SemanticProb().contiguous();
     const float* pr = prob.data_ptr<float>();
-    const torch::Tensor sky = f.HasSky() ? f.sky.contiguous() : torch::Tensor();
-    const torch::Tensor mask = f.mask.defined() ? f.mask.contiguous() : torch::Tensor();
+    const torch::Tensor sky = f.HasSky() ? f.Sky().contiguous() : torch::Tensor();
+    const torch::Tensor mask = f.HasMask() ? f.Mask().contiguous() : torch::Tensor();
     const int w = g.width, h = g.height, pr_r = o.patch_radius;
     for (int y = pr_r; y < h - pr_r; y += o.pixel_stride)
       for (int x = pr_r; x < w - pr_r; x += o.pixel_stride) {

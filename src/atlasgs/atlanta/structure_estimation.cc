@@ -40,7 +40,7 @@ std::vector<int> LiftSemantics(const Dataset& ds) {
   std::vector<int> classes(n, -1);
   std::vector<torch::Tensor> probs(ds.frames.size());
   for (size_t f = 0; f < ds.frames.size(); ++f)
-    if (ds.frames[f].HasSemantics()) probs[f] = ds.frames[f].semantic_prob.to(torch::kFloat32).contiguous();
+    if (ds.frames[f].HasSemantics()) probs[f] = ds.frames[f].SemanticProb().to(torch::kFloat32).contiguous();
 #pragma omp parallel for schedule(dynamic, 256)
   for (size_t i = 0; i < n; ++i) {
     double votes[4] = {0, 0, 0, 0};
@@ -74,8 +74,8 @@ Eigen::Vector3d GravityFromCamerasAndWalls(const Dataset& ds, std::string* sourc
   int64_t walls = 0;
   for (const auto& f : ds.frames) {
     if (!f.HasNormal() || !f.HasSemantics()) continue;
-    const torch::Tensor wall = (f.semantic_prob.argmax(-1) == kWall) & (f.semantic_conf > 0.5);
-    const torch::Tensor n_cam = f.normal.index({wall}).to(torch::kFloat64);  // [M,3]
+    const torch::Tensor wall = (f.SemanticProb().argmax(-1) == kWall) & (f.SemanticConf() > 0.5);
+    const torch::Tensor n_cam = f.Normal().index({wall}).to(torch::kFloat64);  // [M,3]
     if (n_cam.size(0) == 0) continue;
     Eigen::Matrix3d r = f.camera.cam_from_world.rotation.transpose();  // world_from_cam
     const torch::Tensor rot = torch::from_blob(r.data(), {3, 3}, torch::kFloat64).t().clone();  // row-major r

@@ -121,7 +121,8 @@ TEST(ScanNetImport, CaptureBecomesAnAtlasGSSceneWithPosesPointsDepthAndLabelledG
     // Sensor depth at the colour pixels against the exact depth there: nearest resampling from a
     // grid half as fine, so within a few cm where the depth is smooth, and mostly much closer.
     std::vector<double> err;
-    const auto depth = f.depth.accessor<float, 2>();
+    const torch::Tensor depth_map = f.Depth();
+    const auto depth = depth_map.accessor<float, 2>();
     for (int y = 0; y < 120; y += 3)
       for (int x = 0; x < 160; x += 3)
         if (depth[y][x] > 0) err.push_back(std::abs(depth[y][x] - RoomDepth(gt, x + 0.5, y + 0.5)));

@@ -211,7 +211,8 @@ TEST(ScanNetppImport, IphoneDepthIsUndistortedWithItsColourCamera) {
   for (size_t n = 0; n < 2; ++n) {
     const Frame& f = ds.frames[n];
     ASSERT_TRUE(f.HasDepth());
-    const auto depth = f.depth.accessor<float, 2>();
+    const torch::Tensor depth_map = f.Depth();
+    const auto depth = depth_map.accessor<float, 2>();
     std::vector<double> err;
     for (int y = 0; y < 120; y += 2)
       for (int x = 0; x < 160; x += 2)

@@ -150,8 +150,8 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
     for (size_t i = 0; i < metric_idx.size(); ++i) {
       const Frame& f = ds.frames[split_views[metric_idx[i]]];
       const ViewMaps m = RenderView(trainer.model().DecodeForView(f.camera), f.camera, trainer.raster_settings());
-      const double psnr = Psnr(m.color, f.image);
-      const double ssim = Ssim(m.color.clamp(0, 1), f.image).item<double>();
+      const double psnr = Psnr(m.color, f.Image());
+      const double ssim = Ssim(m.color.clamp(0, 1), f.Image()).item<double>();
       summary.mean_psnr += psnr / metric_idx.size();
       summary.mean_ssim += ssim / metric_idx.size();
       per_view.push_back({{"name", f.name}, {"psnr", psnr}, {"ssim", ssim}});
@@ -160,7 +160,7 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
         views_html << "<div class=\"view\"><h3>" << HtmlEscape(f.name) << ": PSNR " << Fmt("%.2f", psnr)
                    << " dB, SSIM " << Fmt("%.4f", ssim) << "</h3><div class=\"row\">";
         const std::pair<const char*, ImageU8> maps[] = {
-            {"GT RGB", RgbToImage(f.image)}, {"render", RgbToImage(m.color)}, {"depth", DepthToImage(m.depth)},
+            {"GT RGB", RgbToImage(f.Image())}, {"render", RgbToImage(m.color)}, {"depth", DepthToImage(m.depth)},
             {"normal", NormalToImage(m.normal)}, {"semantics", SemanticsToImage(m.semantics)}};
         for (const auto& [label, img] : maps)
           views_html << "<figure>" << Img(img, std::string(label) + " " + f.name, &images) << "<figcaption>" << label

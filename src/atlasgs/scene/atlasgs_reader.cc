@@ -110,14 +110,23 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
         k = k.Resized(w, h);
       }
       if (!options.load_images) continue;
-      f.image = LoadRgb(image_path);
+      f.SetImage(LoadRgb(image_path));
       const PriorFiles& p = priors[i];
-      if (!p.depth.empty()) f.depth = LoadDepthNpy(p.depth, w, h, options.max_depth, &f.depth_far);
-      if (!p.normal.empty()) f.normal = LoadNormals(p.normal, w, h, NormalEncoding::kNegatedUnit);
-      if (!p.semantics.empty()) LoadSemantics(p.semantics, w, h, &f.semantic_prob, &f.semantic_conf, &f.sky);
-      if (!p.mask.empty()) f.mask = LoadMask(p.mask, w, h);
+      if (!p.depth.empty()) {
+        torch::Tensor far;
+        f.SetDepth(LoadDepthNpy(p.depth, w, h, options.max_depth, &far));
+        f.SetDepthFar(far);
+      }
+      if (!p.normal.empty()) f.SetNormal(LoadNormals(p.normal, w, h, NormalEncoding::kNegatedUnit));
+      if (!p.semantics.empty()) {
+        torch::Tensor prob, conf, sky;
+        LoadSemantics(p.semantics, w, h, &prob, &conf, &sky);
+        f.SetSemantics(prob, conf);
+        f.SetSky(sky);
+      }
+      if (!p.mask.empty()) f.SetMask(LoadMask(p.mask, w, h));
       // A sky mask file wins over a sky class of the semantics.
-      if (!p.sky.empty()) f.sky = LoadMask(p.sky, w, h);
+      if (!p.sky.empty()) f.SetSky(LoadMask(p.sky, w, h));
     } catch (...) {
       errors[i] = std::current_exception();
     }

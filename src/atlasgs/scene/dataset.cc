@@ -36,6 +36,61 @@ void WriteStructureFile(const std::filesystem::path& path, const AtlantaStructur
   WriteTextFileDurable(path, out.str());
 }
 
+namespace {
+// Fixed-point storage of the frame maps: value = code / scale.
+torch::Tensor Quantise(const torch::Tensor& t, double lo, double hi, double scale, torch::Dtype dtype) {
+  if (!t.defined()) return {};
+  ATLASGS_CHECK(t.is_floating_point(), "frame map: expected a float tensor, got ", t.scalar_type());
+  return (t.to(torch::kFloat64).nan_to_num(0.0, hi, lo).clamp(lo, hi) * scale).round().to(dtype).contiguous();
+}
+torch::Tensor Dequantise(const torch::Tensor& t, float scale) {
+  if (!t.defined()) return {};
+  return t.to(torch::kFloat32).div_(scale);
+}
+torch::Tensor StoreFlag(const torch::Tensor& t) {
+  if (!t.defined()) return {};
+  return (t > 0).to(torch::kUInt8).contiguous();
+}
+torch::Tensor LoadFlag(const torch::Tensor& t) { return t.defined() ? t.to(torch::kFloat32) : torch::Tensor(); }
+int64_t Bytes(const torch::Tensor& t) { return t.defined() ? t.numel() * int64_t(t.element_size()) : 0; }
+}  // namespace
+
+torch::Tensor Frame::Image() const { return Dequantise(image_, 255.0f); }
+torch::Tensor Frame::Depth() const { return depth_; }
+torch::Tensor Frame::DepthFar() const { return LoadFlag(depth_far_); }
+torch::Tensor Frame::Normal() const { return normal_; }
+torch::Tensor Frame::SemanticProb() const { return Dequantise(semantic_prob_, 255.0f); }
+torch::Tensor Frame::SemanticConf() const { return Dequantise(semantic_conf_, 255.0f); }
+torch::Tensor Frame::Mask() const { return LoadFlag(mask_); }
+torch::Tensor Frame::Sky() const { return LoadFlag(sky_); }
+Eigen::Vector3f Frame::RgbAt(int x, int y) const {
+  ATLASGS_CHECK(image_.defined() && x >= 0 && y >= 0 && x < image_.size(1) && y < image_.size(0), "frame ", name,
+                ": no pixel (", x, ", ", y, ") in its image");
+  const uint8_t* p = image_.data_ptr<uint8_t>() + (int64_t(y) * image_.size(1) + x) * 3;
+  return Eigen::Vector3f(p[0], p[1], p[2]) / 255.0f;
+}
+
+void Frame::SetImage(const torch::Tensor& rgb) { image_ = Quantise(rgb, 0, 1, 255, torch::kUInt8); }
+void Frame::SetDepth(const torch::Tensor& depth) {
+  depth_ = depth.defined() ? depth.to(torch::kFloat32).contiguous() : torch::Tensor();
+}
+void Frame::SetDepthFar(const torch::Tensor& far) { depth_far_ = StoreFlag(far); }
+void Frame::SetNormal(const torch::Tensor& normal) {
+  normal_ = normal.defined() ? normal.to(torch::kFloat32).contiguous() : torch::Tensor();
+}
+void Frame::SetSemantics(const torch::Tensor& prob, const torch::Tensor& conf) {
+  ATLASGS_CHECK(prob.defined() == conf.defined(), "frame ", name, ": semantic probabilities and confidence go together");
+  semantic_prob_ = Quantise(prob, 0, 1, 255, torch::kUInt8);
+  semantic_conf_ = Quantise(conf, 0, 1, 255, torch::kUInt8);
+}
+void Frame::SetMask(const torch::Tensor& mask) { mask_ = StoreFlag(mask); }
+void Frame::SetSky(const torch::Tensor& sky) { sky_ = StoreFlag(sky); }
+
+int64_t Frame::MapBytes() const {
+  return Bytes(image_) + Bytes(depth_) + Bytes(normal_) + Bytes(semantic_prob_) + Bytes(semantic_conf_) +
+         Bytes(depth_far_) + Bytes(mask_) + Bytes(sky_);
+}
+
 const char* LayoutName(DatasetLayout layout) {
   switch (layout) {
     case DatasetLayout::kAtlasGS: return "atlasgs";

@@ -19,26 +19,58 @@ namespace atlasgs {
 // Semantic classes, the reference's order (index into the probability channel).
 enum SemanticClass : int { kWall = 0, kFloor = 1, kCeiling = 2, kOther = 3, kNumSemanticClasses = 4 };
 
+// A posed image with its priors. The maps are held compactly, 25 bytes per pixel with depth, normal
+// and semantic priors (7.7 MB for 640x480; 16.0 MB as float32), 27 with a mask and a sky too: the
+// image and the semantics as 8-bit, the depth and the normals as float32, the masks as one byte per
+// pixel. (16-bit normals, 5.8 MB, were within 1.6e-5 but flipped the outcome of a 300-iteration
+// training test, Trainer.PlanesFromRenderFollowTheRenderedCeiling, so they stay float32.) The getters
+// return float32 maps (a new tensor per call, except the depth and the normals, which share the
+// storage: do not modify them in place); the setters take maps of any float dtype: an 8-bit image read
+// from a file round-trips exactly, the probabilities and the confidence to 1/510.
 struct Frame {
   std::string name;  // image file name relative to the image folder, e.g. "000000.png"
   std::string stem;  // name without folder and extension; priors are looked up by it
   Camera camera;
-  // All tensors are float32 on the CPU, H x W = camera.intrinsics.height x width.
-  torch::Tensor image;          // [H,W,3] RGB in [0,1]
-  torch::Tensor depth;          // [H,W] prior depth (z), 0 where invalid; undefined if absent
-  torch::Tensor depth_far;      // [H,W] 1 where the prior's depth was beyond max_depth; undefined if unknown
-  torch::Tensor normal;         // [H,W,3] prior unit normal, camera frame, facing the camera; undefined if absent
-  torch::Tensor semantic_prob;  // [H,W,4] class probabilities (SemanticClass order); undefined if absent
-  torch::Tensor semantic_conf;  // [H,W] confidence in [0,1]; defined iff semantic_prob is
-  torch::Tensor mask;           // [H,W] 1 = use pixel, 0 = ignore; undefined if absent
+
+  // H x W = camera.intrinsics.height x width. Undefined where absent.
+  torch::Tensor Image() const;         // [H,W,3] RGB in [0,1]
+  torch::Tensor Depth() const;         // [H,W] prior depth (z), 0 where invalid
+  torch::Tensor DepthFar() const;      // [H,W] 1 where the prior's depth was beyond max_depth; undefined if unknown
+  torch::Tensor Normal() const;        // [H,W,3] prior unit normal, camera frame, facing the camera
+  torch::Tensor SemanticProb() const;  // [H,W,4] class probabilities (SemanticClass order)
+  torch::Tensor SemanticConf() const;  // [H,W] confidence in [0,1]; defined iff SemanticProb is
+  torch::Tensor Mask() const;          // [H,W] 1 = use pixel, 0 = ignore
   // [H,W] 1 = sky (nothing there: the model keeps it empty), from sky/<stem>.png|npy or a 5th "sky"
   // class of the semantics; undefined if the priors say nothing about the sky.
-  torch::Tensor sky;
+  torch::Tensor Sky() const;
+  // One pixel of the image (0 <= x < W, 0 <= y < H), without converting the whole image.
+  Eigen::Vector3f RgbAt(int x, int y) const;
 
-  bool HasDepth() const { return depth.defined(); }
-  bool HasNormal() const { return normal.defined(); }
-  bool HasSemantics() const { return semantic_prob.defined(); }
-  bool HasSky() const { return sky.defined(); }
+  // Undefined tensors clear the map. Masks keep only "> 0".
+  void SetImage(const torch::Tensor& rgb);
+  void SetDepth(const torch::Tensor& depth);
+  void SetDepthFar(const torch::Tensor& far);
+  void SetNormal(const torch::Tensor& normal);
+  void SetSemantics(const torch::Tensor& prob, const torch::Tensor& conf);
+  void SetMask(const torch::Tensor& mask);
+  void SetSky(const torch::Tensor& sky);
+
+  bool HasImage() const { return image_.defined(); }
+  bool HasDepth() const { return depth_.defined(); }
+  bool HasDepthFar() const { return depth_far_.defined(); }
+  bool HasNormal() const { return normal_.defined(); }
+  bool HasSemantics() const { return semantic_prob_.defined(); }
+  bool HasMask() const { return mask_.defined(); }
+  bool HasSky() const { return sky_.defined(); }
+  // Bytes held by the maps.
+  int64_t MapBytes() const;
+
+ private:
+  torch::Tensor image_;                          // uint8 [H,W,3]
+  torch::Tensor depth_;                          // float32 [H,W]
+  torch::Tensor normal_;                         // float32 [H,W,3]
+  torch::Tensor semantic_prob_, semantic_conf_;  // uint8 [H,W,4], [H,W], x 255
+  torch::Tensor depth_far_, mask_, sky_;         // uint8 [H,W], 0 / 1
 };
 
 struct PointCloud {

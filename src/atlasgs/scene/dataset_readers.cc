@@ -29,18 +29,18 @@ namespace {
 // Flips prior normals that face away from their pixel's viewing ray. Visible surfaces face the
 // camera; a large flipped fraction hints at a wrong sign convention, which is reported.
 void OrientNormalsTowardCamera(Frame& f, const fs::path& root) {
-  if (!f.normal.defined()) return;
+  if (!f.HasNormal()) return;
+  const torch::Tensor normal = f.Normal();
   const auto& k = f.camera.intrinsics;
   auto xs = (torch::arange(k.width, torch::kFloat32) + 0.5f - static_cast<float>(k.cx)) / static_cast<float>(k.fx);
   auto ys = (torch::arange(k.height, torch::kFloat32) + 0.5f - static_cast<float>(k.cy)) / static_cast<float>(k.fy);
-  auto facing = f.normal.select(2, 0) * xs.unsqueeze(0) + f.normal.select(2, 1) * ys.unsqueeze(1) +
-                f.normal.select(2, 2);
+  auto facing = normal.select(2, 0) * xs.unsqueeze(0) + normal.select(2, 1) * ys.unsqueeze(1) + normal.select(2, 2);
   auto away = facing > 0;
   const double fraction = away.to(torch::kFloat32).mean().item<double>();
   if (fraction > 0.5)
     LogWarning(root.string(), ": ", static_cast<int>(fraction * 100), "% of the normal prior of ", f.stem,
                " faces away from the camera; check the normal encoding convention (README)");
-  f.normal = torch::where(away.unsqueeze(-1), -f.normal, f.normal);
+  f.SetNormal(torch::where(away.unsqueeze(-1), -normal, normal));
 }
 
 void Downscale(Frame& f, double factor) {
@@ -48,16 +48,15 @@ void Downscale(Frame& f, double factor) {
   const int w = DownscaledSize(k.width, factor), h = DownscaledSize(k.height, factor);
   if (w == k.width && h == k.height) return;
   k = k.Resized(w, h);
-  if (f.image.defined()) f.image = ResizeImage(f.image, w, h);
-  if (f.depth.defined()) f.depth = ResizeDepth(f.depth, w, h);
-  if (f.normal.defined()) f.normal = ResizeNormals(f.normal, w, h);
-  if (f.semantic_prob.defined()) {
-    f.semantic_prob = ResizeProbabilities(f.semantic_prob, w, h);
-    f.semantic_conf = ResizeImage(f.semantic_conf.unsqueeze(-1), w, h).squeeze(-1);
-  }
-  if (f.mask.defined()) f.mask = ResizeMask(f.mask, w, h);
-  if (f.sky.defined()) f.sky = ResizeMask(f.sky, w, h);
-  if (f.depth_far.defined()) f.depth_far = ResizeMask(f.depth_far, w, h);
+  if (f.HasImage()) f.SetImage(ResizeImage(f.Image(), w, h));
+  if (f.HasDepth()) f.SetDepth(ResizeDepth(f.Depth(), w, h));
+  if (f.HasNormal()) f.SetNormal(ResizeNormals(f.Normal(), w, h));
+  if (f.HasSemantics())
+    f.SetSemantics(ResizeProbabilities(f.SemanticProb(), w, h),
+                   ResizeImage(f.SemanticConf().unsqueeze(-1), w, h).squeeze(-1));
+  if (f.HasMask()) f.SetMask(ResizeMask(f.Mask(), w, h));
+  if (f.HasSky()) f.SetSky(ResizeMask(f.Sky(), w, h));
+  if (f.HasDepthFar()) f.SetDepthFar(ResizeMask(f.DepthFar(), w, h));
 }
 
 }  // namespace

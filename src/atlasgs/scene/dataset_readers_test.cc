@@ -95,18 +95,18 @@ TEST(AtlasGSReader, LoadsCamerasPriorsAndCloud) {
   const Frame& f = ds.frames[2];
   EXPECT_DOUBLE_EQ(f.camera.intrinsics.cx, 7.25);
   EXPECT_LT((f.camera.cam_from_world.Matrix() - PoseOf(2).Matrix()).norm(), 1e-12);
-  EXPECT_EQ(f.image.sizes(), (std::vector<int64_t>{kH, kW, 3}));
-  EXPECT_NEAR(f.image[0][1][0].item<float>(), 23.f / 255.f, 1e-6);  // byte 3 of frame 2: (3*7+2)%256
-  EXPECT_FLOAT_EQ(f.depth[0][0].item<float>(), 0.f);  // 25 m is outside (0, 20)
-  EXPECT_FLOAT_EQ(f.depth_far[0][0].item<float>(), 1.f);  // ... and marked as beyond the cap, not as empty
-  EXPECT_FLOAT_EQ(f.depth_far[5][5].item<float>(), 0.f);
-  EXPECT_FLOAT_EQ(f.depth[5][5].item<float>(), 4.5f);
+  EXPECT_EQ(f.Image().sizes(), (std::vector<int64_t>{kH, kW, 3}));
+  EXPECT_NEAR(f.Image()[0][1][0].item<float>(), 23.f / 255.f, 1e-6);  // byte 3 of frame 2: (3*7+2)%256
+  EXPECT_FLOAT_EQ(f.Depth()[0][0].item<float>(), 0.f);  // 25 m is outside (0, 20)
+  EXPECT_FLOAT_EQ(f.DepthFar()[0][0].item<float>(), 1.f);  // ... and marked as beyond the cap, not as empty
+  EXPECT_FLOAT_EQ(f.DepthFar()[5][5].item<float>(), 0.f);
+  EXPECT_FLOAT_EQ(f.Depth()[5][5].item<float>(), 4.5f);
   // Decoded normals agree with the encoded ones up to 8-bit quantisation (~0.5/255 per channel).
-  const auto n = f.normal[3][4];
+  const auto n = f.Normal()[3][4];
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(n[c].item<float>(), kFacingNormal[c], 0.01);
-  EXPECT_EQ(f.semantic_prob.sizes(), (std::vector<int64_t>{kH, kW, 4}));
-  EXPECT_FLOAT_EQ(f.semantic_prob[0][2][2].item<float>(), 1.f);
-  EXPECT_FLOAT_EQ(f.semantic_conf[1][1].item<float>(), 0.8f);
+  EXPECT_EQ(f.SemanticProb().sizes(), (std::vector<int64_t>{kH, kW, 4}));
+  EXPECT_FLOAT_EQ(f.SemanticProb()[0][2][2].item<float>(), 1.f);
+  EXPECT_FLOAT_EQ(f.SemanticConf()[1][1].item<float>(), 0.8f);
   ASSERT_EQ(ds.points.size(), 1u);
   EXPECT_EQ(ds.points.tracks[0], (std::vector<uint32_t>{0, 2}));
   EXPECT_NEAR(ds.points.rgb[0].y(), 20.f / 255.f, 1e-6);
@@ -124,7 +124,7 @@ TEST(AtlasGSReader, NormalsFacingAwayAreFlipped) {
   const auto root = MakeTestDir();
   WriteTinyAtlasGS(root, -kFacingNormal);
   Dataset ds = LoadDataset(root);
-  const auto n = ds.frames[0].normal[6][8];
+  const auto n = ds.frames[0].Normal()[6][8];
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(n[c].item<float>(), kFacingNormal[c], 0.01);
 }
 
@@ -139,12 +139,13 @@ TEST(AtlasGSReader, DownscaleRescalesIntrinsicsAndPriorsConsistently) {
   EXPECT_EQ(f.camera.intrinsics.width, kW / 2);
   EXPECT_DOUBLE_EQ(f.camera.intrinsics.fx, 10.0);
   EXPECT_DOUBLE_EQ(f.camera.intrinsics.cx, 7.25 / 2);
-  EXPECT_EQ(f.image.sizes(), (std::vector<int64_t>{kH / 2, kW / 2, 3}));
-  EXPECT_NEAR(f.image.mean().item<float>(), full.frames[0].image.mean().item<float>(), 1e-5);
-  EXPECT_EQ(f.depth.sizes(), (std::vector<int64_t>{kH / 2, kW / 2}));
-  EXPECT_FLOAT_EQ(f.depth[0][0].item<float>(), 2.5f);  // averages valid pixels only
-  EXPECT_NEAR(f.normal[2][2].norm().item<float>(), 1.f, 1e-5);
-  EXPECT_NEAR(f.semantic_prob[1][1].sum().item<float>(), 1.f, 1e-5);
+  EXPECT_EQ(f.Image().sizes(), (std::vector<int64_t>{kH / 2, kW / 2, 3}));
+  // Area averaging keeps the mean, up to the 8-bit storage of the result (1/510 per pixel).
+  EXPECT_NEAR(f.Image().mean().item<float>(), full.frames[0].Image().mean().item<float>(), 1.0 / 510);
+  EXPECT_EQ(f.Depth().sizes(), (std::vector<int64_t>{kH / 2, kW / 2}));
+  EXPECT_FLOAT_EQ(f.Depth()[0][0].item<float>(), 2.5f);  // averages valid pixels only
+  EXPECT_NEAR(f.Normal()[2][2].norm().item<float>(), 1.f, 1e-5);
+  EXPECT_NEAR(f.SemanticProb()[1][1].sum().item<float>(), 1.f, 4.0 / 510);  // 4 classes held as 8-bit
 }
 
 TEST(AtlasGSReader, MissingImageNamesTheFile) {
@@ -178,7 +179,7 @@ TEST(AtlasGSReader, NonFiniteDepthPixelsBecomeInvalid) {
   depth[2] = -1.f;
   WriteNpy(root / "depths" / "000002.npy", NpyArray::FromFloat({kH, kW}, depth.data()));
   const Dataset ds = LoadDataset(root);
-  const torch::Tensor d = ds.frames.at(2).depth;
+  const torch::Tensor d = ds.frames.at(2).Depth();
   ASSERT_EQ(ds.frames.at(2).stem, "000002");
   EXPECT_TRUE(torch::isfinite(d).all().item<bool>());
   EXPECT_EQ(d[0][0].item<float>(), 0.f);
@@ -217,9 +218,9 @@ TEST(AtlasGSReader, LabelPngSemanticsAndStructureFile) {
   std::ofstream(root / "sparse" / "0" / "structure_normal.txt") << "0 0 2 -1.5 1.2\n";
   Dataset ds = LoadDataset(root);
   const Frame& f = ds.frames[0];
-  EXPECT_FLOAT_EQ(f.semantic_prob[0][1][kFloor].item<float>(), 1.f);
-  EXPECT_FLOAT_EQ(f.semantic_prob[0][0][kOther].item<float>(), 1.f);  // void -> other
-  EXPECT_FLOAT_EQ(f.semantic_conf[0][0].item<float>(), 0.1f);
+  EXPECT_FLOAT_EQ(f.SemanticProb()[0][1][kFloor].item<float>(), 1.f);
+  EXPECT_FLOAT_EQ(f.SemanticProb()[0][0][kOther].item<float>(), 1.f);  // void -> other
+  EXPECT_NEAR(f.SemanticConf()[0][0].item<float>(), 0.1f, 1.0 / 510);  // held as 8-bit
   ASSERT_TRUE(ds.structure.has_value());
   EXPECT_DOUBLE_EQ(ds.structure->gravity_normal.z(), 1.0);
   EXPECT_DOUBLE_EQ(ds.structure->ceiling_offset, 1.2);
@@ -249,23 +250,24 @@ TEST(AtlasGSReader, SkyFromAFifthClassOrASkyMask) {
   EXPECT_EQ(ds.metadata["frames_with_sky"], 3);
   const Frame& f0 = ds.frames[0];
   ASSERT_TRUE(f0.HasSky());
-  EXPECT_EQ(f0.sky.sum().item<float>(), kW);
-  EXPECT_EQ(f0.sky[0][3].item<float>(), 1.f);
-  EXPECT_EQ(f0.semantic_prob.size(2), kNumSemanticClasses);
-  EXPECT_EQ(f0.semantic_conf[0][3].item<float>(), 0.f);  // no semantic loss on the sky
-  EXPECT_EQ(f0.semantic_conf[1][3].item<float>(), 1.f);
+  EXPECT_EQ(f0.Sky().sum().item<float>(), kW);
+  EXPECT_EQ(f0.Sky()[0][3].item<float>(), 1.f);
+  EXPECT_EQ(f0.SemanticProb().size(2), kNumSemanticClasses);
+  EXPECT_EQ(f0.SemanticConf()[0][3].item<float>(), 0.f);  // no semantic loss on the sky
+  EXPECT_EQ(f0.SemanticConf()[1][3].item<float>(), 1.f);
   const Frame& f1 = ds.frames[1];
   ASSERT_TRUE(f1.HasSky());
-  EXPECT_EQ(f1.sky.sum().item<float>(), kH);
-  EXPECT_EQ(f1.sky[2][0].item<float>(), 1.f);
-  EXPECT_FLOAT_EQ(f1.semantic_prob[2][0][kFloor].item<float>(), 1.f);  // the 4 classes renormalised
-  EXPECT_FLOAT_EQ(f1.semantic_prob[2][1][kWall].item<float>(), 0.75f);
-  EXPECT_FLOAT_EQ(f1.semantic_conf[2][0].item<float>(), 0.f);
-  EXPECT_FLOAT_EQ(f1.semantic_conf[2][1].item<float>(), 0.8f);
+  EXPECT_EQ(f1.Sky().sum().item<float>(), kH);
+  EXPECT_EQ(f1.Sky()[2][0].item<float>(), 1.f);
+  EXPECT_FLOAT_EQ(f1.SemanticProb()[2][0][kFloor].item<float>(), 1.f);  // the 4 classes renormalised
+  // Held as 8-bit: within 1/510.
+  EXPECT_NEAR(f1.SemanticProb()[2][1][kWall].item<float>(), 0.75f, 1.0 / 510);
+  EXPECT_FLOAT_EQ(f1.SemanticConf()[2][0].item<float>(), 0.f);
+  EXPECT_NEAR(f1.SemanticConf()[2][1].item<float>(), 0.8f, 1.0 / 510);
   const Frame& f2 = ds.frames[2];
   ASSERT_TRUE(f2.HasSky());
-  EXPECT_EQ(f2.sky.sum().item<float>(), 1.f);
-  EXPECT_EQ(f2.sky[1][1].item<float>(), 1.f);
+  EXPECT_EQ(f2.Sky().sum().item<float>(), 1.f);
+  EXPECT_EQ(f2.Sky()[1][1].item<float>(), 1.f);
   // A label outside 0..4 names the file.
   labels.pixels[0] = 5;
   WritePng(root / "semantics" / "000000.png", labels);
@@ -342,7 +344,7 @@ TEST(MonoSDFReader, RecoversIntrinsicsAndPoses) {
     EXPECT_LT((c.cam_from_world.Matrix() - PoseOf(i).Matrix()).norm(), 1e-9);
   }
   EXPECT_EQ(ds.metadata["depth_prior"], "relative");
-  const auto n = ds.frames[0].normal[4][4];
+  const auto n = ds.frames[0].Normal()[4][4];
   EXPECT_NEAR(n[2].item<float>(), -1.f, 1e-6);
   EXPECT_GT(ds.points.size(), 1000u);  // random cloud inside the scale_mat bound, seen by a camera
   for (const auto& p : ds.points.xyz) {

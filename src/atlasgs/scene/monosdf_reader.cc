@@ -64,10 +64,7 @@ PointCloud RandomCloudInBound(const Dataset& ds, const Eigen::Matrix4d& scale_ma
       const auto& k = f.camera.intrinsics;
       if (p.z() > 0 && p.x() >= 0 && p.y() >= 0 && p.x() < k.width && p.y() < k.height) {
         Eigen::Vector3f rgb(0.5f, 0.5f, 0.5f);
-        if (f.image.defined()) {
-          auto px = f.image[static_cast<int64_t>(p.y())][static_cast<int64_t>(p.x())];
-          rgb = Eigen::Vector3f(px[0].item<float>(), px[1].item<float>(), px[2].item<float>());
-        }
+        if (f.HasImage()) rgb = f.RgbAt(static_cast<int>(p.x()), static_cast<int>(p.y()));
         cloud.xyz.push_back(x);
         cloud.rgb.push_back(rgb);
         break;
@@ -157,17 +154,21 @@ Dataset LoadMonoSDFDataset(const fs::path& root, const DatasetOptions& options) 
       Frame& f = ds.frames[i];
       const int w = f.camera.intrinsics.width, h = f.camera.intrinsics.height;
       if (!options.load_images) continue;
-      f.image = LoadRgb(root / f.name);
+      f.SetImage(LoadRgb(root / f.name));
       if (!options.load_priors) continue;
       const fs::path depth = root / (f.stem + "_depth.npy");
       const fs::path normal = root / (f.stem + "_normal.npy");
       const fs::path mask = root / (f.stem + "_mask.npy");
-      if (fs::exists(depth)) f.depth = LoadDepthNpy(depth, w, h, options.max_depth, &f.depth_far);
-      if (fs::exists(normal)) f.normal = LoadNormals(normal, w, h, NormalEncoding::kUnit);
-      if (fs::exists(mask)) f.mask = LoadMask(mask, w, h);
+      if (fs::exists(depth)) {
+        torch::Tensor far;
+        f.SetDepth(LoadDepthNpy(depth, w, h, options.max_depth, &far));
+        f.SetDepthFar(far);
+      }
+      if (fs::exists(normal)) f.SetNormal(LoadNormals(normal, w, h, NormalEncoding::kUnit));
+      if (fs::exists(mask)) f.SetMask(LoadMask(mask, w, h));
       for (const char* ext : {"_sky.npy", "_sky.png"}) {  // 1 = sky (beyond the MonoSDF layout)
         const fs::path sky = root / (f.stem + ext);
-        if (!f.HasSky() && fs::exists(sky)) f.sky = LoadMask(sky, w, h);
+        if (!f.HasSky() && fs::exists(sky)) f.SetSky(LoadMask(sky, w, h));
       }
     } catch (...) {
       errors[i] = std::current_exception();

@@ -86,7 +86,7 @@ TEST(MonoSDFExport, ReaderRecoversSynthIntrinsicsAndPoses) {
     const Eigen::Matrix4d pb = b.frames[i].camera.cam_from_world.Matrix();
     EXPECT_LE((pa - pb).norm(), 1e-5 * pa.norm()) << "frame " << i;
     // Normals decode to the GT camera-facing normals (n = 2x - 1, no sign flip).
-    const auto na = a.frames[i].normal, nb = b.frames[i].normal;
+    const auto na = a.frames[i].Normal(), nb = b.frames[i].Normal();
     const torch::Tensor valid = nb.norm(2, -1) > 0.5;
     EXPECT_GT((na * nb).sum(-1).masked_select(valid).mean().item<float>(), 0.9f);
   }

@@ -47,8 +47,8 @@ bool PixelOf(const Eigen::Vector3d& p, int width, int height, int* x, int* y) {
 }
 
 torch::Tensor TargetOf(const Frame& f, const DepthAlignment& a, const SmoothAffineMap& map = {}) {
-  if (!map.empty()) return map.Map(f.depth);
-  return torch::where(f.depth > 0, a.scale * f.depth + a.shift, torch::zeros_like(f.depth)).contiguous();
+  if (!map.empty()) return map.Map(f.Depth());
+  return torch::where(f.Depth() > 0, a.scale * f.Depth() + a.shift, torch::zeros_like(f.Depth())).contiguous();
 }
 
 // A frame's current metric depth for prior value `prior` at pixel (x, y).
@@ -71,7 +71,7 @@ struct ProjectedPool {
 ProjectedPool ProjectPool(const Dataset& ds, int view, const std::vector<int>& pool,
                           const std::vector<FrameDepthAnchor>& anchors, int cell) {
   const Frame& f = ds.frames[view];
-  const torch::Tensor prior_t = f.depth.contiguous();
+  const torch::Tensor prior_t = f.Depth().contiguous();
   const DepthMap prior = View(prior_t);
   const int cw = (prior.width + cell - 1) / cell, ch = (prior.height + cell - 1) / cell;
   ProjectedPool out;
@@ -191,7 +191,7 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
     FrameDepthAnchor& f = fits[i];
     f.fit = FitWithOwn(samples, {}, o.min_points, ridge);
     if (!f.fit.ok || !o.smooth_map) continue;
-    const int w = static_cast<int>(ds.frames[v].depth.size(1)), h = static_cast<int>(ds.frames[v].depth.size(0));
+    const int w = static_cast<int>(ds.frames[v].Depth().size(1)), h = static_cast<int>(ds.frames[v].Depth().size(0));
     f.map = FitSmoothAffine(samples, w, h, f.fit, o.smooth);
   }
   for (size_t i = 0; i < anchored.size(); ++i) {
@@ -277,8 +277,8 @@ std::vector<DepthSample> FloorPlaneSamples(const Frame& frame, const Eigen::Vect
   ATLASGS_CHECK(stride_px >= 1 && max_samples >= 0, "floor plane samples: stride ", stride_px, ", max ", max_samples);
   std::vector<DepthSample> samples;
   if (!frame.HasDepth() || !frame.HasSemantics()) return samples;
-  const DepthMap prior = View(frame.depth.contiguous());
-  const torch::Tensor prob_t = frame.semantic_prob.contiguous();
+  const DepthMap prior = View(frame.Depth().contiguous());
+  const torch::Tensor prob_t = frame.SemanticProb().contiguous();
   const float* prob = prob_t.data_ptr<float>();
   const Intrinsics& k = frame.camera.intrinsics;
   const Eigen::Matrix3d world_from_cam = frame.camera.cam_from_world.rotation.transpose();
@@ -363,11 +363,11 @@ PointCloud PriorDepthCloud(const Dataset& ds, const DepthAnchoring& anchoring,
   for (size_t i = 0; i < anchored.size(); ++i) {
     const int f = anchored[i];
     const Frame& frame = ds.frames[f];
-    const torch::Tensor image = frame.image.contiguous();
+    const torch::Tensor image = frame.Image().contiguous();
     const float* rgb = image.data_ptr<float>();
     const int64_t width = image.size(1);
-    const torch::Tensor prob = frame.HasSemantics() ? frame.semantic_prob.contiguous() : torch::Tensor();
-    const torch::Tensor conf = frame.HasSemantics() ? frame.semantic_conf.contiguous() : torch::Tensor();
+    const torch::Tensor prob = frame.HasSemantics() ? frame.SemanticProb().contiguous() : torch::Tensor();
+    const torch::Tensor conf = frame.HasSemantics() ? frame.SemanticConf().contiguous() : torch::Tensor();
     ForEachBackProjected(ds.frames[f].camera, View(anchoring.frames[f].target), o.stride_px,
                          [&](const Eigen::Vector3d& X, int px, int py) {
                            for (int g : anchored) {

@@ -86,7 +86,7 @@ TEST(DepthAnchoring, PropagationAnchorsFramesWithoutSfmPointsAsWellAsTheirSfmFit
     ASSERT_TRUE(a.frames[v].target.defined()) << v;
     EXPECT_GE(a.frames[v].round, 1);
     const double propagated = MedianRelativeError(ds, v, a.frames[v].target);
-    const double raw = MedianRelativeError(ds, v, ds.frames[v].depth);
+    const double raw = MedianRelativeError(ds, v, ds.frames[v].Depth());
     EXPECT_LT(propagated, 0.03) << "frame " << v;
     EXPECT_LT(propagated, 0.5 * raw) << "frame " << v;
     ASSERT_TRUE(reference.frames[v].target.defined());
@@ -212,12 +212,12 @@ TEST(DepthAnchoring, FloorPlaneSamplesLieOnThePlaneAndMatchTheGtDepthOnTheFloor)
     const std::vector<DepthSample> samples = FloorPlaneSamples(f, gt.gravity_normal, gt.floor_offset, 4, 1000);
     const torch::Tensor depth = GtDepth(ds, f);
     const ImageU8 labels = ReadImage(ds.root / "gt" / "semantic" / (f.stem + ".png"), 1);
-    const torch::Tensor prob = f.semantic_prob.contiguous();
+    const torch::Tensor prob = f.SemanticProb().contiguous();
     const Intrinsics& k = f.camera.intrinsics;
     for (const DepthSample& s : samples) {
       const int x = static_cast<int>(s.x), y = static_cast<int>(s.y);
       EXPECT_GT(prob[y][x][kFloor].item<float>(), 0.5f);
-      EXPECT_FLOAT_EQ(static_cast<float>(s.prior), f.depth[y][x].item<float>());
+      EXPECT_FLOAT_EQ(static_cast<float>(s.prior), f.Depth()[y][x].item<float>());
       const Eigen::Vector3d cam((s.x - k.cx) / k.fx * s.z, (s.y - k.cy) / k.fy * s.z, s.z);
       const Eigen::Vector3d world = f.camera.cam_from_world.Inverse() * cam;
       EXPECT_NEAR(gt.gravity_normal.dot(world), gt.floor_offset, 1e-9);

@@ -98,7 +98,7 @@ GeometricLabels LabelFromGeometry(const Dataset& ds, const DepthAnchoring& ancho
     int64_t n = 0;
     for (const Frame& f : ds.frames) {
       if (!f.HasNormal()) continue;
-      const torch::Tensor normal = f.normal.contiguous();
+      const torch::Tensor normal = f.Normal().contiguous();
       const float* p = normal.data_ptr<float>();
       const int h = static_cast<int>(normal.size(0)), w = static_cast<int>(normal.size(1));
       const Eigen::Matrix3d r = WorldFromCamera(f);
@@ -131,7 +131,7 @@ GeometricLabels LabelFromGeometry(const Dataset& ds, const DepthAnchoring& ancho
     const Frame& f = ds.frames[v];
     if (!f.HasNormal() || v >= anchoring.frames.size() || !anchoring.frames[v].target.defined()) continue;
     ++out.frames_with_heights;
-    const torch::Tensor normal = f.normal.contiguous(), target = anchoring.frames[v].target.contiguous();
+    const torch::Tensor normal = f.Normal().contiguous(), target = anchoring.frames[v].target.contiguous();
     const float* pn = normal.data_ptr<float>();
     const float* pt = target.data_ptr<float>();
     const int h = static_cast<int>(target.size(0)), w = static_cast<int>(target.size(1));
@@ -166,7 +166,7 @@ GeometricLabels LabelFromGeometry(const Dataset& ds, const DepthAnchoring& ancho
   for (size_t v = 0; v < ds.frames.size(); ++v) {
     const Frame& f = ds.frames[v];
     if (!f.HasNormal()) continue;
-    const torch::Tensor normal = f.normal.contiguous();
+    const torch::Tensor normal = f.Normal().contiguous();
     const bool metric = v < anchoring.frames.size() && anchoring.frames[v].target.defined();
     const torch::Tensor target = metric ? anchoring.frames[v].target.contiguous() : torch::Tensor();
     const float* pn = normal.data_ptr<float>();

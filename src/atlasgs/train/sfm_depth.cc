@@ -157,7 +157,7 @@ std::vector<DepthSample> SfmDepthSamples(const Frame& frame, int frame_index, co
   std::vector<DepthSample> samples;
   if (point_ids) point_ids->clear();
   if (!frame.HasDepth()) return samples;
-  const torch::Tensor prior = frame.depth.contiguous();
+  const torch::Tensor prior = frame.Depth().contiguous();
   const float* d = prior.data_ptr<float>();
   const int w = static_cast<int>(prior.size(1)), h = static_cast<int>(prior.size(0));
   for (size_t i = 0; i < points.size(); ++i) {

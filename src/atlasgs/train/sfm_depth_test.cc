@@ -19,10 +19,11 @@ Frame PlaneFrame() {
   Frame f;
   f.name = "plane.png";
   f.camera.intrinsics = {40, 30, 30, 30, 20, 15};
-  f.depth = torch::zeros({30, 40});
-  auto d = f.depth.accessor<float, 2>();
+  torch::Tensor depth = torch::zeros({30, 40});
+  auto d = depth.accessor<float, 2>();
   for (int y = 0; y < 30; ++y)
     for (int x = 0; x < 40; ++x) d[y][x] = static_cast<float>(((2 + 0.02 * (x + 0.5)) - kShift) / kScale);
+  f.SetDepth(depth);
   return f;
 }
 
@@ -97,7 +98,7 @@ TEST(SfmDepth, UsesOnlyTrackedPointsAndRefusesTooFew) {
   EXPECT_EQ(a.points, 30);
   EXPECT_NEAR(a.scale, kScale, 1e-4);
   Frame no_prior = f;
-  no_prior.depth = torch::Tensor();
+  no_prior.SetDepth(torch::Tensor());
   EXPECT_FALSE(FitDepthPriorToPoints(no_prior, 1, cloud, 3).ok);
 }
 

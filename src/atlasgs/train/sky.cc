@@ -106,14 +106,14 @@ torch::Tensor DetectSky(const Frame& frame, const Eigen::Vector3d& up, const Sky
   const torch::Tensor up_t = torch::tensor({upf.x(), upf.y(), upf.z()});
   const torch::Tensor elevation = torch::matmul(PixelRayDirections(frame.camera), up_t);  // sin of the angle
   // No depth at all (0, NaN, +inf in the file); a surface beyond the depth cap is not sky.
-  torch::Tensor candidate = frame.depth <= 0;
-  if (frame.depth_far.defined()) candidate = candidate & (frame.depth_far <= 0);
+  torch::Tensor candidate = frame.Depth() <= 0;
+  if (frame.HasDepthFar()) candidate = candidate & (frame.DepthFar() <= 0);
   if (frame.HasSemantics()) {
-    const torch::Tensor p = frame.semantic_prob;
+    const torch::Tensor p = frame.SemanticProb();
     const torch::Tensor horizontal = (p.select(-1, kFloor) > 0.5) | (p.select(-1, kCeiling) > 0.5);
-    candidate = candidate & ~(horizontal & (frame.semantic_conf > 0.5));
+    candidate = candidate & ~(horizontal & (frame.SemanticConf() > 0.5));
   }
-  if (frame.mask.defined()) candidate = candidate & (frame.mask > 0);
+  if (frame.HasMask()) candidate = candidate & (frame.Mask() > 0);
   // Seeded above the horizon; grown through all candidates (an elevated camera of a bounded scene
   // sees sky below the horizontal past the last facade).
   const torch::Tensor above = elevation > std::sin(options.min_elevation_deg * M_PI / 180);
@@ -132,7 +132,7 @@ std::vector<torch::Tensor> SkyMasks(const Dataset& dataset, const SkyOptions& op
   for (size_t i = 0; i < dataset.frames.size(); ++i) {
     const Frame& f = dataset.frames[i];
     if (f.HasSky()) {
-      masks[i] = (f.sky > 0).to(torch::kFloat32);
+      masks[i] = (f.Sky() > 0).to(torch::kFloat32);
     } else if (options.detect) {
       const torch::Tensor detected = DetectSky(f, up, options);
       if (detected.sum().item<double>() > 0) masks[i] = detected;
@@ -157,7 +157,7 @@ SkyBackground::SkyBackground(const SkyOptions& options, const Dataset& dataset,
     if (n == 0) continue;
     ++frames;
     pixels += n;
-    const torch::Tensor c = (frame.image * m.unsqueeze(-1)).reshape({-1, 3}).sum(0).to(torch::kFloat64);
+    const torch::Tensor c = (frame.Image() * m.unsqueeze(-1)).reshape({-1, 3}).sum(0).to(torch::kFloat64);
     color_sum += Eigen::Vector3d(c[0].item<double>(), c[1].item<double>(), c[2].item<double>());
   }
   if (frames == 0) return;

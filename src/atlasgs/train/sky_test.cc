@@ -31,6 +31,12 @@ Camera LevelCamera(int w, int h, double yaw = 0, double pitch = 0) {
   return c;
 }
 
+Frame FrameWithCamera(const Camera& c) {
+  Frame f;
+  f.camera = c;
+  return f;
+}
+
 TEST(Sky, PixelRaysAreTheCameraRaysThroughPixelCentres) {
   const Camera c = LevelCamera(16, 12);
   const torch::Tensor d = PixelRayDirections(c);
@@ -39,10 +45,10 @@ TEST(Sky, PixelRaysAreTheCameraRaysThroughPixelCentres) {
     const Eigen::Vector3d e = c.RayDirectionInWorld(x + 0.5, y + 0.5).normalized();
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(d[y][x][k].item<float>(), e[k], 1e-6);
   }
-  EXPECT_LT((CameraUp({Frame{"a", "a", c}}) - Eigen::Vector3d::UnitZ()).norm(), 1e-12);
+  EXPECT_LT((CameraUp({FrameWithCamera(c)}) - Eigen::Vector3d::UnitZ()).norm(), 1e-12);
   // Cameras all pitched up by 25 deg: their mean image up leans, the plane of their x axes does not.
   std::vector<Frame> pitched;
-  for (double yaw : {0.0, 0.5, 2.0, 4.0}) pitched.push_back(Frame{"p", "p", LevelCamera(16, 12, yaw, 25 * M_PI / 180)});
+  for (double yaw : {0.0, 0.5, 2.0, 4.0}) pitched.push_back(FrameWithCamera(LevelCamera(16, 12, yaw, 25 * M_PI / 180)));
   EXPECT_LT((CameraUp(pitched) - Eigen::Vector3d::UnitZ()).norm(), 1e-9);
 }
 
@@ -63,19 +69,21 @@ TEST(Sky, DetectedSkyIsTheBorderReachingDepthHolesAboveTheHorizon) {
   const int w = 40, h = 30;
   Frame f;
   f.camera = LevelCamera(w, h);
-  f.depth = torch::full({h, w}, 5.0f);
-  f.depth.slice(0, 0, 6).fill_(0);                            // rows 0-5: sky reaching the top border
-  f.depth.slice(0, 8, 11).slice(1, 10, 20).fill_(0);          // an inner hole above the horizon
-  f.depth.slice(0, 22, 30).slice(1, 0, 5).fill_(0);           // a border hole below the horizon
-  f.depth.slice(0, 6, 21).slice(1, 38, 40).fill_(0);          // sky reaching below the horizon (row 15)
-  f.semantic_prob = torch::zeros({h, w, kNumSemanticClasses});
-  f.semantic_prob.select(-1, kOther).fill_(1);
-  f.semantic_conf = torch::full({h, w}, 0.1f);
-  f.semantic_prob.slice(0, 0, 2).slice(1, 30, 40).zero_();   // a floor-labelled patch in the sky
-  f.semantic_prob.slice(0, 0, 2).slice(1, 30, 40).select(-1, kFloor).fill_(1);
-  f.semantic_conf.slice(0, 0, 2).slice(1, 30, 40).fill_(0.9f);
-  f.depth_far = torch::zeros({h, w});
-  f.depth_far.slice(0, 0, 6).slice(1, 0, 5).fill_(1);        // a surface beyond the depth cap
+  torch::Tensor depth = torch::full({h, w}, 5.0f);
+  depth.slice(0, 0, 6).fill_(0);                            // rows 0-5: sky reaching the top border
+  depth.slice(0, 8, 11).slice(1, 10, 20).fill_(0);          // an inner hole above the horizon
+  depth.slice(0, 22, 30).slice(1, 0, 5).fill_(0);           // a border hole below the horizon
+  depth.slice(0, 6, 21).slice(1, 38, 40).fill_(0);          // sky reaching below the horizon (row 15)
+  f.SetDepth(depth);
+  torch::Tensor prob = torch::zeros({h, w, kNumSemanticClasses}), conf = torch::full({h, w}, 0.1f);
+  prob.select(-1, kOther).fill_(1);
+  prob.slice(0, 0, 2).slice(1, 30, 40).zero_();   // a floor-labelled patch in the sky
+  prob.slice(0, 0, 2).slice(1, 30, 40).select(-1, kFloor).fill_(1);
+  conf.slice(0, 0, 2).slice(1, 30, 40).fill_(0.9f);
+  f.SetSemantics(prob, conf);
+  torch::Tensor far = torch::zeros({h, w});
+  far.slice(0, 0, 6).slice(1, 0, 5).fill_(1);        // a surface beyond the depth cap
+  f.SetDepthFar(far);
   SkyOptions o;
   const torch::Tensor sky = DetectSky(f, CameraUp({f}), o);
   EXPECT_EQ(sky.sum().item<float>(), 6 * w - 2 * 10 - 6 * 5 + 15 * 2);
@@ -89,7 +97,7 @@ TEST(Sky, DetectedSkyIsTheBorderReachingDepthHolesAboveTheHorizon) {
   o.min_fraction = 0.5;
   EXPECT_EQ(DetectSky(f, CameraUp({f}), o).sum().item<float>(), 0.f);
   // Without a depth prior nothing is detected.
-  f.depth = torch::Tensor();
+  f.SetDepth(torch::Tensor());
   EXPECT_EQ(DetectSky(f, CameraUp({f}), SkyOptions{}).sum().item<float>(), 0.f);
 }
 

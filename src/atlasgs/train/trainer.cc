@@ -79,7 +79,7 @@ Trainer::Trainer(TrainOptions options, const Dataset& dataset)
   ConfigureThreads(options_.num_threads);
   ATLASGS_CHECK(!dataset_.frames.empty(), dataset_.root.string(), ": dataset has no frames");
   for (const auto& f : dataset_.frames)
-    ATLASGS_CHECK(f.image.defined(), dataset_.root.string(), ": frame ", f.name, " has no image loaded");
+    ATLASGS_CHECK(f.HasImage(), dataset_.root.string(), ": frame ", f.name, " has no image loaded");
   SplitViews(static_cast<int>(dataset_.frames.size()), options_.eval, options_.llffhold, &train_views_, &test_views_);
   ATLASGS_CHECK(!train_views_.empty(), dataset_.root.string(), ": no training views");
   camera_extent_ = std::max(dataset_.CameraExtent(), 1e-6);
@@ -312,22 +312,22 @@ StepReport Trainer::Step() {
     const torch::Tensor sky = sky_.active() ? sky_masks_[view] : torch::Tensor();
     const torch::Tensor keep = sky.defined() ? (1 - sky).unsqueeze(-1) : torch::Tensor();
     if (sky.defined()) add("sky", options_.sky.lambda, SkyBackground::OpacityLoss(maps.alpha, sky));
-    if (l.rgb) add("rgb", 1.0, RgbLoss(color, frame.image, l.lambda_dssim));
+    if (l.rgb) add("rgb", 1.0, RgbLoss(color, frame.Image(), l.lambda_dssim));
     // Pixels where a depth target is positive and the frame's mask (if any) keeps them.
     auto depth_mask = [&](const torch::Tensor& target) {
       torch::Tensor mask = target > 0;
-      if (frame.mask.defined()) mask = mask & (frame.mask > 0);
+      if (frame.HasMask()) mask = mask & (frame.Mask() > 0);
       return mask;
     };
     if (l.depth && frame.HasDepth() && it > options_.At(l.depth_from))
       add("depth", l.lambda_depth,
-          ScaleShiftInvariantDepthLoss(maps.depth, frame.depth, depth_mask(frame.depth), l.depth_grad_alpha, l.depth_scales));
+          ScaleShiftInvariantDepthLoss(maps.depth, frame.Depth(), depth_mask(frame.Depth()), l.depth_grad_alpha, l.depth_scales));
     if (const torch::Tensor target = anchored_depth(view);
         l.sfm_depth && it > options_.At(l.sfm_depth_from) && target.defined())
       add("sfm_depth", l.lambda_sfm_depth, AnchoredDepthLoss(maps.depth, target, depth_mask(target)));
     if (l.normal_prior && frame.HasNormal())
       add("normal_prior", l.NormalPriorWeight(progress),
-          NormalPriorLoss(sky.defined() ? frame.normal * keep : frame.normal, maps.normal, maps.surface_normal,
+          NormalPriorLoss(sky.defined() ? frame.Normal() * keep : frame.Normal(), maps.normal, maps.surface_normal,
                           l.normal_prior_surface_weight));
     if (l.normal_consistency && it > options_.At(l.normal_consistency_from))
       add("normal_consistency", l.lambda_normal_consistency,
@@ -335,7 +335,7 @@ StepReport Trainer::Step() {
     if (l.distortion && it > options_.At(l.distortion_from))
       add("distortion", l.lambda_distortion, maps.distortion.mean());
     if (l.semantic && frame.HasSemantics() && it > options_.At(l.semantic_from))
-      add("semantic", l.lambda_semantic, SemanticLoss(maps.semantics, frame.semantic_prob, frame.semantic_conf));
+      add("semantic", l.lambda_semantic, SemanticLoss(maps.semantics, frame.SemanticProb(), frame.SemanticConf()));
     for (const auto& [name, value] : structure_->Losses(it, surfels, maps, frame.camera)) add(name.c_str(), 1.0, value);
     auto t3 = Clock::now();
     rep.timings.losses = Seconds(t2, t3);
@@ -343,7 +343,7 @@ StepReport Trainer::Step() {
     rep.timings.raster_forward = forward.forward_seconds;
     rep.pixel_pairs = forward.forward_pairs;
     rep.loss = loss.item<double>();
-    rep.psnr = Psnr(color.detach(), frame.image);
+    rep.psnr = Psnr(color.detach(), frame.Image());
     for (const auto& [name, value] : rep.terms) {
       if (!std::isfinite(value)) {
         rep.skipped = "loss term " + name;

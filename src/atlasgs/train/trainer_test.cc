@@ -63,7 +63,7 @@ Quality Evaluate(const Trainer& trainer, const Dataset& ds) {
   for (int v : trainer.train_views()) {
     const Frame& f = ds.frames[v];
     const ViewMaps m = RenderView(trainer.model().DecodeForView(f.camera), f.camera, trainer.raster_settings());
-    q.psnr += Psnr(m.color, f.image) / trainer.train_views().size();
+    q.psnr += Psnr(m.color, f.Image()) / trainer.train_views().size();
     const torch::Tensor gt = GtDepth(ds, f);
     const torch::Tensor valid = gt > 0;
     err_sum += (m.depth - gt).abs().masked_select(valid).sum().item<double>();
@@ -197,23 +197,27 @@ std::map<std::string, torch::Tensor> Snapshot(const Trainer& t) {
 }
 
 TEST(Trainer, NonFiniteStepsAreSkippedAndTooManyInARowStopTheRun) {
-  Dataset ds = LoadDataset(SmallRoom());  // not const: the test poisons its images
+  Dataset ds = LoadDataset(SmallRoom());  // not const: the test poisons its depth priors
   TrainOptions options = PresetOptions("test");
   options.growth_schedule.densify_from = 0.5;  // no growth in the window below, which would change the model
   options.max_bad_steps = 3;
   Trainer trainer(options, ds);
   trainer.Initialize();
   for (int i = 0; i < 5; ++i) ASSERT_TRUE(trainer.Step().skipped.empty());
-  auto poison = [&] {  // one NaN pixel in every image: the rgb loss is NaN whichever view comes
-    for (Frame& f : ds.frames) f.image.index_put_({0, 0, 0}, std::nanf(""));
+  // An infinite depth prior in every frame: the depth loss is NaN whichever view comes (images are
+  // 8-bit, they cannot hold a NaN).
+  std::vector<torch::Tensor> depths;
+  for (const Frame& f : ds.frames) depths.push_back(f.Depth());
+  auto poison = [&] {
+    for (Frame& f : ds.frames) f.SetDepth(torch::full_like(f.Depth(), std::numeric_limits<float>::infinity()));
   };
   auto heal = [&] {
-    for (Frame& f : ds.frames) f.image.index_put_({0, 0, 0}, 0.5f);
+    for (size_t i = 0; i < ds.frames.size(); ++i) ds.frames[i].SetDepth(depths[i]);
   };
   poison();
   const auto before = Snapshot(trainer);
   const StepReport bad = trainer.Step();
-  EXPECT_EQ(bad.skipped, "loss term rgb");
+  EXPECT_EQ(bad.skipped, "loss term depth");
   EXPECT_EQ(bad.skipped_total, 1);
   EXPECT_EQ(trainer.iteration(), 6);
   for (const auto& [name, value] : Snapshot(trainer)) EXPECT_TRUE(value.equal(before.at(name))) << name;
@@ -224,14 +228,14 @@ TEST(Trainer, NonFiniteStepsAreSkippedAndTooManyInARowStopTheRun) {
   EXPECT_FALSE(Snapshot(trainer).at("anchor_feat").equal(before.at("anchor_feat")));
   // max_bad_steps = 3 in a row: two are skipped, the third stops with an error naming the term.
   poison();
-  EXPECT_EQ(trainer.Step().skipped, "loss term rgb");
+  EXPECT_EQ(trainer.Step().skipped, "loss term depth");
   EXPECT_EQ(trainer.Step().skipped_total, 3);
   try {
     trainer.Step();
     FAIL() << "no error after 3 bad steps in a row";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("3 steps in a row"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("loss term rgb"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("loss term depth"), std::string::npos) << e.what();
   }
   heal();
 }
@@ -478,7 +482,7 @@ TEST(Trainer, SfmAnchoredDepthTargetsAreMetric) {
     const torch::Tensor rel = (target / gt - 1).abs().masked_select(valid);
     EXPECT_LT(rel.median().item<double>(), 0.03) << f.name;
     anchored_error += rel.median().item<double>() / n;
-    raw_error += (f.depth / gt - 1).abs().masked_select(valid).median().item<double>() / n;
+    raw_error += (f.Depth() / gt - 1).abs().masked_select(valid).median().item<double>() / n;
   }
   EXPECT_LT(anchored_error, 0.5 * raw_error);
   auto seen = TermIterations(t);
