@@ -67,7 +67,7 @@ Eigen::Vector3f Frame::RgbAt(int x, int y) const {
   ATLASGS_CHECK(image_.defined() && x >= 0 && y >= 0 && x < image_.size(1) && y < image_.size(0), "frame ", name,
                 ": no pixel (", x, ", ", y, ") in its image");
   const uint8_t* p = image_.data_ptr<uint8_t>() + (int64_t(y) * image_.size(1) + x) * 3;
-  return Eigen::Vector3f(p[0], p[1], p[2]) / 255.0f;
+  return Eigen::Vector3f(float(p[0]), float(p[1]), float(p[2])) / 255.0f;
 }
 
 void Frame::SetImage(const torch::Tensor& rgb) { image_ = Quantise(rgb, 0, 1, 255, torch::kUInt8); }
