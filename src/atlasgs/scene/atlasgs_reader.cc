@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <exception>
+#include <map>
 #include <mutex>
 
 #include "atlasgs/scene/colmap_io.h"
@@ -38,6 +39,46 @@ fs::path FindPrior(const fs::path& dir, const std::string& stem, std::initialize
 struct PriorFiles {
   fs::path depth, normal, semantics, mask, sky;
 };
+
+constexpr const char* kPriorFolders[] = {"depths", "normals", "semantics", "masks", "sky"};
+
+// Priors are found by the image's name without its extension. Two images with one stem would share
+// their priors; a prior file named for no image (a renamed image, another capture's folder) would be
+// ignored without a word.
+void CheckPriorNames(const fs::path& root, const std::vector<Frame>& frames) {
+  std::error_code ec;
+  if (std::none_of(std::begin(kPriorFolders), std::end(kPriorFolders),
+                   [&](const char* folder) { return fs::exists(root / folder, ec); }))
+    return;
+  std::map<std::string, const Frame*> by_stem;
+  for (const Frame& f : frames) {
+    const auto [seen, fresh] = by_stem.emplace(f.stem, &f);
+    ATLASGS_CHECK(fresh, root.string(), ": images '", seen->second->name, "' and '", f.name, "' share the stem '",
+                  f.stem, "', so their prior files (", f.stem, ".npy, ...) cannot be told apart; rename one");
+  }
+  for (const char* folder : kPriorFolders) {
+    const fs::path dir = root / folder;
+    if (!fs::exists(dir, ec)) continue;
+    if (!fs::is_directory(dir, ec)) {
+      LogWarning(dir.string(), ": not a folder; no ", folder, " prior is read");
+      continue;
+    }
+    std::vector<std::string> unmatched;
+    size_t files = 0;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+      if (!it->is_regular_file(ec)) continue;
+      ++files;
+      if (!by_stem.count(it->path().stem().string())) unmatched.push_back(it->path().filename().string());
+    }
+    if (ec) throw Error(StrCat(dir.string(), ": cannot list the folder (", ec.message(), ")"));
+    if (unmatched.empty()) continue;
+    std::sort(unmatched.begin(), unmatched.end());
+    std::string some;
+    for (size_t i = 0; i < std::min<size_t>(3, unmatched.size()); ++i) some += (i ? ", " : "") + unmatched[i];
+    LogWarning(dir.string(), ": ", unmatched.size(), " of ", files, " files match no image of the model (", some,
+               unmatched.size() > 3 ? ", ..." : "", "); priors are found by the image's name without its extension");
+  }
+}
 
 }  // namespace
 
@@ -91,6 +132,8 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
       priors[i].sky = FindPrior(root / "sky", f.stem, {".png", ".npy"});
     }
   }
+
+  if (options.load_priors) CheckPriorNames(root, ds.frames);
 
   // Frames load in parallel; the first error (by frame order) is rethrown.
   std::vector<std::exception_ptr> errors(n);

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <map>
 #include <sstream>
 
 #include "atlasgs/util/error.h"
@@ -134,9 +135,13 @@ void CheckPose(const std::string& source, const ColmapImage& img) {
 }
 
 void CheckCrossReferences(const ColmapModel& m, const std::string& source) {
+  // COLMAP's image names are unique; two poses for one file would train one image from two places.
+  std::map<std::string, uint32_t> id_of_name;
   for (const auto& [id, img] : m.images) {
     ATLASGS_CHECK(m.cameras.count(img.camera_id), source, ": image ", id, " ('", img.name,
                   "') refers to missing camera ", img.camera_id);
+    const auto [seen, fresh] = id_of_name.emplace(img.name, id);
+    ATLASGS_CHECK(fresh, source, ": images ", seen->second, " and ", id, " are both named '", img.name, "'");
   }
   for (const auto& [id, pt] : m.points3D) {
     for (const auto& t : pt.track) {

@@ -285,6 +285,43 @@ TEST(AtlasGSReader, MissingPriorsAreOptional) {
   EXPECT_FALSE(ds.frames[1].HasDepth());
 }
 
+// Two poses for one image file, or two image files whose priors are one file: errors naming both.
+TEST(AtlasGSReader, DuplicateImageNamesAndSharedStemsAreErrors) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  const fs::path sparse = root / "sparse" / "0";
+  const ColmapModel good = ReadColmapModel(sparse);
+  ColmapModel m = good;
+  m.images.at(11).name = "000000.png";
+  WriteColmapModelBinary(sparse, m);
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"sparse/0", "images 10 and 11 are both named '000000.png'"});
+  m = good;
+  m.images.at(11).name = "000000.jpg";
+  fs::copy_file(root / "images" / "000001.png", root / "images" / "000000.jpg");
+  WriteColmapModelBinary(sparse, m);
+  ExpectErrorContaining([&] { LoadDataset(root); }, {"'000000.jpg' and '000000.png' share the stem '000000'"});
+  // Without prior folders the stem names no file: a plain COLMAP scene may reuse it.
+  for (const char* d : {"depths", "normals", "semantics"}) fs::remove_all(root / d);
+  EXPECT_EQ(LoadDataset(root).frames.size(), 3u);
+}
+
+// A prior file named for no image, or a prior "folder" that is a file, is reported, not ignored silently.
+TEST(AtlasGSReader, PriorFilesOfNoImageAreReported) {
+  const auto root = MakeTestDir();
+  WriteTinyAtlasGS(root, kFacingNormal);
+  fs::rename(root / "depths" / "000001.npy", root / "depths" / "000009.npy");
+  fs::remove_all(root / "normals");
+  std::ofstream(root / "normals") << "not a folder";
+  testing::internal::CaptureStderr();
+  const Dataset ds = LoadDataset(root);
+  const std::string log = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(ds.NumWithDepth(), 2);
+  EXPECT_NE(log.find((root / "depths").string() + ": 1 of 3 files match no image of the model (000009.npy)"),
+            std::string::npos) << log;
+  EXPECT_NE(log.find((root / "normals").string() + ": not a folder"), std::string::npos) << log;
+  EXPECT_EQ(log.find("semantics"), std::string::npos) << log;
+}
+
 TEST(DatasetLayout, UnknownFolderIsAClearError) {
   const auto root = MakeTestDir();
   ExpectErrorContaining([&] { DetectLayout(root); }, {"unrecognised dataset layout"});

@@ -35,9 +35,10 @@ RenderViewsReport RenderViews(const fs::path& run_dir, const std::string& split,
     m.color = trainer.sky().Composite(m.color, m.alpha, f.camera);
     RenderedView rv;
     rv.name = f.name;
-    rv.psnr = Psnr(m.color, f.Image());
-    rv.psnr_per_channel = PsnrPerChannelMean(m.color, f.Image());
-    rv.ssim = Ssim(m.color.clamp(0, 1), f.Image()).item<double>();
+    const torch::Tensor image = f.Image();
+    rv.psnr = Psnr(m.color, image);
+    rv.psnr_per_channel = PsnrPerChannelMean(m.color, image);
+    rv.ssim = Ssim(m.color.clamp(0, 1), image).item<double>();
     WritePng(out_dir / "rgb" / (f.stem + ".png"), RgbToImage(m.color));
     WritePng(out_dir / "depth" / (f.stem + ".png"), DepthToImage(m.depth));
     WritePng(out_dir / "normal" / (f.stem + ".png"), NormalToImage(m.normal));

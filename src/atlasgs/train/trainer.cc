@@ -312,7 +312,8 @@ StepReport Trainer::Step() {
     const torch::Tensor sky = sky_.active() ? sky_masks_[view] : torch::Tensor();
     const torch::Tensor keep = sky.defined() ? (1 - sky).unsqueeze(-1) : torch::Tensor();
     if (sky.defined()) add("sky", options_.sky.lambda, SkyBackground::OpacityLoss(maps.alpha, sky));
-    if (l.rgb) add("rgb", 1.0, RgbLoss(color, frame.Image(), l.lambda_dssim));
+    const torch::Tensor image = frame.Image();  // decoded from 8 bits once per step
+    if (l.rgb) add("rgb", 1.0, RgbLoss(color, image, l.lambda_dssim));
     // Pixels where a depth target is positive and the frame's mask (if any) keeps them.
     auto depth_mask = [&](const torch::Tensor& target) {
       torch::Tensor mask = target > 0;
@@ -343,7 +344,7 @@ StepReport Trainer::Step() {
     rep.timings.raster_forward = forward.forward_seconds;
     rep.pixel_pairs = forward.forward_pairs;
     rep.loss = loss.item<double>();
-    rep.psnr = Psnr(color.detach(), frame.Image());
+    rep.psnr = Psnr(color.detach(), image);
     for (const auto& [name, value] : rep.terms) {
       if (!std::isfinite(value)) {
         rep.skipped = "loss term " + name;
