@@ -11,6 +11,7 @@
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
 #include "atlasgs/util/log.h"
+#include "atlasgs/util/strings.h"
 
 namespace atlasgs {
 namespace {
@@ -20,12 +21,6 @@ struct PriorArgs {
   std::string semantic_format = "labels", coco_ids = "contiguous", coco_mapping = "indoor";
   PriorImportOptions options;
 };
-
-std::string FirstFew(const std::vector<std::string>& names) {
-  std::string s;
-  for (size_t i = 0; i < names.size() && i < 5; ++i) s += (i ? ", " : "") + names[i];
-  return names.size() > 5 ? s + ", ..." : s;
-}
 
 struct LabelArgs {
   std::string scene;
@@ -125,7 +120,7 @@ CommandRunner Setup(CLI::App& app) {
     if (!o.depth_dir.empty()) {
       std::printf("priors: %d of %d frames got a depth map in %s/depths\n", r.depth_imported, r.frames, a->scene.c_str());
       if (!r.depth_missing.empty())
-        LogWarning("priors: no depth file for ", r.depth_missing.size(), " frames: ", FirstFew(r.depth_missing));
+        LogWarning("priors: no depth file for ", r.depth_missing.size(), " frames: ", JoinFirst(r.depth_missing, 5));
     }
     if (!o.normal_dir.empty()) {
       std::printf("priors: %d of %d frames got a normal map in %s/normals (%s convention); %.1f %% of the normals "
@@ -133,7 +128,7 @@ CommandRunner Setup(CLI::App& app) {
                   r.normal_imported, r.frames, a->scene.c_str(), ToString(o.normal_convention),
                   100 * r.normals_facing_camera);
       if (!r.normal_missing.empty())
-        LogWarning("priors: no normal file for ", r.normal_missing.size(), " frames: ", FirstFew(r.normal_missing));
+        LogWarning("priors: no normal file for ", r.normal_missing.size(), " frames: ", JoinFirst(r.normal_missing, 5));
       if (!r.normal_warning.empty()) LogWarning(r.normal_warning);
     }
     if (!o.semantic_dir.empty()) {
@@ -143,7 +138,8 @@ CommandRunner Setup(CLI::App& app) {
         std::printf("%s %s %.1f %%", c ? "," : ";", names[c], 100 * r.class_shares[c]);
       std::printf("\n");
       if (!r.semantic_missing.empty())
-        LogWarning("priors: no label file for ", r.semantic_missing.size(), " frames: ", FirstFew(r.semantic_missing));
+        LogWarning("priors: no label file for ", r.semantic_missing.size(), " frames: ",
+                   JoinFirst(r.semantic_missing, 5));
     }
     return 0;
   };

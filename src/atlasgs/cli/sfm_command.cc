@@ -13,6 +13,7 @@
 #include "atlasgs/synth/mesh_io.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
+#include "atlasgs/util/strings.h"
 
 namespace atlasgs {
 namespace {
@@ -101,10 +102,8 @@ int RunPhotos(const PhotoArgs& a) {
   std::cout << "; " << r.stats.num_points << " points, mean track length " << r.stats.mean_track_length
             << ", mean reprojection error " << r.stats.mean_reprojection_error << " px\n";
   if (!r.unregistered.empty()) {
-    std::string list;
-    for (size_t i = 0; i < r.unregistered.size() && i < 10; ++i) list += (i ? ", " : "") + r.unregistered[i];
-    LogWarning("sfm: ", r.unregistered.size(), " photos could not be registered and are not in the scene: ", list,
-               r.unregistered.size() > 10 ? ", ..." : "");
+    LogWarning("sfm: ", r.unregistered.size(), " photos could not be registered and are not in the scene: ",
+               JoinFirst(r.unregistered, 10));
   }
   std::cout << "sfm: wrote " << (scene / "images").string() << " and " << r.model_dir.string()
             << " (binary, text, points3D.ply); check it with `atlasgs info " << scene.string() << "`\n";

@@ -12,6 +12,7 @@
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
 #include "atlasgs/util/log.h"
+#include "atlasgs/util/strings.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -73,10 +74,8 @@ void CheckPriorNames(const fs::path& root, const std::vector<Frame>& frames) {
     if (ec) throw Error(StrCat(dir.string(), ": cannot list the folder (", ec.message(), ")"));
     if (unmatched.empty()) continue;
     std::sort(unmatched.begin(), unmatched.end());
-    std::string some;
-    for (size_t i = 0; i < std::min<size_t>(3, unmatched.size()); ++i) some += (i ? ", " : "") + unmatched[i];
-    LogWarning(dir.string(), ": ", unmatched.size(), " of ", files, " files match no image of the model (", some,
-               unmatched.size() > 3 ? ", ..." : "", "); priors are found by the image's name without its extension");
+    LogWarning(dir.string(), ": ", unmatched.size(), " of ", files, " files match no image of the model (",
+               JoinFirst(unmatched, 3), "); priors are found by the image's name without its extension");
   }
 }
 

@@ -12,6 +12,7 @@
 #include "atlasgs/sfm/colmap_stages.h"
 #include "atlasgs/sfm/process.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/strings.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -61,10 +62,8 @@ std::vector<Camera> CamerasFromPoses(const fs::path& poses, const std::vector<st
     cameras.push_back({ColmapCameraToIntrinsics(cam->second, poses.string()), it->second->CamFromWorld()});
   }
   if (!missing.empty()) {
-    std::string list;
-    for (size_t i = 0; i < missing.size() && i < 5; ++i) list += (i ? ", " : "") + missing[i];
-    throw Error(StrCat(poses.string(), ": ", missing.size(), " of the ", names.size(), " photos have no pose (", list,
-                       missing.size() > 5 ? ", ..." : "", ")"));
+    throw Error(StrCat(poses.string(), ": ", missing.size(), " of the ", names.size(), " photos have no pose (",
+                       JoinFirst(missing, 5), ")"));
   }
   return cameras;
 }
