@@ -216,20 +216,36 @@ torch::Tensor WallPlanesInCamera(const torch::Tensor& planes, const Eigen::Matri
   return torch::cat({n_c, o_c.unsqueeze(1), planes.slice(1, 4, 5)}, 1);
 }
 
+// The assignment runs without a graph on the detached inputs, and the loss only on the assigned
+// rows against their own plane: the [M,K] products need no backward, and the backward of one
+// index_select per input replaces that of the [M,K] gathers (the planes are constants).
+namespace {
+
+// Per row, |n . dir_k| and |x . dir_k - offset_k| for the row's plane k = planes[plane].
+torch::Tensor Distance(const torch::Tensor& x, const torch::Tensor& rows_planes) {
+  return ((x * rows_planes.slice(1, 0, 3)).sum(1) - rows_planes.select(1, 3)).abs();
+}
+
+}  // namespace
+
 torch::Tensor WallPlaneLoss3d(const torch::Tensor& means, const torch::Tensor& normals, const torch::Tensor& planes,
                               double assign_deg) {
   const torch::Tensor zero = torch::zeros({}, means.options());
   if (means.size(0) == 0 || planes.size(0) == 0) return zero;
-  const torch::Tensor dirs = planes.slice(1, 0, 3);
-  const torch::Tensor cos_abs = torch::matmul(normals, dirs.t()).abs();                          // [M,K]
-  const torch::Tensor dist = (torch::matmul(means, dirs.t()) - planes.select(1, 3).unsqueeze(0)).abs();  // [M,K]
-  const torch::Tensor idx = Assign(cos_abs.detach(), dist.detach(), planes.select(1, 4), assign_deg);
-  const torch::Tensor rows = (idx >= 0).nonzero().squeeze(1);
+  torch::Tensor rows, k;
+  {
+    torch::NoGradGuard g;
+    const torch::Tensor dirs = planes.slice(1, 0, 3);
+    const torch::Tensor cos_abs = torch::matmul(normals.detach(), dirs.t()).abs();                          // [M,K]
+    const torch::Tensor dist = (torch::matmul(means.detach(), dirs.t()) - planes.select(1, 3).unsqueeze(0)).abs();  // [M,K]
+    const torch::Tensor idx = Assign(cos_abs, dist, planes.select(1, 4), assign_deg);
+    rows = (idx >= 0).nonzero().squeeze(1);
+    k = idx.index_select(0, rows);
+  }
   if (rows.size(0) == 0) return zero;
-  const torch::Tensor k = idx.index_select(0, rows).unsqueeze(1);
-  const torch::Tensor c = cos_abs.index_select(0, rows).gather(1, k).squeeze(1);
-  const torch::Tensor d = dist.index_select(0, rows).gather(1, k).squeeze(1);
-  return (1 - c).mean() + d.mean();
+  const torch::Tensor own = planes.index_select(0, k);  // [R,5]
+  const torch::Tensor c = (normals.index_select(0, rows) * own.slice(1, 0, 3)).sum(1).abs();
+  return (1 - c).mean() + Distance(means.index_select(0, rows), own).mean();
 }
 
 torch::Tensor WallPlaneLoss2d(const torch::Tensor& points, const torch::Tensor& normals, const torch::Tensor& wall,
@@ -239,24 +255,26 @@ torch::Tensor WallPlaneLoss2d(const torch::Tensor& points, const torch::Tensor& 
                 "WallPlaneLoss2d: points and normals must be [H,W,3] and the wall mask [H,W]");
   const torch::Tensor zero = torch::zeros({}, points.options());
   if (planes.size(0) == 0) return zero;
-  torch::Tensor pix;
+  torch::Tensor pix, k;
   {
     torch::NoGradGuard g;
-    pix = (wall & (points.select(2, 2) > 0)).reshape({-1}).nonzero().squeeze(1);
+    const torch::Tensor flat = points.detach().reshape({-1, 3});
+    pix = (wall & (points.detach().select(2, 2) > 0)).reshape({-1}).nonzero().squeeze(1);
+    if (pix.size(0) == 0) return zero;
+    const torch::Tensor x = flat.index_select(0, pix);
+    const torch::Tensor n = normals.detach().reshape({-1, 3}).index_select(0, pix);
+    const torch::Tensor dirs = planes.slice(1, 0, 3);
+    const torch::Tensor dist = (torch::matmul(x, dirs.t()) - planes.select(1, 3).unsqueeze(0)).abs();  // [P,K]
+    const torch::Tensor row_tolerance = relative_tolerance > 0 ? relative_tolerance * x.select(1, 2) : torch::Tensor();
+    const torch::Tensor idx =
+        Assign(torch::matmul(n, dirs.t()).abs(), dist, planes.select(1, 4), assign_deg, row_tolerance);
+    const torch::Tensor rows = (idx >= 0).nonzero().squeeze(1);
+    pix = pix.index_select(0, rows);
+    k = idx.index_select(0, rows);
   }
   if (pix.size(0) == 0) return zero;
   const torch::Tensor x = points.reshape({-1, 3}).index_select(0, pix);
-  const torch::Tensor n = normals.reshape({-1, 3}).index_select(0, pix);
-  const torch::Tensor dirs = planes.slice(1, 0, 3);
-  const torch::Tensor dist = (torch::matmul(x, dirs.t()) - planes.select(1, 3).unsqueeze(0)).abs();  // [P,K]
-  const torch::Tensor row_tolerance =
-      relative_tolerance > 0 ? relative_tolerance * x.detach().select(1, 2) : torch::Tensor();
-  const torch::Tensor idx = Assign(torch::matmul(n.detach(), dirs.t()).abs(), dist.detach(), planes.select(1, 4),
-                                   assign_deg, row_tolerance);
-  const torch::Tensor rows = (idx >= 0).nonzero().squeeze(1);
-  if (rows.size(0) == 0) return zero;
-  const torch::Tensor d = dist.index_select(0, rows).gather(1, idx.index_select(0, rows).unsqueeze(1)).squeeze(1);
-  return (d / x.index_select(0, rows).select(1, 2)).mean();
+  return (Distance(x, planes.index_select(0, k)) / x.select(1, 2)).mean();
 }
 
 }  // namespace atlasgs

@@ -7,41 +7,6 @@
 namespace atlasgs {
 namespace F = torch::nn::functional;
 
-namespace {
-
-// 1D Gaussian taps; the 11x11 window is their outer product, so SSIM filters separably (two
-// 11-tap passes instead of one 121-tap pass, same result with zero padding).
-torch::Tensor GaussianTaps(int size, double sigma, torch::ScalarType dtype) {
-  torch::Tensor x = torch::arange(size, torch::TensorOptions().dtype(torch::kFloat64)) - (size / 2);
-  torch::Tensor g = torch::exp(-(x * x) / (2 * sigma * sigma));
-  return (g / g.sum()).to(dtype);
-}
-
-// [H,W,C] -> [1,C,H,W]
-torch::Tensor ToNchw(const torch::Tensor& hwc) { return hwc.permute({2, 0, 1}).unsqueeze(0); }
-
-}  // namespace
-
-torch::Tensor Ssim(const torch::Tensor& image, const torch::Tensor& target) {
-  const int64_t c = image.size(2);
-  const torch::Tensor g = GaussianTaps(11, 1.5, image.scalar_type());
-  const torch::Tensor wx = g.view({1, 1, 1, 11}).expand({c, 1, 1, 11}).contiguous();
-  const torch::Tensor wy = g.view({1, 1, 11, 1}).expand({c, 1, 11, 1}).contiguous();
-  auto filt = [&](const torch::Tensor& x) {
-    const torch::Tensor h = F::conv2d(x, wx, F::Conv2dFuncOptions().padding({0, 5}).groups(c));
-    return F::conv2d(h, wy, F::Conv2dFuncOptions().padding({5, 0}).groups(c));
-  };
-  const torch::Tensor x = ToNchw(image), y = ToNchw(target);
-  const torch::Tensor mu_x = filt(x), mu_y = filt(y);
-  const torch::Tensor sxx = filt(x * x) - mu_x * mu_x;
-  const torch::Tensor syy = filt(y * y) - mu_y * mu_y;
-  const torch::Tensor sxy = filt(x * y) - mu_x * mu_y;
-  const double c1 = 0.01 * 0.01, c2 = 0.03 * 0.03;
-  const torch::Tensor map = ((2 * mu_x * mu_y + c1) * (2 * sxy + c2)) /
-                            ((mu_x * mu_x + mu_y * mu_y + c1) * (sxx + syy + c2));
-  return map.mean();
-}
-
 torch::Tensor RgbLoss(const torch::Tensor& image, const torch::Tensor& target, double lambda_dssim) {
   return (1 - lambda_dssim) * (image - target).abs().mean() + lambda_dssim * (1 - Ssim(image, target));
 }
@@ -80,26 +45,14 @@ torch::Tensor DepthToCameraPoints(const torch::Tensor& depth, const Intrinsics& 
   return torch::stack({depth * xs.unsqueeze(0), depth * ys.unsqueeze(1), depth}, -1);
 }
 
-torch::Tensor DepthToNormal(const torch::Tensor& depth, const Intrinsics& k) {
-  const torch::Tensor pts = DepthToCameraPoints(depth, k);  // [H,W,3]
-  const torch::Tensor dy = pts.slice(0, 2).slice(1, 1, -1) - pts.slice(0, 0, -2).slice(1, 1, -1);
-  const torch::Tensor dx = pts.slice(0, 1, -1).slice(1, 2) - pts.slice(0, 1, -1).slice(1, 0, -2);
-  const torch::Tensor n = F::normalize(torch::cross(dy, dx, -1), F::NormalizeFuncOptions().dim(-1));
-  return F::pad(n.permute({2, 0, 1}), F::PadFuncOptions({1, 1, 1, 1})).permute({1, 2, 0});
-}
-
 torch::Tensor NormalizeRenderedNormal(const torch::Tensor& normal_sum) {
   return normal_sum / (normal_sum.norm(2, -1, true) + 1e-5);
 }
 
-torch::Tensor CosineSimilarity(const torch::Tensor& a, const torch::Tensor& b) {
-  return (a * b).sum(-1) / (a.norm(2, -1) * b.norm(2, -1)).clamp_min(1e-8);
-}
-
 torch::Tensor NormalPriorLoss(const torch::Tensor& prior, const torch::Tensor& rendered_unit,
                               const torch::Tensor& surface, double surface_weight) {
-  torch::Tensor loss = (1 - CosineSimilarity(prior, rendered_unit)).mean();
-  if (surface_weight != 0) loss = loss + surface_weight * (1 - CosineSimilarity(prior, surface)).mean();
+  torch::Tensor loss = MeanCosineDistance(prior, rendered_unit);
+  if (surface_weight != 0) loss = loss + surface_weight * MeanCosineDistance(prior, surface);
   return loss;
 }
 
@@ -109,13 +62,6 @@ torch::Tensor NormalConsistencyLoss(const torch::Tensor& rendered_unit, const to
 
 torch::Tensor NormalizeRenderedSemantics(const torch::Tensor& semantic_sum) {
   return semantic_sum / semantic_sum.abs().sum(-1, true).clamp_min(1e-8);
-}
-
-torch::Tensor SemanticLoss(const torch::Tensor& semantics, const torch::Tensor& target_prob,
-                           const torch::Tensor& confidence) {
-  const torch::Tensor logits = torch::log(semantics.clamp(1e-6, 1 - 1e-6));
-  const torch::Tensor ce = -(target_prob * torch::log_softmax(logits, -1)).sum(-1);
-  return (ce * confidence).mean();
 }
 
 double Psnr(const torch::Tensor& image, const torch::Tensor& target) {

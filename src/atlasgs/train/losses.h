@@ -9,6 +9,7 @@
 namespace atlasgs {
 
 // Mean SSIM with an 11x11 Gaussian window (sigma 1.5), C1 = 0.01^2, C2 = 0.03^2, zero padding.
+// One autograd node with a hand-written backward (fused_losses.cc); gradients for both inputs.
 torch::Tensor Ssim(const torch::Tensor& image, const torch::Tensor& target);
 // (1 - lambda) * L1 + lambda * (1 - SSIM), lambda = 0.2 in the reference.
 torch::Tensor RgbLoss(const torch::Tensor& image, const torch::Tensor& target, double lambda_dssim = 0.2);
@@ -28,13 +29,15 @@ torch::Tensor DepthToCameraPoints(const torch::Tensor& depth, const Intrinsics& 
 // back-projected points: normalize((X[y+1,x] - X[y-1,x]) x (X[y,x+1] - X[y,x-1])), 1-px border = 0.
 // Uses the camera's own principal point with atlasgs' pixel centres (the reference builds these
 // intrinsics with cx = W/2 in integer-centre coordinates, half a pixel off its rasterizer; fixed).
+// One autograd node (fused_losses.cc).
 torch::Tensor DepthToNormal(const torch::Tensor& depth, const Intrinsics& intrinsics);
 
 // Rendered normal (sum w n) normalised per pixel as the reference does: n / (|n| + 1e-5).
 torch::Tensor NormalizeRenderedNormal(const torch::Tensor& normal_sum);
 
-// PyTorch's F.cosine_similarity along the last dim: a.b / max(|a| |b|, eps), eps = 1e-8.
-torch::Tensor CosineSimilarity(const torch::Tensor& a, const torch::Tensor& b);
+// mean(1 - cos(a, b)) over the rows of [..., 3] tensors, with PyTorch's F.cosine_similarity along
+// the last dim: a.b / max(|a| |b|, 1e-8). One autograd node (fused_losses.cc), gradients for both.
+torch::Tensor MeanCosineDistance(const torch::Tensor& a, const torch::Tensor& b);
 // mean(1 - cos(prior, rendered)) + surface_weight x mean(1 - cos(prior, surface)); no masking, as
 // the reference (surface_weight 1).
 torch::Tensor NormalPriorLoss(const torch::Tensor& prior, const torch::Tensor& rendered_unit,
@@ -45,7 +48,8 @@ torch::Tensor NormalConsistencyLoss(const torch::Tensor& rendered_unit, const to
 // Rendered semantics (sum w p) L1-normalised per pixel (eps 1e-8), as the reference's rend_semantic.
 torch::Tensor NormalizeRenderedSemantics(const torch::Tensor& semantic_sum);
 // mean over pixels of conf * CE_soft(log clamp(S, 1e-6, 1 - 1e-6), p_gt), with PyTorch's
-// cross_entropy semantics (log_softmax of the given log-probabilities).
+// cross_entropy semantics (log_softmax of the given log-probabilities). One autograd node
+// (fused_losses.cc); the gradient flows to `semantics` only (target and confidence are constants).
 torch::Tensor SemanticLoss(const torch::Tensor& semantics, const torch::Tensor& target_prob,
                            const torch::Tensor& confidence);
 

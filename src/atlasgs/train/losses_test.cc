@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <utility>
+#include <vector>
 
 #include "atlasgs/util/gradient_check.h"
 
@@ -40,6 +42,142 @@ TEST(Losses, SsimMatchesDirectWindowedFormula) {
   EXPECT_NEAR(RgbLoss(c, d).item<double>(),
               0.8 * (c - d).abs().mean().item<double>() + 0.2 * (1 - Ssim(c, d).item<double>()), 1e-14);
   EXPECT_LT(GradientError([&](const torch::Tensor& x) { return RgbLoss(x, d); }, c), 1e-5);
+}
+
+// The torch composition Ssim replaced (separable grouped convolutions), kept as the reference.
+torch::Tensor SsimTorchReference(const torch::Tensor& image, const torch::Tensor& target) {
+  namespace F = torch::nn::functional;
+  const int64_t c = image.size(2);
+  torch::Tensor g = torch::arange(11, torch::TensorOptions().dtype(torch::kFloat64)) - 5;
+  g = torch::exp(-(g * g) / (2 * 1.5 * 1.5));
+  g = (g / g.sum()).to(image.scalar_type());
+  const torch::Tensor wx = g.view({1, 1, 1, 11}).expand({c, 1, 1, 11}).contiguous();
+  const torch::Tensor wy = g.view({1, 1, 11, 1}).expand({c, 1, 11, 1}).contiguous();
+  auto filt = [&](const torch::Tensor& x) {
+    const torch::Tensor h = F::conv2d(x, wx, F::Conv2dFuncOptions().padding({0, 5}).groups(c));
+    return F::conv2d(h, wy, F::Conv2dFuncOptions().padding({5, 0}).groups(c));
+  };
+  const torch::Tensor x = image.permute({2, 0, 1}).unsqueeze(0), y = target.permute({2, 0, 1}).unsqueeze(0);
+  const torch::Tensor mu_x = filt(x), mu_y = filt(y);
+  const torch::Tensor sxx = filt(x * x) - mu_x * mu_x, syy = filt(y * y) - mu_y * mu_y;
+  const torch::Tensor sxy = filt(x * y) - mu_x * mu_y;
+  const double c1 = 0.01 * 0.01, c2 = 0.03 * 0.03;
+  return (((2 * mu_x * mu_y + c1) * (2 * sxy + c2)) / ((mu_x * mu_x + mu_y * mu_y + c1) * (sxx + syy + c2))).mean();
+}
+
+TEST(Losses, SsimMatchesTheTorchCompositionInValueAndGradients) {
+  torch::manual_seed(3);
+  for (const auto dtype : {torch::kFloat32, torch::kFloat64}) {
+    // Odd sizes, smaller than the window in one direction; a target that is a noisy copy.
+    for (const auto& size : {std::vector<int64_t>{37, 29, 3}, std::vector<int64_t>{7, 40, 4}}) {
+      const torch::Tensor base = torch::rand(size, torch::TensorOptions().dtype(dtype));
+      const torch::Tensor a0 = base, b0 = (base + 0.2 * torch::randn_like(base)).clamp(0, 1);
+      torch::Tensor a = a0.clone().requires_grad_(true), b = b0.clone().requires_grad_(true);
+      torch::Tensor ra = a0.clone().requires_grad_(true), rb = b0.clone().requires_grad_(true);
+      const torch::Tensor fused = Ssim(a, b), ref = SsimTorchReference(ra, rb);
+      (3 * fused).backward();
+      (3 * ref).backward();
+      const double tol = dtype == torch::kFloat32 ? 1e-5 : 1e-12;
+      EXPECT_NEAR(fused.item<double>(), ref.item<double>(), tol * std::abs(ref.item<double>()));
+      for (const auto& [g, rg] : {std::pair{a.grad(), ra.grad()}, std::pair{b.grad(), rb.grad()}}) {
+        const double scale = rg.abs().max().item<double>();
+        ASSERT_GT(scale, 0);
+        EXPECT_LT((g - rg).abs().max().item<double>(), tol * scale) << "dtype " << dtype << " size " << size[0];
+      }
+    }
+  }
+  // Without a gradient wanted on the target only the image gets one.
+  const torch::Tensor c = torch::rand({12, 13, 3}, kD).requires_grad_(true), d = torch::rand({12, 13, 3}, kD);
+  Ssim(c, d).backward();
+  EXPECT_TRUE(c.grad().defined());
+  EXPECT_LT(GradientError([&](const torch::Tensor& t) { return Ssim(c.detach(), t); }, d), 1e-6);
+}
+
+TEST(Losses, SemanticLossMatchesTheTorchComposition) {
+  torch::manual_seed(4);
+  for (const auto dtype : {torch::kFloat32, torch::kFloat64}) {
+    const auto o = torch::TensorOptions().dtype(dtype);
+    // Some channels at 0 and 1 exercise the clamp (no gradient outside its range).
+    torch::Tensor sem = torch::rand({23, 17, 4}, o);
+    sem.index_put_({torch::indexing::Slice(0, 3), torch::indexing::Slice(), 0}, 0.0);
+    sem.index_put_({torch::indexing::Slice(3, 5), torch::indexing::Slice(), 1}, 1.0);
+    const torch::Tensor target = torch::softmax(torch::randn({23, 17, 4}, o), -1), conf = torch::rand({23, 17}, o);
+    torch::Tensor a = sem.clone().requires_grad_(true), b = sem.clone().requires_grad_(true);
+    const torch::Tensor fused = SemanticLoss(a, target, conf);
+    const torch::Tensor logits = torch::log(b.clamp(1e-6, 1 - 1e-6));
+    const torch::Tensor ref = ((-(target * torch::log_softmax(logits, -1)).sum(-1)) * conf).mean();
+    (2 * fused).backward();
+    (2 * ref).backward();
+    const double tol = dtype == torch::kFloat32 ? 1e-5 : 1e-12;
+    EXPECT_NEAR(fused.item<double>(), ref.item<double>(), tol * ref.item<double>());
+    ASSERT_GT(b.grad().abs().max().item<double>(), 0);
+    EXPECT_LT((a.grad() - b.grad()).abs().max().item<double>(), tol * b.grad().abs().max().item<double>());
+  }
+}
+
+// The torch compositions DepthToNormal and MeanCosineDistance replaced, kept as references.
+torch::Tensor DepthToNormalTorchReference(const torch::Tensor& depth, const Intrinsics& k) {
+  namespace F = torch::nn::functional;
+  const int64_t h = depth.size(0), w = depth.size(1);
+  const torch::Tensor xs = (torch::arange(w, depth.options()) + 0.5 - k.cx) / k.fx;
+  const torch::Tensor ys = (torch::arange(h, depth.options()) + 0.5 - k.cy) / k.fy;
+  const torch::Tensor pts = torch::stack({depth * xs.unsqueeze(0), depth * ys.unsqueeze(1), depth}, -1);
+  const torch::Tensor dy = pts.slice(0, 2).slice(1, 1, -1) - pts.slice(0, 0, -2).slice(1, 1, -1);
+  const torch::Tensor dx = pts.slice(0, 1, -1).slice(1, 2) - pts.slice(0, 1, -1).slice(1, 0, -2);
+  const torch::Tensor n = F::normalize(torch::cross(dy, dx, -1), F::NormalizeFuncOptions().dim(-1));
+  return F::pad(n.permute({2, 0, 1}), F::PadFuncOptions({1, 1, 1, 1})).permute({1, 2, 0});
+}
+
+torch::Tensor MeanCosineDistanceTorchReference(const torch::Tensor& a, const torch::Tensor& b) {
+  return (1 - (a * b).sum(-1) / (a.norm(2, -1) * b.norm(2, -1)).clamp_min(1e-8)).mean();
+}
+
+// Max |x - y| relative to max |y|, asserting y is not zero everywhere.
+double RelativeError(const torch::Tensor& x, const torch::Tensor& y) {
+  const double scale = y.abs().max().item<double>();
+  EXPECT_GT(scale, 0);
+  return (x - y).abs().max().item<double>() / scale;
+}
+
+TEST(Losses, DepthToNormalMatchesTheTorchCompositionInValueAndGradient) {
+  torch::manual_seed(5);
+  Intrinsics k;
+  k.width = 23, k.height = 17, k.fx = 20, k.fy = 22, k.cx = 11.3, k.cy = 8.1;
+  for (const auto dtype : {torch::kFloat32, torch::kFloat64})
+    for (const bool hole : {false, true}) {
+      const auto o = torch::TensorOptions().dtype(dtype);
+      // A slanted plane with noise; with a hole (zero depth) its zero cross products take the clamp's
+      // branch, whose large gradients dominate the comparison, so it runs apart.
+      torch::Tensor depth = 2 + 0.05 * torch::arange(23, o).unsqueeze(0) + 0.1 * torch::rand({17, 23}, o);
+      if (hole) depth.index_put_({torch::indexing::Slice(0, 4), torch::indexing::Slice(0, 5)}, 0.0);
+      const torch::Tensor weights = torch::randn({17, 23, 3}, o);
+      torch::Tensor a = depth.clone().requires_grad_(true), b = depth.clone().requires_grad_(true);
+      const torch::Tensor fused = DepthToNormal(a, k), ref = DepthToNormalTorchReference(b, k);
+      (fused * weights).sum().backward();
+      (ref * weights).sum().backward();
+      const bool f32 = dtype == torch::kFloat32;
+      EXPECT_LT(RelativeError(fused, ref), f32 ? 1e-5 : 1e-12) << "hole " << hole;
+      EXPECT_LT(RelativeError(a.grad(), b.grad()), f32 ? 1e-4 : 1e-10) << "hole " << hole;
+    }
+}
+
+TEST(Losses, MeanCosineDistanceMatchesTheTorchCompositionInValueAndGradients) {
+  torch::manual_seed(6);
+  for (const auto dtype : {torch::kFloat32, torch::kFloat64})
+    for (const bool zeros : {false, true}) {
+      const auto o = torch::TensorOptions().dtype(dtype);
+      torch::Tensor u = torch::randn({9, 11, 3}, o), v = torch::randn({9, 11, 3}, o);
+      if (zeros) u.index_put_({0}, 0.0);  // zero vectors: the clamp's branch (large gradients, apart)
+      torch::Tensor a = u.clone().requires_grad_(true), b = v.clone().requires_grad_(true);
+      torch::Tensor ra = u.clone().requires_grad_(true), rb = v.clone().requires_grad_(true);
+      const torch::Tensor fused = MeanCosineDistance(a, b), ref = MeanCosineDistanceTorchReference(ra, rb);
+      (3 * fused).backward();
+      (3 * ref).backward();
+      const double tol = dtype == torch::kFloat32 ? 1e-5 : 1e-12;
+      EXPECT_NEAR(fused.item<double>(), ref.item<double>(), tol);
+      EXPECT_LT(RelativeError(a.grad(), ra.grad()), tol) << "zeros " << zeros;
+      EXPECT_LT(RelativeError(b.grad(), rb.grad()), tol) << "zeros " << zeros;
+    }
 }
 
 TEST(Losses, ScaleShiftDepthIsInvariantAndMatchesClosedForm) {

@@ -1,0 +1,456 @@
+// Per-pixel losses as single autograd nodes with hand-written backward passes, where the torch
+// composition (one node and one full-size temporary per op) dominated the losses' time: SSIM (ten
+// grouped convolutions and ~25 elementwise ops), the semantic cross-entropy (seven ops), the
+// normals of the rendered depth (~15 ops) and the cosine distances to the normal prior (eight ops
+// each). They match those compositions to float rounding (losses_test keeps them as references).
+//
+// SSIM: with M = G * u the zero-padded separable Gaussian filter of a map u (symmetric taps), the
+// transpose of u -> M is the same filter, so dL/du = G * dL/dM. SSIM per pixel is a function of the
+// five moments (mu_x, mu_y, E[x^2], E[y^2], E[xy]); its partial derivatives are filtered back and
+// chained through x^2 and xy.
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "atlasgs/train/losses.h"
+#include "atlasgs/util/error.h"
+
+namespace atlasgs {
+namespace {
+
+constexpr int kRadius = 5, kTaps = 2 * kRadius + 1;
+constexpr double kC1 = 0.01 * 0.01, kC2 = 0.03 * 0.03;
+constexpr double kCosineEps = 1e-8;  // F.cosine_similarity's
+
+// sum_i term(i) for i < n, in parallel, added in fixed chunks in order: the value does not depend
+// on the thread count (an OpenMP reduction would).
+template <typename Term>
+double OrderedSum(int64_t n, Term term) {
+  constexpr int64_t kChunk = 4096;
+  std::vector<double> sums((n + kChunk - 1) / kChunk, 0.0);
+#pragma omp parallel for schedule(static)
+  for (int64_t c = 0; c < int64_t(sums.size()); ++c) {
+    double sum = 0;
+    for (int64_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i) sum += term(i);
+    sums[c] = sum;
+  }
+  double total = 0;
+  for (double v : sums) total += v;
+  return total;
+}
+
+std::array<double, kTaps> GaussianTaps() {
+  std::array<double, kTaps> g{};
+  double sum = 0;
+  for (int i = 0; i < kTaps; ++i) sum += (g[i] = std::exp(-double((i - kRadius) * (i - kRadius)) / (2 * 1.5 * 1.5)));
+  for (double& v : g) v /= sum;
+  return g;
+}
+
+// Filters `count` planes of [h][w*c] (channels interleaved: a tap steps c values) into `out`, zero
+// padding at every border. Plane m's input is read a row at a time through load(m, row, buf), which
+// writes w*c values to buf, so products like x*y need no stored plane and `out` may be the input.
+template <typename S, typename Load>
+void Filter(int count, int64_t h, int64_t w, int64_t c, Load load, S* const* out) {
+  static const std::array<double, kTaps> taps_d = GaussianTaps();
+  S taps[kTaps];
+  for (int k = 0; k < kTaps; ++k) taps[k] = S(taps_d[k]);
+  const int64_t row = w * c, pad = kRadius * c, n = h * row;
+  std::vector<S> horizontal(size_t(count) * n);
+#pragma omp parallel
+  {
+    std::vector<S> buf(row + 2 * pad, S(0));  // the padding stays zero
+#pragma omp for collapse(2) schedule(static)
+    for (int m = 0; m < count; ++m)
+      for (int64_t y = 0; y < h; ++y) {
+        load(m, y, buf.data() + pad);
+        S* dst = horizontal.data() + size_t(m) * n + y * row;
+        std::fill(dst, dst + row, S(0));
+        for (int k = 0; k < kTaps; ++k) {
+          const S t = taps[k];
+          const S* src = buf.data() + k * c;
+          for (int64_t i = 0; i < row; ++i) dst[i] += t * src[i];
+        }
+      }
+    // The implicit barrier: every horizontal row is done before any output row is written.
+#pragma omp for collapse(2) schedule(static)
+    for (int m = 0; m < count; ++m)
+      for (int64_t y = 0; y < h; ++y) {
+        const S* plane = horizontal.data() + size_t(m) * n;
+        S* dst = out[m] + y * row;
+        std::fill(dst, dst + row, S(0));
+        const int64_t k0 = std::max<int64_t>(0, kRadius - y), k1 = std::min<int64_t>(kTaps - 1, h - 1 - y + kRadius);
+        for (int64_t k = k0; k <= k1; ++k) {
+          const S t = taps[k];
+          const S* src = plane + (y + k - kRadius) * row;
+          for (int64_t i = 0; i < row; ++i) dst[i] += t * src[i];
+        }
+      }
+  }
+}
+
+enum Moment { kMuX, kMuY, kXX, kYY, kXY, kNumMoments };
+// Partial derivatives of SSIM saved for the backward: w.r.t. mu_x, E[x^2], E[xy] (and mu_y, E[y^2]
+// when the target needs a gradient too).
+enum Partial { kDMuX, kDXX, kDXY, kDMuY, kDYY, kNumPartials };
+
+template <typename S>
+double Forward(const S* x, const S* y, int64_t h, int64_t w, int64_t c, bool grad_x, bool grad_y, S* const* partials) {
+  const int64_t row = w * c, n = h * row;
+  std::vector<S> moments(size_t(kNumMoments) * n);
+  S* planes[kNumMoments];
+  for (int m = 0; m < kNumMoments; ++m) planes[m] = moments.data() + size_t(m) * n;
+  Filter<S>(
+      kNumMoments, h, w, c,
+      [&](int m, int64_t r, S* buf) {
+        const S* a = x + r * row;
+        const S* b = y + r * row;
+        switch (m) {
+          case kMuX: std::copy(a, a + row, buf); break;
+          case kMuY: std::copy(b, b + row, buf); break;
+          case kXX: for (int64_t i = 0; i < row; ++i) buf[i] = a[i] * a[i]; break;
+          case kYY: for (int64_t i = 0; i < row; ++i) buf[i] = b[i] * b[i]; break;
+          default: for (int64_t i = 0; i < row; ++i) buf[i] = a[i] * b[i]; break;
+        }
+      },
+      planes);
+  // SSIM and its partials at pixel i.
+  auto pixel = [&](int64_t i) {
+    const S mx = planes[kMuX][i], my = planes[kMuY][i];
+    const S a1 = 2 * mx * my + S(kC1), a2 = 2 * (planes[kXY][i] - mx * my) + S(kC2);
+    const S b1 = mx * mx + my * my + S(kC1), b2 = planes[kXX][i] - mx * mx + planes[kYY][i] - my * my + S(kC2);
+    const S inv = 1 / (b1 * b2), s = a1 * a2 * inv;
+    if (grad_x || grad_y) {
+      partials[kDXY][i] = 2 * a1 * inv;
+      partials[kDXX][i] = -s / b2;  // also d/dE[y^2]
+      const S diff = 2 * (a2 - a1) * inv, ratio = 2 * s * (1 / b2 - 1 / b1);
+      partials[kDMuX][i] = my * diff + mx * ratio;
+      if (grad_y) {
+        partials[kDMuY][i] = mx * diff + my * ratio;
+        partials[kDYY][i] = partials[kDXX][i];
+      }
+    }
+    return s;
+  };
+  return OrderedSum(n, pixel) / n;
+}
+
+// dL/du for u = x (own = x, other = y) or u = y (own = y, other = x):
+// scale * (G*dmu_u + 2 u G*dE[u^2] + other G*dE[xy]), with the partials filtered.
+template <typename S>
+void Chain(const S* own, const S* other, const S* f_mu, const S* f_sq, const S* f_xy, S scale, int64_t n, S* out) {
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < n; ++i) out[i] = scale * (f_mu[i] + 2 * own[i] * f_sq[i] + other[i] * f_xy[i]);
+}
+
+using torch::autograd::AutogradContext;
+using torch::autograd::variable_list;
+
+class SsimFunction : public torch::autograd::Function<SsimFunction> {
+ public:
+  static torch::Tensor forward(AutogradContext* ctx, torch::Tensor image, torch::Tensor target) {
+    const torch::Tensor x = image.contiguous(), y = target.contiguous();
+    const int64_t h = x.size(0), w = x.size(1), c = x.size(2);
+    const bool grad_x = image.requires_grad(), grad_y = target.requires_grad();
+    const int num_partials = grad_y ? kNumPartials : (grad_x ? kDMuY : 0);
+    torch::Tensor partials = torch::empty({num_partials, h, w, c}, x.options());
+    double value = 0;
+    AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "Ssim", [&] {
+      scalar_t* planes[kNumPartials] = {};
+      for (int m = 0; m < num_partials; ++m) planes[m] = partials[m].data_ptr<scalar_t>();
+      value = Forward<scalar_t>(x.data_ptr<scalar_t>(), y.data_ptr<scalar_t>(), h, w, c, grad_x, grad_y, planes);
+    });
+    ctx->save_for_backward({x, y, partials});
+    return torch::full({}, value, x.options());
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor &x = saved[0], &y = saved[1], &partials = saved[2];
+    const int64_t h = x.size(0), w = x.size(1), c = x.size(2), n = h * w * c, row = w * c;
+    const bool grad_x = ctx->needs_input_grad(0), grad_y = ctx->needs_input_grad(1) && partials.size(0) == kNumPartials;
+    torch::Tensor filtered = torch::empty_like(partials), dx, dy;
+    AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "SsimBackward", [&] {
+      const int count = int(partials.size(0));
+      const scalar_t* in = partials.data_ptr<scalar_t>();
+      scalar_t* planes[kNumPartials] = {};
+      for (int m = 0; m < count; ++m) planes[m] = filtered.data_ptr<scalar_t>() + size_t(m) * n;
+      Filter<scalar_t>(
+          count, h, w, c,
+          [&](int m, int64_t r, scalar_t* buf) {
+            const scalar_t* src = in + size_t(m) * n + r * row;
+            std::copy(src, src + row, buf);
+          },
+          planes);
+      const scalar_t scale = scalar_t(grads[0].item<double>() / double(n));
+      const scalar_t* xp = x.data_ptr<scalar_t>();
+      const scalar_t* yp = y.data_ptr<scalar_t>();
+      if (grad_x) {
+        dx = torch::empty_like(x);
+        Chain<scalar_t>(xp, yp, planes[kDMuX], planes[kDXX], planes[kDXY], scale, n, dx.data_ptr<scalar_t>());
+      }
+      if (grad_y) {
+        dy = torch::empty_like(y);
+        Chain<scalar_t>(yp, xp, planes[kDMuY], planes[kDYY], planes[kDXY], scale, n, dy.data_ptr<scalar_t>());
+      }
+    });
+    return {dx, dy};
+  }
+};
+
+// Soft-label cross-entropy of the reference's semantic term in one pass, forward and backward:
+// per pixel, s = clamp(S, 1e-6, 1 - 1e-6), l = log s, ce = -sum_k p_k (l_k - log sum_j s_j)
+// (log_softmax of log-probabilities), loss = mean(conf * ce). d ce / d l_k = P softmax_k - p_k with
+// P = sum_k p_k and softmax_k = s_k / sum_j s_j; clamp passes the gradient only inside its range.
+class SemanticLossFunction : public torch::autograd::Function<SemanticLossFunction> {
+ public:
+  static torch::Tensor forward(AutogradContext* ctx, torch::Tensor semantics, torch::Tensor target, torch::Tensor conf) {
+    const torch::Tensor s = semantics.contiguous(), p = target.contiguous().to(s.scalar_type()),
+                        w = conf.contiguous().to(s.scalar_type());
+    const int64_t k = s.size(-1), n = s.numel() / k;
+    torch::Tensor grad = torch::empty_like(s);  // d(conf * ce)/dS per pixel, scaled in the backward
+    double value = 0;
+    AT_DISPATCH_FLOATING_TYPES(s.scalar_type(), "SemanticLoss", [&] {
+      const scalar_t* sp = s.data_ptr<scalar_t>();
+      const scalar_t* pp = p.data_ptr<scalar_t>();
+      const scalar_t* wp = w.data_ptr<scalar_t>();
+      scalar_t* gp = grad.data_ptr<scalar_t>();
+      const scalar_t lo = scalar_t(1e-6), hi = scalar_t(1 - 1e-6);
+      value = OrderedSum(n, [&](int64_t i) {
+        const scalar_t* si = sp + i * k;
+        const scalar_t* pi = pp + i * k;
+        scalar_t sum_s = 0, sum_p = 0, dot = 0;
+        for (int64_t j = 0; j < k; ++j) {
+          const scalar_t c = std::min(std::max(si[j], lo), hi);
+          sum_s += c, sum_p += pi[j], dot += pi[j] * std::log(c);
+        }
+        const scalar_t lse = std::log(sum_s);
+        for (int64_t j = 0; j < k; ++j) {
+          const scalar_t c = std::min(std::max(si[j], lo), hi);
+          const bool inside = si[j] >= lo && si[j] <= hi;
+          gp[i * k + j] = inside ? wp[i] * (sum_p * c / sum_s - pi[j]) / c : scalar_t(0);
+        }
+        return double(wp[i] * (sum_p * lse - dot));
+      });
+    });
+    ctx->save_for_backward({grad});
+    return torch::full({}, value / double(n), s.options());
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const torch::Tensor grad = ctx->get_saved_variables()[0];
+    const int64_t n = grad.numel() / grad.size(-1);
+    return {grad * (grads[0] / double(n)), torch::Tensor(), torch::Tensor()};
+  }
+};
+
+// Normals of a z-depth map from central differences of its back-projected points (see losses.h).
+// Forward keeps the unnormalised cross product c per pixel; backward gathers each point's gradient
+// from its four neighbours' difference vectors, so no two threads write one pixel.
+constexpr double kNormalizeEps = 1e-12;  // F::normalize's
+
+inline void Cross(const double* a, const double* b, double* c) {
+  c[0] = a[1] * b[2] - a[2] * b[1], c[1] = a[2] * b[0] - a[0] * b[2], c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+template <typename S>
+struct DepthNormalGeometry {
+  int64_t h, w;
+  S fx, fy, cx, cy;
+  S Rx(int64_t x) const { return (S(x) + S(0.5) - cx) / fx; }
+  S Ry(int64_t y) const { return (S(y) + S(0.5) - cy) / fy; }
+  void Point(const S* d, int64_t y, int64_t x, S* p) const {
+    const S z = d[y * w + x];
+    p[0] = z * Rx(x), p[1] = z * Ry(y), p[2] = z;
+  }
+  bool Interior(int64_t y, int64_t x) const { return y > 0 && y < h - 1 && x > 0 && x < w - 1; }
+  // The point differences (y+1 minus y-1, x+1 minus x-1) at an interior pixel, taken in S as the
+  // torch composition does.
+  void Differences(const S* d, int64_t y, int64_t x, double* dy, double* dx) const {
+    S up[3], down[3], left[3], right[3];
+    Point(d, y - 1, x, up), Point(d, y + 1, x, down), Point(d, y, x - 1, left), Point(d, y, x + 1, right);
+    for (int k = 0; k < 3; ++k) dy[k] = double(S(down[k] - up[k])), dx[k] = double(S(right[k] - left[k]));
+  }
+  void Cross(const S* d, int64_t y, int64_t x, double* c) const {
+    double dy[3], dx[3];
+    Differences(d, y, x, dy, dx);
+    atlasgs::Cross(dy, dx, c);
+  }
+};
+
+template <typename S>
+void DepthNormalForward(const DepthNormalGeometry<S>& geo, const S* dp, S* np) {
+  const int64_t h = geo.h, w = geo.w;
+#pragma omp parallel for schedule(static)
+  for (int64_t y = 1; y < h - 1; ++y)
+    for (int64_t x = 1; x < w - 1; ++x) {
+      double c[3];
+      geo.Cross(dp, y, x, c);
+      const double len = std::max(std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]), kNormalizeEps);
+      for (int k = 0; k < 3; ++k) np[(y * w + x) * 3 + k] = S(c[k] / len);
+    }
+}
+
+// ep: [h][w][6], per interior pixel the gradient of its row and column difference vectors.
+template <typename S>
+void DepthNormalBackward(const DepthNormalGeometry<S>& geo, const S* dp, const S* gp, S* ep, S* out) {
+  const int64_t h = geo.h, w = geo.w;
+#pragma omp parallel for schedule(static)
+  for (int64_t y = 1; y < h - 1; ++y)
+    for (int64_t x = 1; x < w - 1; ++x) {
+      double dy[3], dx[3], c[3];
+      geo.Differences(dp, y, x, dy, dx);
+      Cross(dy, dx, c);
+      const double norm = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+      const S* gi = gp + (y * w + x) * 3;
+      // n = c / max(|c|, eps): dn/dc g = (g - n (n . g)) / |c| above eps, g / eps below.
+      double gc[3];
+      if (norm > kNormalizeEps) {
+        const double dot = (c[0] * gi[0] + c[1] * gi[1] + c[2] * gi[2]) / norm;
+        for (int j = 0; j < 3; ++j) gc[j] = (gi[j] - c[j] / norm * dot) / norm;
+      } else {
+        for (int j = 0; j < 3; ++j) gc[j] = gi[j] / kNormalizeEps;
+      }
+      double g_dy[3], g_dx[3];
+      Cross(dx, gc, g_dy);  // c = dy x dx: dL/ddy = dx x gc, dL/ddx = gc x dy
+      Cross(gc, dy, g_dx);
+      S* e = ep + (y * w + x) * 6;
+      for (int j = 0; j < 3; ++j) e[j] = S(g_dy[j]), e[3 + j] = S(g_dx[j]);
+    }
+#pragma omp parallel for schedule(static)
+  for (int64_t y = 0; y < h; ++y)
+    for (int64_t x = 0; x < w; ++x) {
+      // Point (y, x) is `down` of (y-1, x), `up` of (y+1, x), `right` of (y, x-1), `left` of (y, x+1).
+      double g[3] = {0, 0, 0};
+      auto add = [&](int64_t yy, int64_t xx, int offset, double sign) {
+        if (!geo.Interior(yy, xx)) return;
+        const S* e = ep + (yy * w + xx) * 6 + offset;
+        for (int j = 0; j < 3; ++j) g[j] += sign * e[j];
+      };
+      add(y - 1, x, 0, 1), add(y + 1, x, 0, -1), add(y, x - 1, 3, 1), add(y, x + 1, 3, -1);
+      out[y * w + x] = S(g[0] * geo.Rx(x) + g[1] * geo.Ry(y) + g[2]);
+    }
+}
+
+class DepthToNormalFunction : public torch::autograd::Function<DepthToNormalFunction> {
+ public:
+  static torch::Tensor forward(AutogradContext* ctx, torch::Tensor depth, double fx, double fy, double cx, double cy) {
+    const torch::Tensor d = depth.contiguous();
+    torch::Tensor normal = torch::zeros({d.size(0), d.size(1), 3}, d.options());
+    AT_DISPATCH_FLOATING_TYPES(d.scalar_type(), "DepthToNormal", [&] {
+      const DepthNormalGeometry<scalar_t> geo{d.size(0), d.size(1), scalar_t(fx), scalar_t(fy), scalar_t(cx), scalar_t(cy)};
+      DepthNormalForward<scalar_t>(geo, d.data_ptr<scalar_t>(), normal.data_ptr<scalar_t>());
+    });
+    ctx->save_for_backward({d});
+    ctx->saved_data["intrinsics"] = std::vector<double>{fx, fy, cx, cy};
+    return normal;
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const torch::Tensor d = ctx->get_saved_variables()[0];
+    const torch::Tensor g = grads[0].contiguous();
+    const std::vector<double> k = ctx->saved_data["intrinsics"].toDoubleVector();
+    torch::Tensor ddiff = torch::zeros({d.size(0), d.size(1), 6}, d.options());
+    torch::Tensor grad_depth = torch::empty_like(d);
+    AT_DISPATCH_FLOATING_TYPES(d.scalar_type(), "DepthToNormalBackward", [&] {
+      const DepthNormalGeometry<scalar_t> geo{d.size(0), d.size(1), scalar_t(k[0]), scalar_t(k[1]), scalar_t(k[2]),
+                                              scalar_t(k[3])};
+      DepthNormalBackward<scalar_t>(geo, d.data_ptr<scalar_t>(), g.data_ptr<scalar_t>(), ddiff.data_ptr<scalar_t>(),
+                                    grad_depth.data_ptr<scalar_t>());
+    });
+    return {grad_depth, torch::Tensor(), torch::Tensor(), torch::Tensor(), torch::Tensor()};
+  }
+};
+
+// mean over pixels of 1 - cos(a, b), cos = a.b / max(|a| |b|, 1e-8) as F.cosine_similarity; a, b
+// [..., 3]. d cos / d a = b / D - cos a / |a|^2 above the clamp (D = |a| |b|), b / 1e-8 below.
+// scale: d loss / d cos per row (-1 / rows times the incoming gradient).
+template <typename S>
+void CosineDistanceBackward(const S* ap, const S* bp, int64_t n, S scale, S* dap, S* dbp) {
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < n; ++i) {
+    const S* u = ap + 3 * i;
+    const S* v = bp + 3 * i;
+    const S uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2], vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    const S dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    const S len = std::sqrt(uu) * std::sqrt(vv);
+    const bool clamped = !(len > S(kCosineEps));
+    const S inv = 1 / (clamped ? S(kCosineEps) : len), cosine = dot * inv;
+    for (int j = 0; j < 3; ++j) {
+      if (dap) dap[3 * i + j] = scale * (v[j] * inv - (clamped ? S(0) : cosine * u[j] / uu));
+      if (dbp) dbp[3 * i + j] = scale * (u[j] * inv - (clamped ? S(0) : cosine * v[j] / vv));
+    }
+  }
+}
+
+class MeanCosineDistanceFunction : public torch::autograd::Function<MeanCosineDistanceFunction> {
+ public:
+  static torch::Tensor forward(AutogradContext* ctx, torch::Tensor a_in, torch::Tensor b_in) {
+    const torch::Tensor a = a_in.contiguous(), b = b_in.contiguous();
+    const int64_t n = a.numel() / 3;
+    double value = 0;
+    AT_DISPATCH_FLOATING_TYPES(a.scalar_type(), "MeanCosineDistance", [&] {
+      const scalar_t* ap = a.data_ptr<scalar_t>();
+      const scalar_t* bp = b.data_ptr<scalar_t>();
+      value = OrderedSum(n, [&](int64_t i) {
+        const scalar_t* u = ap + 3 * i;
+        const scalar_t* v = bp + 3 * i;
+        const scalar_t dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+        const scalar_t len = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) *
+                             std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        return double(1 - dot / std::max(len, scalar_t(kCosineEps)));
+      });
+    });
+    ctx->save_for_backward({a, b});
+    return torch::full({}, value / double(n), a.options());
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor &a = saved[0], &b = saved[1];
+    const int64_t n = a.numel() / 3;
+    const bool want_a = ctx->needs_input_grad(0), want_b = ctx->needs_input_grad(1);
+    torch::Tensor da = want_a ? torch::empty_like(a) : torch::Tensor();
+    torch::Tensor db = want_b ? torch::empty_like(b) : torch::Tensor();
+    AT_DISPATCH_FLOATING_TYPES(a.scalar_type(), "MeanCosineDistanceBackward", [&] {
+      CosineDistanceBackward<scalar_t>(a.data_ptr<scalar_t>(), b.data_ptr<scalar_t>(), n,
+                                       scalar_t(-grads[0].item<double>() / double(n)),
+                                       want_a ? da.data_ptr<scalar_t>() : nullptr, want_b ? db.data_ptr<scalar_t>() : nullptr);
+    });
+    return {da, db};
+  }
+};
+
+}  // namespace
+
+torch::Tensor Ssim(const torch::Tensor& image, const torch::Tensor& target) {
+  ATLASGS_CHECK(image.dim() == 3 && image.sizes() == target.sizes(), "Ssim: image and target must be [H,W,C] of one size");
+  ATLASGS_CHECK(image.scalar_type() == target.scalar_type(), "Ssim: image and target must have one dtype");
+  return SsimFunction::apply(image, target);
+}
+
+torch::Tensor SemanticLoss(const torch::Tensor& semantics, const torch::Tensor& target_prob,
+                           const torch::Tensor& confidence) {
+  ATLASGS_CHECK(semantics.dim() >= 1 && semantics.sizes() == target_prob.sizes() &&
+                    confidence.numel() * semantics.size(-1) == semantics.numel(),
+                "SemanticLoss: semantics and target must have one shape [..., K], confidence one value per pixel");
+  ATLASGS_CHECK(!target_prob.requires_grad() && !confidence.requires_grad(),
+                "SemanticLoss: the target and the confidence are constants (no gradient)");
+  return SemanticLossFunction::apply(semantics, target_prob, confidence);
+}
+
+torch::Tensor DepthToNormal(const torch::Tensor& depth, const Intrinsics& k) {
+  ATLASGS_CHECK(depth.dim() == 2, "DepthToNormal: depth must be [H,W]");
+  return DepthToNormalFunction::apply(depth, k.fx, k.fy, k.cx, k.cy);
+}
+
+torch::Tensor MeanCosineDistance(const torch::Tensor& a, const torch::Tensor& b) {
+  ATLASGS_CHECK(a.sizes() == b.sizes() && a.dim() >= 1 && a.size(-1) == 3 && a.scalar_type() == b.scalar_type(),
+                "MeanCosineDistance: a and b must be [..., 3] of one shape and dtype");
+  return MeanCosineDistanceFunction::apply(a, b);
+}
+
+}  // namespace atlasgs
