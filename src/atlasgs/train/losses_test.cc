@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -44,6 +45,29 @@ TEST(Losses, SsimMatchesDirectWindowedFormula) {
   EXPECT_LT(GradientError([&](const torch::Tensor& x) { return RgbLoss(x, d); }, c), 1e-5);
 }
 
+// Max |x - y| relative to max |y|, asserting y is not zero everywhere.
+double RelativeError(const torch::Tensor& x, const torch::Tensor& y) {
+  const double scale = y.abs().max().item<double>();
+  EXPECT_GT(scale, 0);
+  return (x - y).abs().max().item<double>() / scale;
+}
+
+using TwoInputLoss = std::function<torch::Tensor(const torch::Tensor&, const torch::Tensor&)>;
+
+// A fused loss of (a, b) against its torch reference: the value and both inputs' gradients (of
+// 3 x the loss) within `tol`, relative.
+void ExpectSameValueAndGradients(const TwoInputLoss& fused, const TwoInputLoss& reference, const torch::Tensor& a0,
+                                 const torch::Tensor& b0, double tol, const std::string& what) {
+  torch::Tensor a = a0.clone().requires_grad_(true), b = b0.clone().requires_grad_(true);
+  torch::Tensor ra = a0.clone().requires_grad_(true), rb = b0.clone().requires_grad_(true);
+  const torch::Tensor value = fused(a, b), ref = reference(ra, rb);
+  (3 * value).backward();
+  (3 * ref).backward();
+  EXPECT_NEAR(value.item<double>(), ref.item<double>(), tol * std::abs(ref.item<double>())) << what;
+  EXPECT_LT(RelativeError(a.grad(), ra.grad()), tol) << what;
+  EXPECT_LT(RelativeError(b.grad(), rb.grad()), tol) << what;
+}
+
 // The torch composition Ssim replaced (separable grouped convolutions), kept as the reference.
 torch::Tensor SsimTorchReference(const torch::Tensor& image, const torch::Tensor& target) {
   namespace F = torch::nn::functional;
@@ -71,19 +95,9 @@ TEST(Losses, SsimMatchesTheTorchCompositionInValueAndGradients) {
     // Odd sizes, smaller than the window in one direction; a target that is a noisy copy.
     for (const auto& size : {std::vector<int64_t>{37, 29, 3}, std::vector<int64_t>{7, 40, 4}}) {
       const torch::Tensor base = torch::rand(size, torch::TensorOptions().dtype(dtype));
-      const torch::Tensor a0 = base, b0 = (base + 0.2 * torch::randn_like(base)).clamp(0, 1);
-      torch::Tensor a = a0.clone().requires_grad_(true), b = b0.clone().requires_grad_(true);
-      torch::Tensor ra = a0.clone().requires_grad_(true), rb = b0.clone().requires_grad_(true);
-      const torch::Tensor fused = Ssim(a, b), ref = SsimTorchReference(ra, rb);
-      (3 * fused).backward();
-      (3 * ref).backward();
-      const double tol = dtype == torch::kFloat32 ? 1e-5 : 1e-12;
-      EXPECT_NEAR(fused.item<double>(), ref.item<double>(), tol * std::abs(ref.item<double>()));
-      for (const auto& [g, rg] : {std::pair{a.grad(), ra.grad()}, std::pair{b.grad(), rb.grad()}}) {
-        const double scale = rg.abs().max().item<double>();
-        ASSERT_GT(scale, 0);
-        EXPECT_LT((g - rg).abs().max().item<double>(), tol * scale) << "dtype " << dtype << " size " << size[0];
-      }
+      const torch::Tensor noisy = (base + 0.2 * torch::randn_like(base)).clamp(0, 1);
+      ExpectSameValueAndGradients(Ssim, SsimTorchReference, base, noisy, dtype == torch::kFloat32 ? 1e-5 : 1e-12,
+                                  "size " + std::to_string(size[0]));
     }
   }
   // Without a gradient wanted on the target only the image gets one.
@@ -132,13 +146,6 @@ torch::Tensor MeanCosineDistanceTorchReference(const torch::Tensor& a, const tor
   return (1 - (a * b).sum(-1) / (a.norm(2, -1) * b.norm(2, -1)).clamp_min(1e-8)).mean();
 }
 
-// Max |x - y| relative to max |y|, asserting y is not zero everywhere.
-double RelativeError(const torch::Tensor& x, const torch::Tensor& y) {
-  const double scale = y.abs().max().item<double>();
-  EXPECT_GT(scale, 0);
-  return (x - y).abs().max().item<double>() / scale;
-}
-
 TEST(Losses, DepthToNormalMatchesTheTorchCompositionInValueAndGradient) {
   torch::manual_seed(5);
   Intrinsics k;
@@ -168,15 +175,8 @@ TEST(Losses, MeanCosineDistanceMatchesTheTorchCompositionInValueAndGradients) {
       const auto o = torch::TensorOptions().dtype(dtype);
       torch::Tensor u = torch::randn({9, 11, 3}, o), v = torch::randn({9, 11, 3}, o);
       if (zeros) u.index_put_({0}, 0.0);  // zero vectors: the clamp's branch (large gradients, apart)
-      torch::Tensor a = u.clone().requires_grad_(true), b = v.clone().requires_grad_(true);
-      torch::Tensor ra = u.clone().requires_grad_(true), rb = v.clone().requires_grad_(true);
-      const torch::Tensor fused = MeanCosineDistance(a, b), ref = MeanCosineDistanceTorchReference(ra, rb);
-      (3 * fused).backward();
-      (3 * ref).backward();
-      const double tol = dtype == torch::kFloat32 ? 1e-5 : 1e-12;
-      EXPECT_NEAR(fused.item<double>(), ref.item<double>(), tol);
-      EXPECT_LT(RelativeError(a.grad(), ra.grad()), tol) << "zeros " << zeros;
-      EXPECT_LT(RelativeError(b.grad(), rb.grad()), tol) << "zeros " << zeros;
+      ExpectSameValueAndGradients(MeanCosineDistance, MeanCosineDistanceTorchReference, u, v,
+                                  dtype == torch::kFloat32 ? 1e-5 : 1e-12, zeros ? "zeros" : "no zeros");
     }
 }
 
