@@ -43,6 +43,11 @@ torch::Tensor Assign(const torch::Tensor& cos_abs, const torch::Tensor& dist, co
   return torch::where(torch::isfinite(best), idx, torch::full_like(idx, -1));
 }
 
+// Per row, |x . dir - offset| to the row's own plane (rows_planes: [R,5], one plane per row).
+torch::Tensor Distance(const torch::Tensor& x, const torch::Tensor& rows_planes) {
+  return ((x * rows_planes.slice(1, 0, 3)).sum(1) - rows_planes.select(1, 3)).abs();
+}
+
 }  // namespace
 
 void WallPlaneOptions::Validate() const {
@@ -219,15 +224,6 @@ torch::Tensor WallPlanesInCamera(const torch::Tensor& planes, const Eigen::Matri
 // The assignment runs without a graph on the detached inputs, and the loss only on the assigned
 // rows against their own plane: the [M,K] products need no backward, and the backward of one
 // index_select per input replaces that of the [M,K] gathers (the planes are constants).
-namespace {
-
-// Per row, |n . dir_k| and |x . dir_k - offset_k| for the row's plane k = planes[plane].
-torch::Tensor Distance(const torch::Tensor& x, const torch::Tensor& rows_planes) {
-  return ((x * rows_planes.slice(1, 0, 3)).sum(1) - rows_planes.select(1, 3)).abs();
-}
-
-}  // namespace
-
 torch::Tensor WallPlaneLoss3d(const torch::Tensor& means, const torch::Tensor& normals, const torch::Tensor& planes,
                               double assign_deg) {
   const torch::Tensor zero = torch::zeros({}, means.options());

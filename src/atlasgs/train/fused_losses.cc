@@ -93,9 +93,9 @@ void Filter(int count, int64_t h, int64_t w, int64_t c, Load load, S* const* out
 }
 
 enum Moment { kMuX, kMuY, kXX, kYY, kXY, kNumMoments };
-// Partial derivatives of SSIM saved for the backward: w.r.t. mu_x, E[x^2], E[xy] (and mu_y, E[y^2]
-// when the target needs a gradient too).
-enum Partial { kDMuX, kDXX, kDXY, kDMuY, kDYY, kNumPartials };
+// Partial derivatives of SSIM saved for the backward: w.r.t. mu_x, E[x^2] (the same as w.r.t.
+// E[y^2]), E[xy], and mu_y when the target needs a gradient too.
+enum Partial { kDMuX, kDSq, kDXY, kDMuY, kNumPartials };
 
 template <typename S>
 double Forward(const S* x, const S* y, int64_t h, int64_t w, int64_t c, bool grad_x, bool grad_y, S* const* partials) {
@@ -125,13 +125,10 @@ double Forward(const S* x, const S* y, int64_t h, int64_t w, int64_t c, bool gra
     const S inv = 1 / (b1 * b2), s = a1 * a2 * inv;
     if (grad_x || grad_y) {
       partials[kDXY][i] = 2 * a1 * inv;
-      partials[kDXX][i] = -s / b2;  // also d/dE[y^2]
+      partials[kDSq][i] = -s / b2;
       const S diff = 2 * (a2 - a1) * inv, ratio = 2 * s * (1 / b2 - 1 / b1);
       partials[kDMuX][i] = my * diff + mx * ratio;
-      if (grad_y) {
-        partials[kDMuY][i] = mx * diff + my * ratio;
-        partials[kDYY][i] = partials[kDXX][i];
-      }
+      if (grad_y) partials[kDMuY][i] = mx * diff + my * ratio;
     }
     return s;
   };
@@ -190,11 +187,11 @@ class SsimFunction : public torch::autograd::Function<SsimFunction> {
       const scalar_t* yp = y.data_ptr<scalar_t>();
       if (grad_x) {
         dx = torch::empty_like(x);
-        Chain<scalar_t>(xp, yp, planes[kDMuX], planes[kDXX], planes[kDXY], scale, n, dx.data_ptr<scalar_t>());
+        Chain<scalar_t>(xp, yp, planes[kDMuX], planes[kDSq], planes[kDXY], scale, n, dx.data_ptr<scalar_t>());
       }
       if (grad_y) {
         dy = torch::empty_like(y);
-        Chain<scalar_t>(yp, xp, planes[kDMuY], planes[kDYY], planes[kDXY], scale, n, dy.data_ptr<scalar_t>());
+        Chain<scalar_t>(yp, xp, planes[kDMuY], planes[kDSq], planes[kDXY], scale, n, dy.data_ptr<scalar_t>());
       }
     });
     return {dx, dy};
@@ -248,8 +245,8 @@ class SemanticLossFunction : public torch::autograd::Function<SemanticLossFuncti
 };
 
 // Normals of a z-depth map from central differences of its back-projected points (see losses.h).
-// Forward keeps the unnormalised cross product c per pixel; backward gathers each point's gradient
-// from its four neighbours' difference vectors, so no two threads write one pixel.
+// The backward recomputes the cross product per pixel and gathers each point's gradient from its
+// four neighbours' difference vectors, so no two threads write one pixel.
 constexpr double kNormalizeEps = 1e-12;  // F::normalize's
 
 inline void Cross(const double* a, const double* b, double* c) {
@@ -353,7 +350,8 @@ class DepthToNormalFunction : public torch::autograd::Function<DepthToNormalFunc
     const torch::Tensor d = ctx->get_saved_variables()[0];
     const torch::Tensor g = grads[0].contiguous();
     const std::vector<double> k = ctx->saved_data["intrinsics"].toDoubleVector();
-    torch::Tensor ddiff = torch::zeros({d.size(0), d.size(1), 6}, d.options());
+    // Written at the interior pixels, the only ones read.
+    torch::Tensor ddiff = torch::empty({d.size(0), d.size(1), 6}, d.options());
     torch::Tensor grad_depth = torch::empty_like(d);
     AT_DISPATCH_FLOATING_TYPES(d.scalar_type(), "DepthToNormalBackward", [&] {
       const DepthNormalGeometry<scalar_t> geo{d.size(0), d.size(1), scalar_t(k[0]), scalar_t(k[1]), scalar_t(k[2]),
