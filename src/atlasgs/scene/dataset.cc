@@ -52,13 +52,60 @@ torch::Tensor StoreFlag(const torch::Tensor& t) {
   return (t > 0).to(torch::kUInt8).contiguous();
 }
 torch::Tensor LoadFlag(const torch::Tensor& t) { return t.defined() ? t.to(torch::kFloat32) : torch::Tensor(); }
+
+// Depth as IEEE half: relative rounding error <= 2^-11 (2.4 mm at 5 m, 1.5 cm at 60 m), far below a
+// monocular prior's own error. Finite values beyond the half range become its maximum; NaN and inf
+// are kept as they are (the readers have already made them invalid; a caller that sets them gets them).
+constexpr double kHalfMax = 65504.0;
+torch::Tensor StoreDepth(const torch::Tensor& t) {
+  if (!t.defined()) return {};
+  ATLASGS_CHECK(t.is_floating_point(), "frame depth: expected a float tensor, got ", t.scalar_type());
+  const torch::Tensor f = t.to(torch::kFloat32);
+  return torch::where(torch::isfinite(f), f.clamp(-kHalfMax, kHalfMax), f).to(torch::kHalf).contiguous();
+}
+
+// Normals as two int16 of the octahedral map (the unit sphere folded onto the square |u| + |v| <= 1,
+// the lower hemisphere unfolded into the corners): <= ~5e-5 rad from the input direction, 4 bytes
+// instead of 12. Only directions are kept; a zero or non-finite vector is stored as the code
+// (kZeroCode, kZeroCode), which no direction uses, and comes back as zero.
+constexpr int16_t kZeroCode = -32768;
+constexpr double kOctScale = 32767.0;
+torch::Tensor StoreNormal(const torch::Tensor& n) {
+  if (!n.defined()) return {};
+  ATLASGS_CHECK(n.is_floating_point() && n.dim() >= 1 && n.size(-1) == 3, "frame normal: expected a float [..., 3] tensor");
+  torch::Tensor v = n.to(torch::kFloat64).contiguous();
+  const torch::Tensor l1 = v.abs().sum(-1, true);
+  const torch::Tensor valid = (l1 > 1e-12) & torch::isfinite(l1);
+  v = torch::where(valid, v / l1.clamp_min(1e-12), torch::zeros_like(v));
+  torch::Tensor x = v.select(-1, 0), y = v.select(-1, 1);
+  const torch::Tensor lower = v.select(-1, 2) < 0;
+  auto sign = [](const torch::Tensor& a) { return torch::where(a >= 0, torch::ones_like(a), -torch::ones_like(a)); };
+  const torch::Tensor fx = (1 - y.abs()) * sign(x), fy = (1 - x.abs()) * sign(y);
+  x = torch::where(lower, fx, x);
+  y = torch::where(lower, fy, y);
+  torch::Tensor code = (torch::stack({x, y}, -1).clamp(-1, 1) * kOctScale).round().to(torch::kInt16);
+  return torch::where(valid, code, torch::full_like(code, kZeroCode)).contiguous();
+}
+torch::Tensor LoadNormal(const torch::Tensor& code) {
+  if (!code.defined()) return {};
+  const torch::Tensor zero = code.select(-1, 0) == kZeroCode;
+  const torch::Tensor p = code.to(torch::kFloat32) / float(kOctScale);
+  torch::Tensor x = p.select(-1, 0), y = p.select(-1, 1);
+  const torch::Tensor z = 1 - x.abs() - y.abs();
+  const torch::Tensor t = (-z).clamp_min(0);  // folded corner: move x and y back towards the axes
+  x = x - torch::where(x >= 0, t, -t);
+  y = y - torch::where(y >= 0, t, -t);
+  torch::Tensor n = torch::stack({x, y, z}, -1);
+  n = n / n.norm(2, -1, true).clamp_min(1e-12);
+  return torch::where(zero.unsqueeze(-1), torch::zeros_like(n), n);
+}
 int64_t Bytes(const torch::Tensor& t) { return t.defined() ? t.numel() * int64_t(t.element_size()) : 0; }
 }  // namespace
 
 torch::Tensor Frame::Image() const { return Dequantise(image_, 255.0f); }
-torch::Tensor Frame::Depth() const { return depth_; }
+torch::Tensor Frame::Depth() const { return depth_.defined() ? depth_.to(torch::kFloat32) : torch::Tensor(); }
 torch::Tensor Frame::DepthFar() const { return LoadFlag(depth_far_); }
-torch::Tensor Frame::Normal() const { return normal_; }
+torch::Tensor Frame::Normal() const { return LoadNormal(normal_); }
 torch::Tensor Frame::SemanticProb() const { return Dequantise(semantic_prob_, 255.0f); }
 torch::Tensor Frame::SemanticConf() const { return Dequantise(semantic_conf_, 255.0f); }
 torch::Tensor Frame::Mask() const { return LoadFlag(mask_); }
@@ -71,13 +118,9 @@ Eigen::Vector3f Frame::RgbAt(int x, int y) const {
 }
 
 void Frame::SetImage(const torch::Tensor& rgb) { image_ = Quantise(rgb, 0, 1, 255, torch::kUInt8); }
-void Frame::SetDepth(const torch::Tensor& depth) {
-  depth_ = depth.defined() ? depth.to(torch::kFloat32).contiguous() : torch::Tensor();
-}
+void Frame::SetDepth(const torch::Tensor& depth) { depth_ = StoreDepth(depth); }
 void Frame::SetDepthFar(const torch::Tensor& far) { depth_far_ = StoreFlag(far); }
-void Frame::SetNormal(const torch::Tensor& normal) {
-  normal_ = normal.defined() ? normal.to(torch::kFloat32).contiguous() : torch::Tensor();
-}
+void Frame::SetNormal(const torch::Tensor& normal) { normal_ = StoreNormal(normal); }
 void Frame::SetSemantics(const torch::Tensor& prob, const torch::Tensor& conf) {
   ATLASGS_CHECK(prob.defined() == conf.defined(), "frame ", name, ": semantic probabilities and confidence go together");
   semantic_prob_ = Quantise(prob, 0, 1, 255, torch::kUInt8);

@@ -34,9 +34,9 @@ struct Frame {
 
   // H x W = camera.intrinsics.height x width. Undefined where absent.
   torch::Tensor Image() const;         // [H,W,3] RGB in [0,1]
-  torch::Tensor Depth() const;         // [H,W] prior depth (z), 0 where invalid
+  torch::Tensor Depth() const;         // [H,W] prior depth (z), 0 where invalid; held as float16
   torch::Tensor DepthFar() const;      // [H,W] 1 where the prior's depth was beyond max_depth; undefined if unknown
-  torch::Tensor Normal() const;        // [H,W,3] prior unit normal, camera frame, facing the camera
+  torch::Tensor Normal() const;        // [H,W,3] prior unit normal (or 0), camera frame, facing the camera
   torch::Tensor SemanticProb() const;  // [H,W,4] class probabilities (SemanticClass order)
   torch::Tensor SemanticConf() const;  // [H,W] confidence in [0,1]; defined iff SemanticProb is
   torch::Tensor Mask() const;          // [H,W] 1 = use pixel, 0 = ignore
@@ -67,8 +67,8 @@ struct Frame {
 
  private:
   torch::Tensor image_;                          // uint8 [H,W,3]
-  torch::Tensor depth_;                          // float32 [H,W]
-  torch::Tensor normal_;                         // float32 [H,W,3]
+  torch::Tensor depth_;                          // float16 [H,W]
+  torch::Tensor normal_;                         // int16 [H,W,2], octahedral map of the direction
   torch::Tensor semantic_prob_, semantic_conf_;  // uint8 [H,W,4], [H,W], x 255
   torch::Tensor depth_far_, mask_, sky_;         // uint8 [H,W], 0 / 1
 };

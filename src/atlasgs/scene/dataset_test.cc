@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 
 namespace atlasgs {
@@ -32,16 +33,23 @@ struct FullFrame {
 
 TEST(Frame, MapsAreHeldCompactly) {
   const FullFrame f;
-  // 3 (image) + 4 (depth) + 12 (normal) + 4 + 1 (semantics) + 3 x 1 (far, mask, sky) bytes per pixel.
-  EXPECT_EQ(f.frame.MapBytes(), int64_t(FullFrame::kW) * FullFrame::kH * 27);
-  EXPECT_LT(f.frame.MapBytes(), 8.5e6);  // the float32 maps took 18.4 MB
+  // 3 (image) + 2 (depth) + 4 (normal) + 4 + 1 (semantics) + 3 x 1 (far, mask, sky) bytes per pixel.
+  EXPECT_EQ(f.frame.MapBytes(), int64_t(FullFrame::kW) * FullFrame::kH * 17);
+  EXPECT_LT(f.frame.MapBytes(), 5.3e6);  // the float32 maps took 18.4 MB
 }
 
 TEST(Frame, MapsRoundTripWithinTheirQuantisation) {
   const FullFrame f;
   EXPECT_TRUE(f.frame.Image().equal(f.image));  // an 8-bit image is exact
-  EXPECT_TRUE(f.frame.Depth().equal(f.depth));
-  EXPECT_TRUE(f.frame.Normal().equal(f.normal));
+  // Half precision: relative error at most 2^-11 (round to nearest of an 11-bit significand).
+  EXPECT_LE(((f.frame.Depth() - f.depth).abs() / f.depth.clamp_min(1e-3)).max().item<float>(), std::ldexp(1.f, -11));
+  // Octahedral 2 x 16 bit: unit vectors within 1e-4 rad of the input, on both hemispheres.
+  const torch::Tensor n = f.frame.Normal();
+  EXPECT_LE((n.norm(2, -1) - 1).abs().max().item<float>(), 1e-6f);
+  const torch::Tensor a = n.to(torch::kFloat64), b = f.normal.to(torch::kFloat64);
+  const torch::Tensor angle = torch::atan2(torch::cross(a, b, -1).norm(2, -1), (a * b).sum(-1));
+  EXPECT_LE(angle.max().item<double>(), 1e-4);
+  EXPECT_GT((f.normal.select(2, 2) < 0).sum().item<int64_t>(), 100000);
   EXPECT_LE((f.frame.SemanticProb() - f.prob).abs().max().item<float>(), 0.5f / 255 + 1e-7f);
   EXPECT_LE((f.frame.SemanticConf() - f.conf).abs().max().item<float>(), 0.5f / 255 + 1e-7f);
   EXPECT_TRUE(f.frame.DepthFar().equal(f.flag));
@@ -62,8 +70,21 @@ TEST(Frame, OutOfRangeAndNonFiniteValuesAreClampedAndUndefinedClears) {
   f.SetSemantics(torch::tensor({inf, -inf, nan, 0.5f}).reshape({1, 1, 4}), torch::tensor({2.f}).reshape({1, 1}));
   EXPECT_TRUE(f.SemanticProb().equal(torch::tensor({1.f, 0.f, 0.f, 128 / 255.0f}).reshape({1, 1, 4})));
   EXPECT_TRUE(f.SemanticConf().equal(torch::ones({1, 1})));
-  f.SetNormal(torch::zeros({1, 1, 3}));
+  // Zero and non-finite normals come back as zero, a vector of any length as its direction: the axes
+  // exactly, a direction on a fold of the octahedron within the quantisation.
+  f.SetNormal(torch::tensor({0.f, 0.f, 0.f, nan, 0.f, 1.f, 0.f, 0.f, -2.f, 0.f, -1.f, 0.f, 1.f, 0.f, -1.f})
+                  .reshape({1, 5, 3}));
   EXPECT_TRUE(f.HasImage() && f.HasNormal());
+  const float r = std::sqrt(0.5f);
+  EXPECT_TRUE(torch::allclose(f.Normal(), torch::tensor({0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f, -1.f, 0.f, -1.f, 0.f,
+                                                         r, 0.f, -r}).reshape({1, 5, 3}), 0, 1e-4));
+  EXPECT_TRUE(f.Normal().slice(1, 0, 4).equal(torch::tensor({0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f, -1.f, 0.f, -1.f, 0.f})
+                                                   .reshape({1, 4, 3})));
+  // Depth beyond the half range is clamped to it; NaN and inf stay (the readers make them invalid).
+  f.SetDepth(torch::tensor({1e6f, -1e6f, 2.5f, inf, nan}).reshape({1, 5}));
+  const torch::Tensor depth = f.Depth();
+  EXPECT_TRUE(depth.slice(1, 0, 3).equal(torch::tensor({65504.f, -65504.f, 2.5f}).reshape({1, 3})));
+  EXPECT_TRUE(std::isinf(depth[0][3].item<float>()) && std::isnan(depth[0][4].item<float>()));
   f.SetImage(torch::Tensor());
   f.SetNormal(torch::Tensor());
   EXPECT_FALSE(f.HasImage() || f.HasNormal());

@@ -277,7 +277,8 @@ std::vector<DepthSample> FloorPlaneSamples(const Frame& frame, const Eigen::Vect
   ATLASGS_CHECK(stride_px >= 1 && max_samples >= 0, "floor plane samples: stride ", stride_px, ", max ", max_samples);
   std::vector<DepthSample> samples;
   if (!frame.HasDepth() || !frame.HasSemantics()) return samples;
-  const DepthMap prior = View(frame.Depth().contiguous());
+  const torch::Tensor prior_t = frame.Depth().contiguous();  // owns the data the view points into
+  const DepthMap prior = View(prior_t);
   const torch::Tensor prob_t = frame.SemanticProb().contiguous();
   const float* prob = prob_t.data_ptr<float>();
   const Intrinsics& k = frame.camera.intrinsics;

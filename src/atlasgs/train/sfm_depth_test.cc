@@ -27,6 +27,12 @@ Frame PlaneFrame() {
   return f;
 }
 
+// The depth z = s * prior + t of the surface the frame's prior describes at pixel (x, y), from the
+// prior as the frame holds it (float16): points placed there fit the affine exactly.
+double SurfaceDepth(const Frame& f, double x, double y) {
+  return kScale * f.Depth()[static_cast<int>(y)][static_cast<int>(x)].item<double>() + kShift;
+}
+
 Eigen::Vector3d PointAt(const Frame& f, double x, double y, double z) {
   const Intrinsics& k = f.camera.intrinsics;
   return {(x - k.cx) / k.fx * z, (y - k.cy) / k.fy * z, z};
@@ -39,7 +45,7 @@ TEST(SfmDepth, RecoversTheAffineDespiteOccludedAndFarPoints) {
   std::uniform_real_distribution<double> ux(0, 40), uy(0, 30), out(0.2, 1.0);
   for (int i = 0; i < 200; ++i) {
     const double x = ux(rng), y = uy(rng);
-    const double z = 2 + 0.02 * (std::floor(x) + 0.5);  // the prior is sampled at the pixel
+    const double z = SurfaceDepth(f, x, y);  // the prior is sampled at the pixel
     // 35 % are occluded (in front of the plane) or behind it: not on the surface the prior sees.
     const double off = i % 20 < 7 ? (i % 2 ? -out(rng) : out(rng)) : 0.0;
     cloud.xyz.push_back(PointAt(f, x, y, z + off));
@@ -85,7 +91,7 @@ TEST(SfmDepth, UsesOnlyTrackedPointsAndRefusesTooFew) {
   PointCloud cloud;
   for (int i = 0; i < 30; ++i) {
     const double x = 1 + i, y = 3 + i % 20;
-    cloud.xyz.push_back(PointAt(f, x, y, 2 + 0.02 * (std::floor(x) + 0.5)));
+    cloud.xyz.push_back(PointAt(f, x, y, SurfaceDepth(f, x, y)));
     // Frame 0 observes the first 10 points only; frame 1 all of them.
     cloud.tracks.push_back(i < 10 ? std::vector<uint32_t>{0, 1} : std::vector<uint32_t>{1});
   }

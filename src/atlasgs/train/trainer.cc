@@ -320,16 +320,20 @@ StepReport Trainer::Step() {
       if (frame.HasMask()) mask = mask & (frame.Mask() > 0);
       return mask;
     };
-    if (l.depth && frame.HasDepth() && it > options_.At(l.depth_from))
+    if (l.depth && frame.HasDepth() && it > options_.At(l.depth_from)) {
+      const torch::Tensor prior = frame.Depth();
       add("depth", l.lambda_depth,
-          ScaleShiftInvariantDepthLoss(maps.depth, frame.Depth(), depth_mask(frame.Depth()), l.depth_grad_alpha, l.depth_scales));
+          ScaleShiftInvariantDepthLoss(maps.depth, prior, depth_mask(prior), l.depth_grad_alpha, l.depth_scales));
+    }
     if (const torch::Tensor target = anchored_depth(view);
         l.sfm_depth && it > options_.At(l.sfm_depth_from) && target.defined())
       add("sfm_depth", l.lambda_sfm_depth, AnchoredDepthLoss(maps.depth, target, depth_mask(target)));
-    if (l.normal_prior && frame.HasNormal())
+    if (l.normal_prior && frame.HasNormal()) {
+      const torch::Tensor prior = frame.Normal();
       add("normal_prior", l.NormalPriorWeight(progress),
-          NormalPriorLoss(sky.defined() ? frame.Normal() * keep : frame.Normal(), maps.normal, maps.surface_normal,
+          NormalPriorLoss(sky.defined() ? prior * keep : prior, maps.normal, maps.surface_normal,
                           l.normal_prior_surface_weight));
+    }
     if (l.normal_consistency && it > options_.At(l.normal_consistency_from))
       add("normal_consistency", l.lambda_normal_consistency,
           NormalConsistencyLoss(sky.defined() ? maps.normal * keep : maps.normal, maps.surface_normal));
