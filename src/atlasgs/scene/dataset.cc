@@ -65,9 +65,10 @@ torch::Tensor StoreDepth(const torch::Tensor& t) {
 }
 
 // Normals as two int16 of the octahedral map (the unit sphere folded onto the square |u| + |v| <= 1,
-// the lower hemisphere unfolded into the corners): <= ~5e-5 rad from the input direction, 4 bytes
-// instead of 12. Only directions are kept; a zero or non-finite vector is stored as the code
-// (kZeroCode, kZeroCode), which no direction uses, and comes back as zero.
+// the lower hemisphere unfolded into the corners): within 1e-4 rad of the input direction (the
+// test's bound over 307,200 random unit normals), 4 bytes instead of 12. Only directions are kept;
+// a zero or non-finite vector is stored as the code (kZeroCode, kZeroCode), which no direction
+// uses, and comes back as zero.
 constexpr int16_t kZeroCode = -32768;
 constexpr double kOctScale = 32767.0;
 torch::Tensor StoreNormal(const torch::Tensor& n) {
@@ -83,13 +84,13 @@ torch::Tensor StoreNormal(const torch::Tensor& n) {
   const torch::Tensor fx = (1 - y.abs()) * sign(x), fy = (1 - x.abs()) * sign(y);
   x = torch::where(lower, fx, x);
   y = torch::where(lower, fy, y);
-  torch::Tensor code = (torch::stack({x, y}, -1).clamp(-1, 1) * kOctScale).round().to(torch::kInt16);
+  const torch::Tensor code = Quantise(torch::stack({x, y}, -1), -1, 1, kOctScale, torch::kInt16);
   return torch::where(valid, code, torch::full_like(code, kZeroCode)).contiguous();
 }
 torch::Tensor LoadNormal(const torch::Tensor& code) {
   if (!code.defined()) return {};
   const torch::Tensor zero = code.select(-1, 0) == kZeroCode;
-  const torch::Tensor p = code.to(torch::kFloat32) / float(kOctScale);
+  const torch::Tensor p = Dequantise(code, float(kOctScale));
   torch::Tensor x = p.select(-1, 0), y = p.select(-1, 1);
   const torch::Tensor z = 1 - x.abs() - y.abs();
   const torch::Tensor t = (-z).clamp_min(0);  // folded corner: move x and y back towards the axes
