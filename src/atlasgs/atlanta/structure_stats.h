@@ -20,9 +20,14 @@ struct StructureStats {
 };
 
 // means [N,3], quats [N,4] (w,x,y,z), opacities [N], semantics [N,4]. NaN where a set is empty.
+// `weights` [N] >= 0, optional: weighted medians (the smallest value whose cumulative weight reaches
+// half the set's total), e.g. each surfel's summed blend weight in the views, so that the statistics
+// describe the surface the views see rather than every surfel decoded; surfels of weight 0 drop out
+// of the set and its count.
 StructureStats ComputeStructureStats(const torch::Tensor& means, const torch::Tensor& quats,
                                      const torch::Tensor& opacities, const torch::Tensor& semantics,
-                                     const AtlantaStructure& structure, double min_opacity = 0.05);
+                                     const AtlantaStructure& structure, double min_opacity = 0.05,
+                                     const torch::Tensor& weights = {});
 nlohmann::json ToJson(const StructureStats& stats);
 
 }  // namespace atlasgs

@@ -2,6 +2,7 @@
 // verticality, floor/ceiling flatness and plane distance, against the learned and the GT structure)
 // and its expected-depth error against GT depth, with the rendered / GT depth ratio per GT class; JSON
 // on stdout or to -o, the per-class ratios also as a table (on stderr when stdout carries the JSON).
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -42,6 +43,31 @@ void PrintDepthRatios(std::ostream& out, const nlohmann::json& j) {
                   "ratio_by_class_views");
 }
 
+// The decoded surfels' medians, all of them and weighted by what each shows (the surface the views see).
+void PrintSurfelStats(std::ostream& out, const nlohmann::json& j) {
+  const bool gt = j.contains("stats_vs_gt");
+  const nlohmann::json& s = gt ? j["stats_vs_gt"] : j["stats_vs_learned"];
+  out << "decoded surfels of " << j["surfel_stats_views"] << " training views against the "
+      << (gt ? "GT" : "learned") << " structure: all above the opacity threshold / weighted by their blend weights\n"
+      << "  class    statistic          surfels   median  |  surfels   median\n";
+  const char* const rows[][3] = {{"wall", "|n.g|", "wall_median_abs_cos"},
+                                 {"floor", "1-|n.g|", "floor_median_one_minus_abs_cos"},
+                                 {"floor", "plane distance", "floor_median_distance"},
+                                 {"ceiling", "1-|n.g|", "ceiling_median_one_minus_abs_cos"},
+                                 {"ceiling", "plane distance", "ceiling_median_distance"}};
+  const char* const counts[] = {"walls", "floors", "ceilings"};
+  char buf[160];
+  for (const auto& r : rows) {
+    const std::string cls = r[0];
+    const char* count = counts[cls == "wall" ? 0 : cls == "floor" ? 1 : 2];
+    auto value = [](const nlohmann::json& v) { return v.is_null() ? std::nan("") : v.get<double>(); };
+    std::snprintf(buf, sizeof buf, "  %-7s  %-15s  %9lld  %7.4f  | %8lld  %7.4f\n", r[0], r[1],
+                  s[count].get<long long>(), value(s[r[2]]), s["by_contribution"][count].get<long long>(),
+                  value(s["by_contribution"][r[2]]));
+    out << buf;
+  }
+}
+
 struct StatsArgs {
   std::string run, output, split = "train";
   bool no_depth = false;
@@ -53,7 +79,7 @@ CommandRunner Setup(CLI::App& app) {
   auto* cmd = app.add_subcommand("structure-stats", "Atlanta-structure statistics and depth error of a trained run");
   cmd->add_option("run", a->run, "Run folder")->required();
   cmd->add_option("--split", a->split, "Views for the depth error: train | test")->capture_default_str();
-  cmd->add_flag("--no-depth", a->no_depth, "Skip the depth error (no rendering)");
+  cmd->add_flag("--no-depth", a->no_depth, "Skip the depth error (only the surfel statistics' views are rendered)");
   cmd->add_option("--min-opacity", a->min_opacity, "Surfels counted in the statistics")->capture_default_str();
   cmd->add_option("-o,--output", a->output, "Write the JSON here instead of stdout");
   return [a] {
@@ -64,8 +90,10 @@ CommandRunner Setup(CLI::App& app) {
     const nlohmann::json j = StructureDiagnostics(a->run, o);
     if (a->output.empty()) {
       std::cout << j.dump(2) << "\n";
+      PrintSurfelStats(std::cerr, j);
       PrintDepthRatios(std::cerr, j);
     } else {
+      PrintSurfelStats(std::cout, j);
       PrintDepthRatios(std::cout, j);
       WriteTextFileDurable(a->output, j.dump(2) + "\n");
       std::cout << "wrote " << a->output << "\n";

@@ -60,6 +60,11 @@ torch::Tensor NormalConsistencyLoss(const torch::Tensor& rendered_unit, const to
   return (1 - (rendered_unit * surface).sum(-1)).mean();
 }
 
+torch::Tensor PerSurfelNormalConsistencyLoss(const torch::Tensor& normal_sum, const torch::Tensor& surface,
+                                             const torch::Tensor& alpha) {
+  return NormalConsistencyLoss(normal_sum, surface * alpha.detach().unsqueeze(-1));
+}
+
 torch::Tensor NormalizeRenderedSemantics(const torch::Tensor& semantic_sum) {
   return semantic_sum / semantic_sum.abs().sum(-1, true).clamp_min(1e-8);
 }

@@ -44,6 +44,11 @@ torch::Tensor NormalPriorLoss(const torch::Tensor& prior, const torch::Tensor& r
                               const torch::Tensor& surface, double surface_weight = 1.0);
 // mean(1 - <rendered_unit, surface>) (2DGS normal consistency).
 torch::Tensor NormalConsistencyLoss(const torch::Tensor& rendered_unit, const torch::Tensor& surface);
+// Stock 2DGS's form: mean(1 - <sum w n, alpha N>) with the rendered normal sum unnormalised and alpha
+// detached, = mean(1 - alpha sum_i w_i <n_i, N>): each surfel is pulled by its blend weight, so
+// surfels whose tilts cancel in the blend are still turned (the normalised form leaves them).
+torch::Tensor PerSurfelNormalConsistencyLoss(const torch::Tensor& normal_sum, const torch::Tensor& surface,
+                                             const torch::Tensor& alpha);
 
 // Rendered semantics (sum w p) L1-normalised per pixel (eps 1e-8), as the reference's rend_semantic.
 torch::Tensor NormalizeRenderedSemantics(const torch::Tensor& semantic_sum);

@@ -2,11 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <functional>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "atlasgs/raster/render.h"
 #include "atlasgs/util/gradient_check.h"
 
 namespace atlasgs {
@@ -284,6 +286,41 @@ TEST(Losses, NormalAndSemanticTermsMatchDirectFormulas) {
   EXPECT_LT(GradientError([&](const torch::Tensor& x) { return SemanticLoss(NormalizeRenderedSemantics(x), target, conf); },
                           sem_sum),
             1e-5);
+}
+
+// Two large surfels in front of the camera tilted +0.3 and -0.3 rad about the y axis, the front one
+// blending with weight 0.6 and the back one 0.24, against a depth normal facing the camera. The
+// normalised term only asks the blend to face the camera, so it tilts the back surfel further to
+// cancel the front one; the per-surfel term turns both towards the surface normal.
+TEST(Losses, PerSurfelNormalConsistencyTurnsEachSurfelNotOnlyTheBlend) {
+  Camera camera;
+  camera.intrinsics = {24, 24, 24.0, 24.0, 11.5, 11.5};
+  const torch::Tensor surface = torch::tensor({0.0, 0.0, -1.0}, kD).expand({24, 24, 3});
+  auto loss = [&](double tilt_front, double tilt_back, bool per_surfel) {
+    const torch::Tensor quats = torch::tensor({std::cos(tilt_front / 2), 0.0, std::sin(tilt_front / 2), 0.0,
+                                               std::cos(tilt_back / 2), 0.0, std::sin(tilt_back / 2), 0.0}, kD)
+                                    .view({2, 4});
+    const SurfelTensors s{torch::tensor({0.0, 0.0, 2.0, 0.0, 0.0, 2.1}, kD).view({2, 3}),
+                          torch::full({2, 2}, 0.8, kD), quats, torch::full({2}, 0.6, kD),
+                          torch::full({2, 3}, 0.5, kD), torch::Tensor()};
+    RasterSettings settings;
+    settings.num_threads = 1;
+    const RenderOutput out = RenderSurfels(s, camera, settings);
+    return (per_surfel ? PerSurfelNormalConsistencyLoss(out.normal, surface, out.alpha)
+                       : NormalConsistencyLoss(NormalizeRenderedNormal(out.normal), surface))
+        .item<double>();
+  };
+  const double t = 0.3, h = 1e-4;
+  for (bool per_surfel : {false, true}) {
+    SCOPED_TRACE(per_surfel ? "per surfel" : "normalised");
+    const double d_front = (loss(t + h, -t, per_surfel) - loss(t - h, -t, per_surfel)) / (2 * h);
+    const double d_back = (loss(t, -t + h, per_surfel) - loss(t, -t - h, per_surfel)) / (2 * h);
+    EXPECT_GT(d_front, 1e-3);  // the front surfel's tilt lowers the loss when reduced in both forms
+    if (per_surfel)
+      EXPECT_LT(d_back, -1e-3);  // ... and the back one's towards 0 too
+    else
+      EXPECT_GT(d_back, 1e-3);   // the blend is fixed by tilting the back surfel further
+  }
 }
 
 TEST(Losses, PsnrVariants) {

@@ -88,13 +88,12 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
   nlohmann::json j = {{"run", run_dir.string()}, {"iteration", trainer.iteration()}, {"model", run.train.model}};
   const auto raw = trainer.structure().Raw();
   j["structure"] = std::vector<double>(raw.begin(), raw.end());
-  // The surfels as training decodes them, for up to kStatViews training views (evenly spaced): the
-  // anchor model's MLPs take the viewing direction and distance, so a decode from one fixed point
-  // (the world origin) gives opacities and rotations no training view saw. A surfel seen by several
-  // of these views counts once per view.
+  // The surfels as training decodes them (colour depends on the viewpoint), for up to kStatViews
+  // training views (evenly spaced), with what each contributes to that view's pixels. A surfel seen by
+  // several of these views counts once per view.
   constexpr size_t kStatViews = 16;
   const std::vector<int>& train_views = trainer.train_views();
-  std::vector<torch::Tensor> means, quats, opacities, semantics;
+  std::vector<torch::Tensor> means, quats, opacities, semantics, contributions;
   const size_t num_stat_views = std::min(kStatViews, train_views.size());
   for (size_t k = 0; k < num_stat_views; ++k) {
     const int v = train_views[k * train_views.size() / num_stat_views];
@@ -103,13 +102,18 @@ nlohmann::json StructureDiagnostics(const fs::path& run_dir, const StructureDiag
     quats.push_back(d.quats);
     opacities.push_back(d.opacities.reshape({-1}));
     semantics.push_back(d.semantics);
+    contributions.push_back(SurfelBlendWeights(d, ds.frames[v].camera, trainer.raster_settings()));
   }
   ATLASGS_CHECK(!means.empty(), run_dir.string(), ": the run has no training views");
   const torch::Tensor all_means = torch::cat(means), all_quats = torch::cat(quats),
-                      all_opacities = torch::cat(opacities), all_semantics = torch::cat(semantics);
+                      all_opacities = torch::cat(opacities), all_semantics = torch::cat(semantics),
+                      all_contributions = torch::cat(contributions);
   j["surfel_stats_views"] = num_stat_views;
   auto stats = [&](const AtlantaStructure& s) {
-    return ToJson(ComputeStructureStats(all_means, all_quats, all_opacities, all_semantics, s, opt.min_opacity));
+    nlohmann::json r = ToJson(ComputeStructureStats(all_means, all_quats, all_opacities, all_semantics, s, opt.min_opacity));
+    r["by_contribution"] = ToJson(ComputeStructureStats(all_means, all_quats, all_opacities, all_semantics, s,
+                                                        opt.min_opacity, all_contributions));
+    return r;
   };
   j["stats_vs_learned"] = stats(trainer.structure().Current());
   const fs::path gt_structure_file = ds.root / "gt" / "structure.txt";

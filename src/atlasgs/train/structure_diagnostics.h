@@ -56,7 +56,9 @@ torch::Tensor GravityTilt(const torch::Tensor& normal_cam, const Eigen::Matrix3d
 // (0 for a vertical wall; floor and ceiling pixels give 1 - |n . n_g|, 0 when horizontal), over the
 // pixels with alpha > 0.5}. "surfel_stats_views": the training views whose decoded surfels the
 // statistics pool.
-// Statistics keys: see ToJson(StructureStats) in atlanta/structure_stats.h.
+// Statistics keys: see ToJson(StructureStats) in atlanta/structure_stats.h; each statistics object
+// also holds "by_contribution", the same medians weighted by each surfel's summed blend weight in the
+// view it was decoded for (surfels no pixel sees drop out): the surface the views show.
 nlohmann::json StructureDiagnostics(const std::filesystem::path& run_dir,
                                     const StructureDiagnosticsOptions& options = {});
 

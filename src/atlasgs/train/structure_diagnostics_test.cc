@@ -2,10 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include "atlasgs/raster/render.h"
+#include "atlasgs/raster/synthetic_surfels.h"
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/train/train_options.h"
 #include "atlasgs/train/training_run.h"
+#include "atlasgs/train/view_render.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
 #include "atlasgs/util/npy.h"
@@ -67,6 +70,44 @@ TEST(GravityTilt, ReadsTheNormalsInTheCameraFrame) {
   const torch::Tensor wrong = GravityTilt(normals, r.transpose(), up, labels).reshape({-1});
   EXPECT_GT(wrong[0].item<float>(), 0.1);
   EXPECT_THROW(GravityTilt(normals, r, up, labels.view({4, 1})), Error);
+}
+
+// The blend-weight sums add up to the rendered alpha, and each is what the surfel's colour adds to
+// the image (C is linear in each colour): checked by rendering with one surfel's red channel at 1.
+TEST(SurfelBlendWeights, SumToTheAlphaAndEqualEachSurfelsShareOfTheImage) {
+  Camera camera;
+  camera.intrinsics = {40, 30, 36.0, 36.0, 19.5, 14.5};
+  const SurfelSet set = RandomSurfels(200, camera, 3);
+  auto tensor = [](const std::vector<double>& v, int64_t cols) {
+    return torch::tensor(v, torch::kFloat64).view({-1, cols}).to(torch::kFloat32);
+  };
+  DecodedSurfels d;
+  d.means = tensor(set.means, 3);
+  d.scales = tensor(set.scales, 2);
+  d.quats = tensor(set.quats, 4);
+  d.opacities = tensor(set.opacities, 1).reshape({-1});
+  d.colors = torch::zeros({set.count, 3});
+  d.semantics = tensor(set.semantics, 4);
+  RasterSettings settings;
+  settings.num_threads = 1;
+  const torch::Tensor w = SurfelBlendWeights(d, camera, settings);
+  ASSERT_EQ(w.size(0), set.count);
+  EXPECT_GE(w.min().item<float>(), 0);
+  const SurfelTensors st{d.means, d.scales, d.quats, d.opacities, d.colors, d.semantics};
+  const double alpha = RenderSurfels(st, camera, settings).alpha.sum().item<double>();
+  EXPECT_GT(alpha, 10);
+  EXPECT_NEAR(w.sum().item<double>(), alpha, 1e-4 * alpha);
+  int checked = 0;
+  for (int64_t i = 0; i < set.count && checked < 3; ++i) {
+    if (w[i].item<float>() < 1) continue;
+    torch::Tensor colors = torch::zeros({set.count, 3});
+    colors[i][0] = 1;
+    const SurfelTensors one{d.means, d.scales, d.quats, d.opacities, colors, d.semantics};
+    EXPECT_NEAR(RenderSurfels(one, camera, settings).color.select(2, 0).sum().item<double>(), w[i].item<double>(),
+                1e-4 * w[i].item<double>());
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3);
 }
 
 // On a short run of a tiny synth room (every 8th view held out), the test views' per-class pixel counts
@@ -136,6 +177,11 @@ TEST(StructureDiagnostics, DepthRatioPerClassOfTheTestViews) {
     EXPECT_LE(wall_tilt["p90"].get<double>(), 1);
   }
   EXPECT_EQ(j["surfel_stats_views"], 7);  // every training view: fewer than 16
+  // Weighting by what each surfel shows drops the surfels no pixel sees, never adds any.
+  const nlohmann::json& all = j["stats_vs_gt"];
+  ASSERT_TRUE(all.contains("by_contribution")) << all.dump(2);
+  EXPECT_LE(all["by_contribution"]["walls"].get<int64_t>(), all["walls"].get<int64_t>());
+  EXPECT_LE(all["by_contribution"]["floors"].get<int64_t>(), all["floors"].get<int64_t>());
 }
 
 // With the anchored depth loss the training views also get the ratio of their metric targets to the

@@ -108,6 +108,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("loss.normal_consistency", l.normal_consistency);
   v("loss.lambda_normal_consistency", l.lambda_normal_consistency);
   v("loss.normal_consistency_from", l.normal_consistency_from);
+  v("loss.normal_consistency_per_surfel", l.normal_consistency_per_surfel);
   v("loss.distortion", l.distortion);
   v("loss.lambda_distortion", l.lambda_distortion);
   v("loss.distortion_from", l.distortion_from);

@@ -57,6 +57,11 @@ struct LossOptions {
   double normal_prior_ramp_until = 7000.0 / 40000;
   bool normal_consistency = true;
   double lambda_normal_consistency = 0.05, normal_consistency_from = 7000.0 / 40000;
+  // The reference normalises the rendered normal before the term (atlasgs-reference.md §3.2), which
+  // only asks the blend to point right: surfels tilted either way cancel and keep their tilt. Stock
+  // 2DGS does not, and weights the depth normal by the detached alpha: mean(1 - <sum w n, alpha N>)
+  // = mean(sum_i w_i (1 - <n_i, N>) + ...), a pull on every surfel by its blending weight.
+  bool normal_consistency_per_surfel = false;
   bool distortion = true;
   double lambda_distortion = 100, distortion_from = 3000.0 / 40000;
   bool semantic = true;

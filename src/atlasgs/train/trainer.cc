@@ -245,7 +245,10 @@ std::vector<std::string> Trainer::DescribeLossTerms() const {
                                                          : "off (no frame has sky pixels)"));
   term("depth prior", l.depth, dataset_.NumWithDepth(), StrCat(", from it ", options_.At(l.depth_from)));
   term("normal prior", l.normal_prior, dataset_.NumWithNormal(), "");
-  term("normal consistency", l.normal_consistency, n, StrCat(", from it ", options_.At(l.normal_consistency_from)));
+  term("normal consistency", l.normal_consistency, n,
+       StrCat(", from it ", options_.At(l.normal_consistency_from),
+              l.normal_consistency_per_surfel ? ", on each surfel by its blend weight (unnormalised rendered normal)"
+                                              : ", on the normalised rendered normal"));
   term("distortion", l.distortion, n, StrCat(", from it ", options_.At(l.distortion_from)));
   term("semantics", l.semantic, dataset_.NumWithSemantics(), "");
   term("sfm-anchored depth", l.sfm_depth, dataset_.NumWithDepth(),
@@ -334,9 +337,13 @@ StepReport Trainer::Step() {
           NormalPriorLoss(sky.defined() ? prior * keep : prior, maps.normal, maps.surface_normal,
                           l.normal_prior_surface_weight));
     }
-    if (l.normal_consistency && it > options_.At(l.normal_consistency_from))
+    if (l.normal_consistency && it > options_.At(l.normal_consistency_from)) {
+      const torch::Tensor rendered = l.normal_consistency_per_surfel ? maps.raw.normal : maps.normal;
+      const torch::Tensor masked = sky.defined() ? rendered * keep : rendered;
       add("normal_consistency", l.lambda_normal_consistency,
-          NormalConsistencyLoss(sky.defined() ? maps.normal * keep : maps.normal, maps.surface_normal));
+          l.normal_consistency_per_surfel ? PerSurfelNormalConsistencyLoss(masked, maps.surface_normal, maps.alpha)
+                                          : NormalConsistencyLoss(masked, maps.surface_normal));
+    }
     if (l.distortion && it > options_.At(l.distortion_from))
       add("distortion", l.lambda_distortion, maps.distortion.mean());
     if (l.semantic && frame.HasSemantics() && it > options_.At(l.semantic_from))

@@ -23,4 +23,15 @@ ViewMaps RenderView(const DecodedSurfels& s, const Camera& camera, const RasterS
   return PostProcess(RenderSurfels(st, camera, settings), camera.intrinsics);
 }
 
+// The gradient of the rendered colour's first channel with respect to the surfels' colours
+// (C = sum w c + T bg): one backward pass instead of a per-surfel gather in the rasterizer.
+torch::Tensor SurfelBlendWeights(const DecodedSurfels& s, const Camera& camera, const RasterSettings& settings) {
+  torch::AutoGradMode grad(true);
+  const torch::Tensor colors = torch::zeros_like(s.colors).requires_grad_(true);
+  const SurfelTensors st{s.means.detach(), s.scales.detach(), s.quats.detach(), s.opacities.detach(), colors,
+                         s.semantics.defined() ? s.semantics.detach() : s.semantics};
+  RenderSurfels(st, camera, settings).color.select(2, 0).sum().backward();
+  return colors.grad().select(1, 0).detach().clone();
+}
+
 }  // namespace atlasgs

@@ -23,5 +23,9 @@ struct ViewMaps {
 
 ViewMaps PostProcess(const RenderOutput& out, const Intrinsics& intrinsics);
 ViewMaps RenderView(const DecodedSurfels& surfels, const Camera& camera, const RasterSettings& settings);
+// Each surfel's blend weights summed over the view's pixels, sum_pixels w_i [M] (they add up to the
+// rendered alpha summed over the image): how much of the view a surfel makes. Renders with autograd
+// on whatever the caller's grad mode; the inputs are not differentiated.
+torch::Tensor SurfelBlendWeights(const DecodedSurfels& surfels, const Camera& camera, const RasterSettings& settings);
 
 }  // namespace atlasgs
