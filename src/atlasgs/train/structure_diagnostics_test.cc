@@ -108,6 +108,9 @@ TEST(SurfelBlendWeights, SumToTheAlphaAndEqualEachSurfelsShareOfTheImage) {
     ++checked;
   }
   EXPECT_EQ(checked, 3);
+  DecodedSurfels none;
+  none.means = torch::zeros({0, 3});
+  EXPECT_EQ(SurfelBlendWeights(none, camera, settings).numel(), 0);  // a view that decodes nothing
 }
 
 // On a short run of a tiny synth room (every 8th view held out), the test views' per-class pixel counts

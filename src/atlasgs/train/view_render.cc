@@ -26,12 +26,16 @@ ViewMaps RenderView(const DecodedSurfels& s, const Camera& camera, const RasterS
 // The gradient of the rendered colour's first channel with respect to the surfels' colours
 // (C = sum w c + T bg): one backward pass instead of a per-surfel gather in the rasterizer.
 torch::Tensor SurfelBlendWeights(const DecodedSurfels& s, const Camera& camera, const RasterSettings& settings) {
+  if (s.size() == 0) return torch::zeros({0}, s.means.defined() ? s.means.options() : torch::TensorOptions());
   torch::AutoGradMode grad(true);
   const torch::Tensor colors = torch::zeros_like(s.colors).requires_grad_(true);
   const SurfelTensors st{s.means.detach(), s.scales.detach(), s.quats.detach(), s.opacities.detach(), colors,
                          s.semantics.defined() ? s.semantics.detach() : s.semantics};
-  RenderSurfels(st, camera, settings).color.select(2, 0).sum().backward();
-  return colors.grad().select(1, 0).detach().clone();
+  const torch::Tensor red = RenderSurfels(st, camera, settings).color.select(2, 0).sum();
+  if (!red.requires_grad()) return torch::zeros({s.size()}, colors.options().requires_grad(false));
+  red.backward();
+  return colors.grad().defined() ? colors.grad().select(1, 0).detach().clone()
+                                 : torch::zeros({s.size()}, colors.options().requires_grad(false));
 }
 
 }  // namespace atlasgs
