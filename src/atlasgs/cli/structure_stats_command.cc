@@ -50,20 +50,18 @@ void PrintSurfelStats(std::ostream& out, const nlohmann::json& j) {
   out << "decoded surfels of " << j["surfel_stats_views"] << " training views against the "
       << (gt ? "GT" : "learned") << " structure: all above the opacity threshold / weighted by their blend weights\n"
       << "  class    statistic          surfels   median  |  surfels   median\n";
-  const char* const rows[][3] = {{"wall", "|n.g|", "wall_median_abs_cos"},
-                                 {"floor", "1-|n.g|", "floor_median_one_minus_abs_cos"},
-                                 {"floor", "plane distance", "floor_median_distance"},
-                                 {"ceiling", "1-|n.g|", "ceiling_median_one_minus_abs_cos"},
-                                 {"ceiling", "plane distance", "ceiling_median_distance"}};
-  const char* const counts[] = {"walls", "floors", "ceilings"};
+  // class, statistic, count key, median key
+  const char* const rows[][4] = {{"wall", "|n.g|", "walls", "wall_median_abs_cos"},
+                                 {"floor", "1-|n.g|", "floors", "floor_median_one_minus_abs_cos"},
+                                 {"floor", "plane distance", "floors", "floor_median_distance"},
+                                 {"ceiling", "1-|n.g|", "ceilings", "ceiling_median_one_minus_abs_cos"},
+                                 {"ceiling", "plane distance", "ceilings", "ceiling_median_distance"}};
+  auto value = [](const nlohmann::json& v) { return v.is_null() ? std::nan("") : v.get<double>(); };
+  const nlohmann::json& seen = s["by_contribution"];
   char buf[160];
   for (const auto& r : rows) {
-    const std::string cls = r[0];
-    const char* count = counts[cls == "wall" ? 0 : cls == "floor" ? 1 : 2];
-    auto value = [](const nlohmann::json& v) { return v.is_null() ? std::nan("") : v.get<double>(); };
     std::snprintf(buf, sizeof buf, "  %-7s  %-15s  %9lld  %7.4f  | %8lld  %7.4f\n", r[0], r[1],
-                  s[count].get<long long>(), value(s[r[2]]), s["by_contribution"][count].get<long long>(),
-                  value(s["by_contribution"][r[2]]));
+                  s[r[2]].get<long long>(), value(s[r[3]]), seen[r[2]].get<long long>(), value(seen[r[3]]));
     out << buf;
   }
 }

@@ -47,8 +47,9 @@ bool PixelOf(const Eigen::Vector3d& p, int width, int height, int* x, int* y) {
 }
 
 torch::Tensor TargetOf(const Frame& f, const DepthAlignment& a, const SmoothAffineMap& map = {}) {
-  if (!map.empty()) return map.Map(f.Depth());
-  return torch::where(f.Depth() > 0, a.scale * f.Depth() + a.shift, torch::zeros_like(f.Depth())).contiguous();
+  const torch::Tensor prior = f.Depth();  // decoded from float16 once
+  if (!map.empty()) return map.Map(prior);
+  return torch::where(prior > 0, a.scale * prior + a.shift, torch::zeros_like(prior)).contiguous();
 }
 
 // A frame's current metric depth for prior value `prior` at pixel (x, y).
@@ -191,8 +192,8 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
     FrameDepthAnchor& f = fits[i];
     f.fit = FitWithOwn(samples, {}, o.min_points, ridge);
     if (!f.fit.ok || !o.smooth_map) continue;
-    const int w = static_cast<int>(ds.frames[v].Depth().size(1)), h = static_cast<int>(ds.frames[v].Depth().size(0));
-    f.map = FitSmoothAffine(samples, w, h, f.fit, o.smooth);
+    const Intrinsics& k = ds.frames[v].camera.intrinsics;  // the prior's size (dataset.h)
+    f.map = FitSmoothAffine(samples, k.width, k.height, f.fit, o.smooth);
   }
   for (size_t i = 0; i < anchored.size(); ++i) {
     FrameDepthAnchor& a = out->frames[anchored[i]];

@@ -31,11 +31,9 @@ torch::Tensor SurfelBlendWeights(const DecodedSurfels& s, const Camera& camera, 
   const torch::Tensor colors = torch::zeros_like(s.colors).requires_grad_(true);
   const SurfelTensors st{s.means.detach(), s.scales.detach(), s.quats.detach(), s.opacities.detach(), colors,
                          s.semantics.defined() ? s.semantics.detach() : s.semantics};
-  const torch::Tensor red = RenderSurfels(st, camera, settings).color.select(2, 0).sum();
-  if (!red.requires_grad()) return torch::zeros({s.size()}, colors.options().requires_grad(false));
-  red.backward();
-  return colors.grad().defined() ? colors.grad().select(1, 0).detach().clone()
-                                 : torch::zeros({s.size()}, colors.options().requires_grad(false));
+  // The rasterizer's autograd node always takes the colours, so the gradient is always defined.
+  RenderSurfels(st, camera, settings).color.select(2, 0).sum().backward();
+  return colors.grad().select(1, 0).detach().clone();
 }
 
 }  // namespace atlasgs
