@@ -1,6 +1,5 @@
 #include "atlasgs/capture/scannet_sens.h"
 
-#include <stb/stb_image.h>
 #include <zlib.h>
 
 #include <cmath>
@@ -169,13 +168,8 @@ ImageU8 SensReader::Color(size_t frame, std::vector<uint8_t>* stored) {
     if (stored) *stored = bytes;
     return ImageU8{w, h, 3, std::move(bytes)};
   }
-  // The size the compressed image declares must be the header's before it is decoded: a few bytes
-  // of JPEG can declare 65519 x 1268 pixels, which take seconds to decode (fuzz-found timeout).
-  int jw = 0, jh = 0, jc = 0;
-  if (!bytes.empty() && bytes.size() <= static_cast<size_t>(std::numeric_limits<int>::max()) &&
-      stbi_info_from_memory(bytes.data(), static_cast<int>(bytes.size()), &jw, &jh, &jc) == 1)
-    ATLASGS_CHECK(jw == w && jh == h, source, ": the image declares ", jw, " x ", jh, ", the header says ", w, " x ", h);
-  ImageU8 img = DecodeImage(bytes, source, 3);
+  // The size the image declares is checked against the header's before it is decoded.
+  ImageU8 img = DecodeImage(bytes, source, 3, w, h);
   ATLASGS_CHECK(img.width == w && img.height == h, source, ": decodes to ", img.width, " x ", img.height,
                 ", the header says ", w, " x ", h);
   if (stored) *stored = std::move(bytes);

@@ -1,7 +1,5 @@
 #include "atlasgs/report/html_report.h"
 
-#include <stb/stb_image_write.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -93,18 +91,6 @@ void ReportOptions::Validate() const {
   ATLASGS_CHECK(mesh_views >= 0, "report: mesh_views must be >= 0");
   ATLASGS_CHECK(mesh_image_width >= 16, "report: mesh_image_width must be >= 16");
   ATLASGS_CHECK(error_max > 0, "report: error_max must be > 0");
-}
-
-std::vector<uint8_t> EncodePng(const ImageU8& image) {
-  std::vector<uint8_t> bytes;
-  auto sink = [](void* ctx, void* data, int size) {
-    auto* out = static_cast<std::vector<uint8_t>*>(ctx);
-    out->insert(out->end(), static_cast<uint8_t*>(data), static_cast<uint8_t*>(data) + size);
-  };
-  ATLASGS_CHECK(stbi_write_png_to_func(sink, &bytes, image.width, image.height, image.channels, image.pixels.data(),
-                                       image.width * image.channels) != 0,
-                "PNG encoding failed (", image.width, "x", image.height, "x", image.channels, ")");
-  return bytes;
 }
 
 std::string Base64(const std::vector<uint8_t>& b) {

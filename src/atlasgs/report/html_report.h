@@ -44,8 +44,7 @@ struct ReportSummary {
 
 ReportSummary WriteReport(const std::filesystem::path& run_dir, const ReportOptions& options = {});
 
-// PNG bytes of an image, and as a data URI ("data:image/png;base64,...").
-std::vector<uint8_t> EncodePng(const ImageU8& image);
+// An image as a PNG data URI ("data:image/png;base64,...").
 std::string PngDataUri(const ImageU8& image);
 std::string Base64(const std::vector<uint8_t>& bytes);
 

@@ -41,7 +41,19 @@ struct PriorFiles {
   fs::path depth, normal, semantics, mask, sky;
 };
 
-constexpr const char* kPriorFolders[] = {"depths", "normals", "semantics", "masks", "sky"};
+// Each prior's folder and the file extensions looked for, in order of preference. The three
+// monocular priors' folders make a COLMAP folder an AtlasGS dataset; masks and sky alone do not.
+struct PriorFolder {
+  const char* name;
+  std::initializer_list<const char*> extensions;
+  fs::path PriorFiles::*file;
+  bool marks_layout;
+};
+const PriorFolder kPriorFolders[] = {{"depths", {".npy"}, &PriorFiles::depth, true},
+                                     {"normals", {".png", ".npy"}, &PriorFiles::normal, true},
+                                     {"semantics", {".npz", ".png"}, &PriorFiles::semantics, true},
+                                     {"masks", {".png", ".npy"}, &PriorFiles::mask, false},
+                                     {"sky", {".png", ".npy"}, &PriorFiles::sky, false}};
 
 // Priors are found by the image's name without its extension. Two images with one stem would share
 // their priors; a prior file named for no image (a renamed image, another capture's folder) would be
@@ -49,7 +61,7 @@ constexpr const char* kPriorFolders[] = {"depths", "normals", "semantics", "mask
 void CheckPriorNames(const fs::path& root, const std::vector<Frame>& frames) {
   std::error_code ec;
   if (std::none_of(std::begin(kPriorFolders), std::end(kPriorFolders),
-                   [&](const char* folder) { return fs::exists(root / folder, ec); }))
+                   [&](const PriorFolder& folder) { return fs::exists(root / folder.name, ec); }))
     return;
   std::map<std::string, const Frame*> by_stem;
   for (const Frame& f : frames) {
@@ -57,7 +69,8 @@ void CheckPriorNames(const fs::path& root, const std::vector<Frame>& frames) {
     ATLASGS_CHECK(fresh, root.string(), ": images '", seen->second->name, "' and '", f.name, "' share the stem '",
                   f.stem, "', so their prior files (", f.stem, ".npy, ...) cannot be told apart; rename one");
   }
-  for (const char* folder : kPriorFolders) {
+  for (const PriorFolder& prior : kPriorFolders) {
+    const char* folder = prior.name;
     const fs::path dir = root / folder;
     if (!fs::exists(dir, ec)) continue;
     if (!fs::is_directory(dir, ec)) {
@@ -81,6 +94,12 @@ void CheckPriorNames(const fs::path& root, const std::vector<Frame>& frames) {
 
 }  // namespace
 
+bool HasPriorFolders(const fs::path& root) {
+  return std::any_of(std::begin(kPriorFolders), std::end(kPriorFolders), [&](const PriorFolder& prior) {
+    return prior.marks_layout && fs::is_directory(root / prior.name);
+  });
+}
+
 fs::path FindSparseModelDir(const fs::path& root) {
   if (HasModel(root / "sparse" / "0")) return root / "sparse" / "0";
   if (HasModel(root / "sparse")) return root / "sparse";
@@ -103,9 +122,7 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
   std::sort(images.begin(), images.end(), [](auto* a, auto* b) { return a->name < b->name; });
   ATLASGS_CHECK(!images.empty(), sparse.string(), ": the COLMAP model has no images");
 
-  const bool any_prior_dir = fs::is_directory(root / "depths") || fs::is_directory(root / "normals") ||
-                             fs::is_directory(root / "semantics");
-  ds.layout = any_prior_dir ? DatasetLayout::kAtlasGS : DatasetLayout::kColmap;
+  ds.layout = HasPriorFolders(root) ? DatasetLayout::kAtlasGS : DatasetLayout::kColmap;
 
   const size_t n = images.size();
   ds.frames.resize(n);
@@ -124,11 +141,8 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
     ATLASGS_CHECK(fs::exists(image_path), image_path.string(), ": image listed in ", sparse.string(),
                   " (image id ", img.image_id, ") not found");
     if (options.load_priors) {
-      priors[i].depth = FindPrior(root / "depths", f.stem, {".npy"});
-      priors[i].normal = FindPrior(root / "normals", f.stem, {".png", ".npy"});
-      priors[i].semantics = FindPrior(root / "semantics", f.stem, {".npz", ".png"});
-      priors[i].mask = FindPrior(root / "masks", f.stem, {".png", ".npy"});
-      priors[i].sky = FindPrior(root / "sky", f.stem, {".png", ".npy"});
+      for (const PriorFolder& prior : kPriorFolders)
+        priors[i].*prior.file = FindPrior(root / prior.name, f.stem, prior.extensions);
     }
   }
 

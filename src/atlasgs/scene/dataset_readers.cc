@@ -16,9 +16,7 @@ DatasetLayout DetectLayout(const fs::path& root) {
   ATLASGS_CHECK(fs::is_directory(root), root.string(), ": dataset folder not found");
   if (fs::exists(root / "cameras.npz")) return DatasetLayout::kMonoSDF;
   if (fs::is_directory(root / "sparse")) {
-    const bool priors = fs::is_directory(root / "depths") || fs::is_directory(root / "normals") ||
-                        fs::is_directory(root / "semantics");
-    return priors ? DatasetLayout::kAtlasGS : DatasetLayout::kColmap;
+    return HasPriorFolders(root) ? DatasetLayout::kAtlasGS : DatasetLayout::kColmap;
   }
   throw Error(StrCat(root.string(), ": unrecognised dataset layout: expected images/ + sparse/ (AtlasGS or COLMAP) "
                      "or cameras.npz + *_rgb.png (MonoSDF)"));

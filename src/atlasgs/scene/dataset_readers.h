@@ -24,6 +24,9 @@ struct DatasetOptions {
 };
 
 DatasetLayout DetectLayout(const std::filesystem::path& root);
+// Whether a COLMAP-layout folder holds any of the AtlasGS layout's prior folders (depths/, normals/,
+// semantics/), which makes it an AtlasGS dataset.
+bool HasPriorFolders(const std::filesystem::path& root);
 Dataset LoadDataset(const std::filesystem::path& root, const DatasetOptions& options = {});
 
 Dataset LoadAtlasGSDataset(const std::filesystem::path& root, const DatasetOptions& options);

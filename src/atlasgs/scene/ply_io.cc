@@ -29,11 +29,7 @@ class PlyBuffer {
     const auto* p = reinterpret_cast<const uint8_t*>(&v);
     bytes_.insert(bytes_.end(), p, p + sizeof(T));
   }
-  void Commit(const fs::path& path) const {
-    const fs::path tmp = TemporaryPathFor(path);
-    WriteFileBytes(tmp, bytes_.data(), bytes_.size());
-    CommitFile(tmp, path);
-  }
+  void Commit(const fs::path& path) const { WriteFileBytesDurable(path, bytes_.data(), bytes_.size()); }
   void Reserve(size_t n) { bytes_.reserve(bytes_.size() + n); }
 
  private:

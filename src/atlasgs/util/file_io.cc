@@ -74,9 +74,9 @@ void WriteFileBytesAtomic(const fs::path& path, const void* data, size_t size) {
   RenameOver(tmp, path);
 }
 
-void WriteTextFileDurable(const fs::path& path, const std::string& text) {
+void WriteFileBytesDurable(const fs::path& path, const void* data, size_t size) {
   const fs::path tmp = TemporaryPathFor(path);
-  WriteFileBytes(tmp, text);
+  WriteFileBytes(tmp, data, size);
   CommitFile(tmp, path);
 }
 

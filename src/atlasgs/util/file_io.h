@@ -33,8 +33,11 @@ inline void WriteFileBytesAtomic(const std::filesystem::path& path, const std::v
   WriteFileBytesAtomic(path, bytes.data(), bytes.size());
 }
 
-// Writes `text` to `path` durably (TemporaryPathFor + CommitFile).
-void WriteTextFileDurable(const std::filesystem::path& path, const std::string& text);
+// Writes `bytes` to `path` durably (TemporaryPathFor + CommitFile).
+void WriteFileBytesDurable(const std::filesystem::path& path, const void* data, size_t size);
+inline void WriteTextFileDurable(const std::filesystem::path& path, const std::string& text) {
+  WriteFileBytesDurable(path, text.data(), text.size());
+}
 
 // FNV-1a 64 of the file's bytes, and its size; throws naming the file when it cannot be read.
 struct FileFingerprint {

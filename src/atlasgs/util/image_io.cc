@@ -80,19 +80,27 @@ static void AppendToVector(void* context, void* data, int size) {
   v->insert(v->end(), static_cast<uint8_t*>(data), static_cast<uint8_t*>(data) + size);
 }
 
+std::vector<uint8_t> EncodePng(const ImageU8& img) {
+  ATLASGS_CHECK(img.width > 0 && img.height > 0 && img.channels >= 1 && img.channels <= 4 &&
+                    img.pixels.size() == static_cast<size_t>(img.width) * img.height * img.channels,
+                "EncodePng: invalid image (", img.width, " x ", img.height, " x ", img.channels, ")");
+  std::vector<uint8_t> png;
+  ATLASGS_CHECK(stbi_write_png_to_func(AppendToVector, &png, img.width, img.height, img.channels, img.pixels.data(),
+                                       img.width * img.channels) != 0,
+                "EncodePng: the encoder failed (", img.width, " x ", img.height, " x ", img.channels, ")");
+  return png;
+}
+
 void WritePng(const std::filesystem::path& path, const ImageU8& img) {
   ATLASGS_CHECK(img.width > 0 && img.height > 0 && img.channels >= 1 && img.channels <= 4, path.string(),
                 ": invalid image size for PNG");
   // Encoded in memory, then written and renamed with every byte checked: stb's file writer reports
   // success on a full disk after a short write, which left truncated PNGs in place of good ones.
-  std::vector<uint8_t> png;
-  ATLASGS_CHECK(stbi_write_png_to_func(AppendToVector, &png, img.width, img.height, img.channels, img.pixels.data(),
-                                       img.width * img.channels) != 0,
-                path.string(), ": the PNG encoder failed");
-  WriteFileBytesAtomic(path, png);
+  WriteFileBytesAtomic(path, EncodePng(img));
 }
 
-ImageU8 DecodeImage(const std::vector<uint8_t>& bytes, const std::string& source, int desired_channels) {
+ImageU8 DecodeImage(const std::vector<uint8_t>& bytes, const std::string& source, int desired_channels,
+                    int expected_width, int expected_height) {
   ATLASGS_CHECK(!bytes.empty() && bytes.size() <= static_cast<size_t>(std::numeric_limits<int>::max()), source,
                 ": cannot decode image of ", bytes.size(), " bytes");
   const int n = static_cast<int>(bytes.size());
@@ -101,6 +109,8 @@ ImageU8 DecodeImage(const std::vector<uint8_t>& bytes, const std::string& source
                 stbi_failure_reason(), ")");
   ATLASGS_CHECK(w > 0 && h > 0 && static_cast<int64_t>(w) * h <= kMaxPixels, source, ": image header claims ", w,
                 " x ", h, " pixels (at most ", kMaxPixels, " are read)");
+  ATLASGS_CHECK((expected_width <= 0 || w == expected_width) && (expected_height <= 0 || h == expected_height), source,
+                ": the image declares ", w, " x ", h, ", expected ", expected_width, " x ", expected_height);
   static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   const bool png = bytes.size() >= 8 && std::memcmp(bytes.data(), kPng, 8) == 0;
   ATLASGS_CHECK(!png || static_cast<uint64_t>(w) * h * std::max(c, 1) <= 1032 * bytes.size() + 4096, source,

@@ -35,8 +35,13 @@ GreyLevels16 ReadGreyLevels(const std::filesystem::path& path);
 void WritePngGrey16(const std::filesystem::path& path, int width, int height, const std::vector<uint16_t>& levels);
 
 // Decodes an image file's bytes held in memory; `source` names them in errors. The same size checks
-// as ReadImage.
-ImageU8 DecodeImage(const std::vector<uint8_t>& bytes, const std::string& source, int desired_channels = 0);
+// as ReadImage. With `expected_width` / `expected_height` > 0 the size the bytes declare must be
+// that, checked before decoding: a few bytes of JPEG can declare 65519 x 1268 pixels, which take
+// seconds to decode.
+ImageU8 DecodeImage(const std::vector<uint8_t>& bytes, const std::string& source, int desired_channels = 0,
+                    int expected_width = 0, int expected_height = 0);
+// PNG file bytes of an image of 1 to 4 channels.
+std::vector<uint8_t> EncodePng(const ImageU8& image);
 // JPEG file bytes of an image of 1 or 3 channels, quality 1..100.
 std::vector<uint8_t> EncodeJpeg(const ImageU8& image, int quality = 95);
 

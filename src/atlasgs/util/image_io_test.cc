@@ -53,6 +53,16 @@ TEST(ImageIo, JpegEncodeAndInMemoryDecode) {
   const auto dir = MakeTestDir();
   WritePng(dir / "a.png", img);
   EXPECT_EQ(DecodeImage(ReadFileBytes(dir / "a.png"), "a.png").pixels, img.pixels);
+  EXPECT_EQ(EncodePng(img), ReadFileBytes(dir / "a.png"));
+  // An expected size (a .sens header's) is checked before decoding.
+  EXPECT_EQ(DecodeImage(jpeg, "frame 3", 3, 40, 24).width, 40);
+  try {
+    DecodeImage(jpeg, "frame 4", 3, 40, 25);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 4: the image declares 40 x 24, expected 40 x 25"), std::string::npos)
+        << e.what();
+  }
   try {
     DecodeImage(std::vector<uint8_t>(100, 7), "scene.sens frame 12 colour");
     ADD_FAILURE() << "no error";
