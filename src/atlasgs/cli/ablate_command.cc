@@ -29,6 +29,9 @@ CommandRunner Setup(CLI::App& app) {
   a->options.mesh.tsdf.voxel_size = 0;
   cmd->add_option("--voxel", a->options.mesh.tsdf.voxel_size, "TSDF voxel size in metres (0: each row's anchor voxel)")
       ->capture_default_str();
+  cmd->add_option("--min-alpha", a->options.mesh.min_alpha,
+                  "Do not fuse pixels whose rendered opacity is below this (0: all, as the reference)")
+      ->capture_default_str();
   return [a] {
     AblationOptions o = a->options;
     ATLASGS_CHECK(o.mesh.tsdf.voxel_size >= 0, "ablate: --voxel must be >= 0 (0: each row's anchor voxel), got ",

@@ -1,6 +1,7 @@
 // `atlasgs mesh <run> -o mesh.ply`: TSDF mesh of a trained run (atlasgs-reference.md §7).
 // `atlasgs mesh --depth-dir D --scene S -o mesh.ply`: the same fusion of given depth maps (e.g. a
 // synth scene's gt/depth: the best these views can give under the evaluation protocol).
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 
@@ -42,6 +43,9 @@ CommandRunner Setup(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--min-cluster-triangles", a->options.clusters.min_triangles, "Always drop smaller clusters")
       ->capture_default_str();
+  cmd->add_option("--min-alpha", a->options.min_alpha,
+                  "Do not fuse pixels whose rendered opacity is below this (0: all, as the reference)")
+      ->capture_default_str();
   cmd->add_flag("--no-post", a->no_post, "Skip the cluster filtering");
   cmd->add_flag("--no-color", a->no_color, "Fuse depth only (no vertex colours)");
   cmd->add_option("--progress-every", a->progress_every, "Print progress every N views")->capture_default_str();
@@ -68,6 +72,11 @@ CommandRunner Setup(CLI::App& app) {
     if (!from_depth) std::printf("iteration %d, ", r.iteration);
     std::printf("%d views, voxel %.4g m, truncation %.4g m, depth cut %.4g m\n", r.views, r.tsdf.voxel_size,
                 r.tsdf.Truncation(), r.tsdf.depth_cut);
+    if (!from_depth)
+      std::printf("pixels: %lld fused, %lld (%.2f %%) left out below opacity %.3g\n", (long long)r.pixels_fused,
+                  (long long)r.pixels_below_min_alpha,
+                  100.0 * r.pixels_below_min_alpha / std::max<int64_t>(1, r.pixels_fused + r.pixels_below_min_alpha),
+                  a->options.min_alpha);
     std::printf("fused: %zu vertices, %zu triangles\n", r.fused.vertices.size(), r.fused.triangles.size());
     if (a->options.post_process)
       std::printf("clusters: %zu, kept %zu (>= %zu triangles) -> %zu vertices, %zu triangles\n", r.clusters.clusters,

@@ -1,6 +1,7 @@
 #include "atlasgs/mesh/extract_mesh.h"
 
 #include <chrono>
+#include <cmath>
 
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/train/trainer.h"
@@ -33,6 +34,8 @@ void MeshExtractionOptions::Validate() const {
   if (voxel_from_run) t.voxel_size = 1e-9;
   t.Validate();
   clusters.Validate();
+  ATLASGS_CHECK(std::isfinite(min_alpha) && min_alpha >= 0 && min_alpha < 1, "mesh: min_alpha must be in [0, 1), got ",
+                min_alpha);
 }
 
 MeshExtractionResult ExtractMeshFromRun(const std::filesystem::path& run_dir, const MeshExtractionOptions& given,
@@ -57,7 +60,11 @@ MeshExtractionResult ExtractMeshFromRun(const std::filesystem::path& run_dir, co
     auto t0 = std::chrono::steady_clock::now();
     // Expected depth (depth_ratio = 0 in the reference) and colour of the trained model.
     const ViewMaps m = RenderView(trainer.model().DecodeForView(f.camera), f.camera, trainer.raster_settings());
-    const torch::Tensor depth = m.depth.to(torch::kFloat32).contiguous();
+    const torch::Tensor opaque = m.alpha >= options.min_alpha;
+    const torch::Tensor depth = torch::where(opaque, m.depth, torch::zeros_like(m.depth)).to(torch::kFloat32).contiguous();
+    const int64_t fused = opaque.sum().item<int64_t>();
+    result.pixels_fused += fused;
+    result.pixels_below_min_alpha += opaque.numel() - fused;
     const torch::Tensor color = m.color.clamp(0, 1).to(torch::kFloat32).contiguous();
     result.render_seconds += Since(t0);
     t0 = std::chrono::steady_clock::now();

@@ -20,6 +20,12 @@ struct MeshExtractionOptions {
   bool voxel_from_run = false;
   ClusterFilterOptions clusters;   // reference: 50 clusters, never < 50 triangles
   bool post_process = true;        // false: the fused mesh as is (the reference's fuse.ply)
+  // ExtractMeshFromRun: pixels whose rendered opacity is below this are not fused (0: every pixel, as
+  // the reference). The fusion takes each pixel's expected depth, sum w z / alpha, for an opaque
+  // surface; where a few faint surfels float in front of the sky that quotient puts a surface where
+  // almost nothing was rendered, and their clusters survive the filter (the realistic street: Acc
+  // 15.8 -> 2.9 cm). 0.05-0.3 gave the same meshes; 0.5 cuts into half-transparent ground.
+  double min_alpha = 0.2;
   void Validate() const;
 };
 
@@ -29,6 +35,7 @@ struct MeshExtractionResult {
   ClusterFilterStats clusters;
   int iteration = 0;
   int views = 0;
+  int64_t pixels_fused = 0, pixels_below_min_alpha = 0;  // ExtractMeshFromRun, over every view
   TsdfOptions tsdf;  // as used (the voxel resolved from the run)
   double render_seconds = 0, fuse_seconds = 0, post_seconds = 0;
 };

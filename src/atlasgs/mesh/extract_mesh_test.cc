@@ -5,6 +5,8 @@
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/train/train_options.h"
 #include "atlasgs/train/training_run.h"
+#include "atlasgs/train/trainer.h"
+#include "atlasgs/train/view_render.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/testing.h"
 
@@ -54,6 +56,32 @@ TEST(ExtractMesh, FusesEveryTrainingViewOfARun) {
     inside += ((v.array() > lo.array() - 0.3).all() && (v.array() < hi.array() + 0.3).all());
   EXPECT_GT(double(inside) / r.mesh.vertices.size(), 0.95);
   EXPECT_EQ(r.tsdf.voxel_size, 0.03);
+
+  // Pixels below the opacity threshold are left out, counted against the views' rendered alpha.
+  const TrainedRun trained = OpenTrainedRun(run.run_dir, /*load_priors=*/false);
+  int64_t faint = 0;
+  {
+    torch::NoGradGuard no_grad;
+    for (int v : trained.trainer->train_views()) {
+      const Camera& camera = trained.dataset->frames[v].camera;
+      const ViewMaps m = RenderView(trained.trainer->model().DecodeForView(camera), camera,
+                                    trained.trainer->raster_settings());
+      faint += (m.alpha < o.min_alpha).sum().item<int64_t>();
+    }
+  }
+  EXPECT_EQ(r.pixels_below_min_alpha, faint);
+  EXPECT_EQ(r.pixels_fused + r.pixels_below_min_alpha, 6 * 64 * 48);
+  MeshExtractionOptions every_pixel = o, opaque_only = o;
+  every_pixel.min_alpha = 0;
+  opaque_only.min_alpha = 0.95;
+  const MeshExtractionResult all = ExtractMeshFromRun(run.run_dir, every_pixel);
+  const MeshExtractionResult opaque = ExtractMeshFromRun(run.run_dir, opaque_only);
+  EXPECT_EQ(all.pixels_below_min_alpha, 0);
+  EXPECT_GT(opaque.pixels_below_min_alpha, r.pixels_below_min_alpha);
+  EXPECT_GE(all.fused.triangles.size(), r.fused.triangles.size());
+  EXPECT_LT(opaque.fused.triangles.size(), all.fused.triangles.size());
+  opaque_only.min_alpha = 1;
+  EXPECT_THROW(ExtractMeshFromRun(run.run_dir, opaque_only), Error);
 
   // The voxel from the run: the test preset's anchor voxel, truncation 5 of those voxels.
   MeshExtractionOptions from_run;
