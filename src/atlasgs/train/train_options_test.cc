@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <utility>
+#include <vector>
+
 #include "atlasgs/util/error.h"
 
 namespace atlasgs {
@@ -79,6 +83,23 @@ TEST(TrainOptions, IntegerOptionsRejectFractionsAndOutOfRangeNumbers) {
     }
   }
   EXPECT_THROW(ApplySetting(o, "iterations=1e30"), Error);
+}
+
+// The fast preset decays every learning rate of the anchor model to the end of its run (the
+// reference keeps the features', the scaling's and the covariance MLP's constant); paper keeps them.
+TEST(TrainOptions, FastPresetDecaysEveryAnchorModelLearningRate) {
+  const LearningRates fast = PresetOptions("fast").lr, paper = PresetOptions("paper").lr;
+  for (const auto& [name, member] : std::vector<std::pair<const char*, LrSchedule LearningRates::*>>{
+           {"offset", &LearningRates::offset}, {"anchor_feat", &LearningRates::anchor_feat},
+           {"anchor_sem_feat", &LearningRates::anchor_sem_feat}, {"scaling", &LearningRates::scaling},
+           {"mlp_opacity", &LearningRates::mlp_opacity}, {"mlp_cov", &LearningRates::mlp_cov},
+           {"mlp_color", &LearningRates::mlp_color}, {"mlp_sem", &LearningRates::mlp_sem}}) {
+    const LrSchedule& f = fast.*member;
+    EXPECT_EQ(f.init, (paper.*member).init) << name;
+    EXPECT_LE(f.At(1.0), 0.1 * f.At(0.0) * (1 + 1e-12)) << name;
+  }
+  EXPECT_EQ(paper.mlp_cov.At(1.0), paper.mlp_cov.At(0.0));
+  EXPECT_NEAR(fast.mlp_cov.At(0.5), 0.004 / std::sqrt(10.0), 1e-12);  // log-linear
 }
 
 TEST(TrainOptions, StructureKeysAndAblationSwitches) {

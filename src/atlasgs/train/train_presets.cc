@@ -71,6 +71,15 @@
 // leave its model formed. One run each, 1 thread (docs/results.md): realistic street full 80.9 -> 86.1 %,
 // `+l3d` 37.5 -> 85.4 % (structured 84.4: the ablation is monotone); clean street 84.2 -> 84.9 %; clean
 // room 93.5 -> 95.5 %; realistic room 88.5 (2 threads) -> 87.5 %.
+// fast: the anchor features, the anchors' scaling and the covariance MLP (rotations and scales) decay
+// 10x to the end of the run; the reference keeps them constant (Scaffold-GS's values) while its
+// offsets and the other MLPs decay 100x. In the last steps of a run only they still move, at full
+// step: the realistic room's collapse was a runaway of its floor and ceiling surfels in the last ~20
+// of 3000 steps (rendered floor normals 0.010 -> 0.331 from the gravity; docs/results.md). One run
+// each, 1 thread: realistic room seed 0 F 82.8 -> 88.0 %, test PSNR 24.2 -> 26.2 dB; seed 1 87.1 ->
+// 88.1 %, 25.6 -> 26.1 dB; clean demo room seed 0 94.9 -> 95.7 %, 34.1 -> 36.5 dB; seed 2 95.3 -> 95.8 %, 34.0 -> 36.7 dB;
+// realistic street seed 0 81.9 -> 80.7 %, 25.3 -> 25.3 dB (its rendered normals worse: road 0.125 ->
+// 0.213, facades 0.023 -> 0.083).
 // test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
 // anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
@@ -93,6 +102,8 @@ const char* const kPresets = R"json({
     "structure": {"start": 0.35, "prior_planes": true, "floor_photometric": true, "refit_only_missing": true, "learn_measured_planes": false, "wall_planes": true,
                   "wall_planes_2d": true},
     "2dgs": {"interval": 0.02, "opacity_reset_interval": 1.0},
+    "lr": {"anchor_feat": {"final": 0.00075}, "anchor_sem_feat": {"final": 0.00075}, "scaling": {"final": 0.0007},
+           "mlp_cov": {"final": 0.0004}},
     "log_every": 25
   },
   "test": {
