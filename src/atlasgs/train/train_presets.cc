@@ -79,8 +79,8 @@
 // each, 1 thread: realistic room seed 0 F 82.8 -> 88.0 %, test PSNR 24.2 -> 26.2 dB; seed 1 87.1 ->
 // 88.1 %, 25.6 -> 26.1 dB; clean demo room seed 0 94.9 -> 95.7 %, 34.1 -> 36.5 dB; seed 2 95.3 ->
 // 95.8 %, 34.0 -> 36.7 dB; clean street (2 threads) 87.4 -> 89.4 %, 27.8 -> 28.7 dB; realistic street
-// seed 0 81.9 -> 80.7 %, 25.3 -> 25.3 dB (its rendered normals worse: road 0.125 -> 0.213, facades
-// 0.023 -> 0.083).
+// seed 0 81.9 -> 80.7 %, 25.3 -> 25.3 dB (rendered normals worse: road 0.125 -> 0.213, facades 0.023
+// -> 0.083), seed 1 83.7 -> 87.5 %, 24.8 -> 25.4 dB (road 0.196 -> 0.182, facades 0.058 -> 0.028).
 // test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
 // anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
