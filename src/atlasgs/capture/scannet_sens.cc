@@ -168,10 +168,8 @@ ImageU8 SensReader::Color(size_t frame, std::vector<uint8_t>* stored) {
     if (stored) *stored = bytes;
     return ImageU8{w, h, 3, std::move(bytes)};
   }
-  // The size the image declares is checked against the header's before it is decoded.
+  // The size the image declares must be the header's, checked before it is decoded.
   ImageU8 img = DecodeImage(bytes, source, 3, w, h);
-  ATLASGS_CHECK(img.width == w && img.height == h, source, ": decodes to ", img.width, " x ", img.height,
-                ", the header says ", w, " x ", h);
   if (stored) *stored = std::move(bytes);
   return img;
 }

@@ -80,23 +80,21 @@ static void AppendToVector(void* context, void* data, int size) {
   v->insert(v->end(), static_cast<uint8_t*>(data), static_cast<uint8_t*>(data) + size);
 }
 
-std::vector<uint8_t> EncodePng(const ImageU8& img) {
+std::vector<uint8_t> EncodePng(const ImageU8& img, const std::string& source) {
   ATLASGS_CHECK(img.width > 0 && img.height > 0 && img.channels >= 1 && img.channels <= 4 &&
                     img.pixels.size() == static_cast<size_t>(img.width) * img.height * img.channels,
-                "EncodePng: invalid image (", img.width, " x ", img.height, " x ", img.channels, ")");
+                source, ": invalid image size for PNG (", img.width, " x ", img.height, " x ", img.channels, ")");
   std::vector<uint8_t> png;
   ATLASGS_CHECK(stbi_write_png_to_func(AppendToVector, &png, img.width, img.height, img.channels, img.pixels.data(),
                                        img.width * img.channels) != 0,
-                "EncodePng: the encoder failed (", img.width, " x ", img.height, " x ", img.channels, ")");
+                source, ": the PNG encoder failed");
   return png;
 }
 
 void WritePng(const std::filesystem::path& path, const ImageU8& img) {
-  ATLASGS_CHECK(img.width > 0 && img.height > 0 && img.channels >= 1 && img.channels <= 4, path.string(),
-                ": invalid image size for PNG");
   // Encoded in memory, then written and renamed with every byte checked: stb's file writer reports
   // success on a full disk after a short write, which left truncated PNGs in place of good ones.
-  WriteFileBytesAtomic(path, EncodePng(img));
+  WriteFileBytesAtomic(path, EncodePng(img, path.string()));
 }
 
 ImageU8 DecodeImage(const std::vector<uint8_t>& bytes, const std::string& source, int desired_channels,

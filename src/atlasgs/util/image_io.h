@@ -40,8 +40,8 @@ void WritePngGrey16(const std::filesystem::path& path, int width, int height, co
 // seconds to decode.
 ImageU8 DecodeImage(const std::vector<uint8_t>& bytes, const std::string& source, int desired_channels = 0,
                     int expected_width = 0, int expected_height = 0);
-// PNG file bytes of an image of 1 to 4 channels.
-std::vector<uint8_t> EncodePng(const ImageU8& image);
+// PNG file bytes of an image of 1 to 4 channels; `source` names it in errors.
+std::vector<uint8_t> EncodePng(const ImageU8& image, const std::string& source = "EncodePng");
 // JPEG file bytes of an image of 1 or 3 channels, quality 1..100.
 std::vector<uint8_t> EncodeJpeg(const ImageU8& image, int quality = 95);
 
