@@ -2,6 +2,7 @@
 
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/npy.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 
@@ -30,7 +31,7 @@ std::vector<uint8_t> FaceClassesFromVertices(const std::vector<int>& vertex_clas
 std::vector<double> WriteGt(const std::filesystem::path& scene, const TriangleMesh& mesh,
                             const std::vector<uint8_t>& face_classes) {
   ATLASGS_CHECK(!mesh.triangles.empty(), "the GT mesh for ", scene.string(), " has no faces");
-  std::filesystem::create_directories(scene / "gt");
+  CreateFolders(scene / "gt");
   WriteMeshPly(scene / "gt" / "mesh.ply", mesh);
   if (face_classes.empty()) return {};
   ATLASGS_CHECK(face_classes.size() == mesh.triangles.size(), "WriteGt: ", face_classes.size(), " classes for ",

@@ -14,6 +14,7 @@
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
 #include "atlasgs/util/npy.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -198,9 +199,9 @@ ScanNetImportResult ImportScanNetSens(const fs::path& sens, const fs::path& out,
                 " (", result.frames_invalid_pose, " invalid)");
   const Intrinsics kc = ToIntrinsics(h.intrinsic_color, h.color_width, h.color_height);
   const Intrinsics kd = ToIntrinsics(h.intrinsic_depth, h.depth_width, h.depth_height);
-  fs::create_directories(out / "images");
-  fs::create_directories(out / "sparse" / "0");
-  if (o.sensor_depth_priors) fs::create_directories(out / "depths");
+  CreateFolders(out / "images");
+  CreateFolders(out / "sparse" / "0");
+  if (o.sensor_depth_priors) CreateFolders(out / "depths");
 
   ColmapModel model;
   model.cameras[1] = ColmapCamera{1, "PINHOLE", static_cast<uint64_t>(kc.width), static_cast<uint64_t>(kc.height),

@@ -15,6 +15,7 @@
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
 #include "atlasgs/util/npy.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -134,8 +135,8 @@ ScanNetppImportResult ImportScanNetpp(const fs::path& scene, const fs::path& out
   kept = ThinEvenly(kept, o.max_frames);
   ATLASGS_CHECK(!kept.empty(), (device / "colmap").string(), ": the model has no images");
 
-  fs::create_directories(out / "images");
-  fs::create_directories(out / "sparse" / "0");
+  CreateFolders(out / "images");
+  CreateFolders(out / "sparse" / "0");
   for (size_t n = 0; n < kept.size(); ++n) {
     const ColmapImage& src = *by_name[kept[n]];
     const fs::path path = image_dir / src.name;
@@ -162,7 +163,7 @@ ScanNetppImportResult ImportScanNetpp(const fs::path& scene, const fs::path& out
       WriteFileBytesAtomic(out / "images" / im.name, EncodeJpeg(undistorted, 95));
       ++result.frames_undistorted;
       if (std::find(valid.begin(), valid.end(), 0) != valid.end()) {
-        fs::create_directories(out / "masks");
+        CreateFolders(out / "masks");
         for (uint8_t& v : valid) v = v ? 255 : 0;
         WritePng(out / "masks" / (stem + ".png"), ImageU8{k.width, k.height, 1, valid});
         ++result.frames_with_mask;
@@ -175,7 +176,7 @@ ScanNetppImportResult ImportScanNetpp(const fs::path& scene, const fs::path& out
       } else {
         const GreyLevels16 mm = ReadGreyLevels(dp);
         ATLASGS_CHECK(mm.bits == 16, dp.string(), ": not a 16-bit PNG (ScanNet++ stores the depth in millimetres)");
-        fs::create_directories(out / "depths");
+        CreateFolders(out / "depths");
         const std::vector<float> z = UndistortDepth(mm, d, k);
         WriteNpy(out / "depths" / (stem + ".npy"), NpyArray::FromFloat({k.height, k.width}, z.data()));
         ++result.depth_written;

@@ -20,4 +20,7 @@ if(ATLASGS_BUILD_TESTS)
   set_tests_properties(cli.KilledRunsResumeBitForBit PROPERTIES TIMEOUT 600)
   add_test(NAME cli.OutputsOnAFullDiskFailCleanly COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/outputs_full_disk_test.sh $<TARGET_FILE:atlasgs>)
   set_tests_properties(cli.OutputsOnAFullDiskFailCleanly PROPERTIES TIMEOUT 300)
+  add_test(NAME cli.OutputsIntoAReadOnlyFolderFailCleanly
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/outputs_read_only_test.sh $<TARGET_FILE:atlasgs>)
+  set_tests_properties(cli.OutputsIntoAReadOnlyFolderFailCleanly PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()

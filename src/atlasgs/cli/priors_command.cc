@@ -12,6 +12,7 @@
 #include "atlasgs/util/image_io.h"
 #include "atlasgs/util/log.h"
 #include "atlasgs/util/strings.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace {
@@ -50,7 +51,7 @@ int WriteGeometricLabels(const LabelArgs& a) {
   const DepthAnchoring anchored = AnchorDepthPriors(ds, all, DepthAnchoringOptionsFor(PresetOptions("fast")));
   LogInfo("priors labels: depth anchoring: ", anchored.Summary());
   const GeometricLabels labels = LabelFromGeometry(ds, anchored, a.options);
-  fs::create_directories(out);
+  CreateFolders(out);
   int written = 0;
   for (size_t v = 0; v < ds.frames.size(); ++v) {
     if (labels.labels[v].empty()) continue;

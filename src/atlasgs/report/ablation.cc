@@ -166,7 +166,7 @@ AblationResult RunAblation(const fs::path& scene, const fs::path& out_dir, const
   ProtocolSpec protocol = GetProtocol(options.protocol.empty() ? ProtocolForScene(scene) : options.protocol);
   if (options.samples >= 0) protocol.surface_samples = size_t(options.samples);
   if (!has_gt) LogWarning(gt_path.string(), " not found: ablation rows are trained and meshed, not evaluated");
-  fs::create_directories(out_dir);
+  CreateFolders(out_dir);
 
   std::vector<Camera> cameras;  // for the protocols that cull with the scene's poses
   if (has_gt && (protocol.refuse_cull || protocol.frustum_cull || protocol.gt_visible_cull)) {

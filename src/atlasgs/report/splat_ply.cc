@@ -3,7 +3,9 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 
 #include "atlasgs/model/anchor_model.h"
@@ -157,7 +159,7 @@ void WriteSplatPly(const fs::path& path, const SplatCloud& s) {
   const fs::path tmp = TemporaryPathFor(path);
   {
     std::ofstream f(tmp, std::ios::binary);
-    ATLASGS_CHECK(f.good(), tmp.string(), ": cannot write");
+    ATLASGS_CHECK(f.good(), tmp.string(), ": cannot open for writing (", std::strerror(errno), ")");
     f.write(header.data(), std::streamsize(header.size()));
     static_assert(sizeof(float) == 4, "PLY float is 32-bit");
     // x86/ARM little-endian hosts write the floats as they are.

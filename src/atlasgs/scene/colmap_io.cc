@@ -10,6 +10,7 @@
 
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/npy.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -338,7 +339,7 @@ ColmapModel ReadColmapModel(const fs::path& dir) {
 }
 
 void WriteColmapModelBinary(const fs::path& dir, const ColmapModel& model) {
-  fs::create_directories(dir);
+  CreateFolders(dir);
   {
     BinaryWriter w;
     w.Write<uint64_t>(model.cameras.size());
@@ -397,7 +398,7 @@ void SaveText(const fs::path& path, const std::string& text) {
 }  // namespace
 
 void WriteColmapModelText(const fs::path& dir, const ColmapModel& model) {
-  fs::create_directories(dir);
+  CreateFolders(dir);
   {
     std::ostringstream s;
     s << std::setprecision(17);

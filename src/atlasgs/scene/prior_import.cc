@@ -15,6 +15,7 @@
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
 #include "atlasgs/util/npy.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -268,7 +269,7 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
         const double scale = options.depth_scale > 0 ? options.depth_scale : png ? 0.001 : 1.0;
         for (float& v : m.v) v = ValidDepth(v) ? float(v * scale) : 0.0f;
         const std::vector<float> d = ResizeNearestValid(m, k.width, k.height);
-        fs::create_directories(depth_out);
+        CreateFolders(depth_out);
         WriteNpy(dst, NpyArray::FromFloat({k.height, k.width}, d.data()));
         ++r.depth_imported;
       }
@@ -300,7 +301,7 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
             out.at(x, y, 0) = c;
             ++class_pixels[c == kVoidLabel ? 5 : c];
           }
-        fs::create_directories(semantic_out);
+        CreateFolders(semantic_out);
         fs::remove(semantic_out / (f.stem + ".npz"));  // the reader would take an npz first
         WritePng(dst, out);
         ++r.semantic_imported;
@@ -328,7 +329,7 @@ PriorImportResult ImportPriors(const fs::path& scene, const PriorImportOptions& 
             ++counted;
           }
         }
-      fs::create_directories(normal_out);
+      CreateFolders(normal_out);
       WritePng(dst, img);
       ++r.normal_imported;
     }

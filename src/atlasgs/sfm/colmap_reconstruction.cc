@@ -13,6 +13,7 @@
 #include "atlasgs/sfm/process.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/strings.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -96,7 +97,7 @@ SfmSceneResult BuildSceneFromPhotos(const fs::path& photo_dir, const fs::path& s
   const fs::path colmap = FindColmap(options.colmap.colmap);
   const fs::path work = scene_dir / "colmap";
   const fs::path model_dir = scene_dir / "sparse" / "0";
-  fs::create_directories(work);
+  CreateFolders(work);
   SfmSceneResult result;
   result.num_photos = int(names.size());
   result.model_dir = model_dir;
@@ -104,7 +105,7 @@ SfmSceneResult BuildSceneFromPhotos(const fs::path& photo_dir, const fs::path& s
   if (!options.poses.empty()) {
     // Known poses: the photos are the scene's images as they are (PINHOLE), the points triangulated.
     const std::vector<Camera> cameras = CamerasFromPoses(options.poses, names);
-    fs::create_directories(scene_dir / "images");
+    CreateFolders(scene_dir / "images");
     for (const auto& name : names) fs::copy_file(photo_dir / name, scene_dir / "images" / name);
     result.model = TriangulateKnownPoses(scene_dir / "images", names, cameras, work, options.colmap, progress);
     result.num_models = 1;
@@ -114,7 +115,7 @@ SfmSceneResult BuildSceneFromPhotos(const fs::path& photo_dir, const fs::path& s
     const fs::path db = FreshDatabase(work);
     fs::remove_all(work / "sparse");
     fs::remove_all(work / "undistorted");
-    fs::create_directories(work / "sparse");
+    CreateFolders(work / "sparse");
     WriteImageList(work / "image_list.txt", names);
     std::vector<std::string> extract_args = {
         "--database_path", db.string(), "--image_path", photo_dir.string(), "--image_list_path",

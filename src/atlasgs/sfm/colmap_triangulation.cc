@@ -12,6 +12,7 @@
 #include "atlasgs/sfm/colmap_stages.h"
 #include "atlasgs/sfm/process.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -100,11 +101,11 @@ ColmapModel TriangulateKnownPoses(const fs::path& image_dir, const std::vector<s
 
   const fs::path input_dir = work_dir / "input_model";
   const fs::path output_dir = work_dir / "triangulated";
-  fs::create_directories(work_dir);
+  CreateFolders(work_dir);
   const fs::path db_path = FreshDatabase(work_dir);
   fs::remove_all(input_dir);
   fs::remove_all(output_dir);
-  fs::create_directories(output_dir);
+  CreateFolders(output_dir);
   ColmapStageRunner runner(colmap, work_dir / "logs", progress);
   const std::string threads = std::to_string(options.num_threads);
 

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/file_io.h"
 
 extern char** environ;
 
@@ -48,7 +49,7 @@ std::optional<fs::path> FindExecutable(const std::string& name) {
 
 ProcessResult RunProcess(const fs::path& program, const std::vector<std::string>& args, const fs::path& log_path,
                          const std::vector<std::pair<std::string, std::string>>& env_defaults) {
-  if (log_path.has_parent_path()) fs::create_directories(log_path.parent_path());
+  if (log_path.has_parent_path()) CreateFolders(log_path.parent_path());
   // argv and envp must outlive posix_spawn; the strings own the bytes.
   std::vector<std::string> argv_strings;
   argv_strings.push_back(program.string());

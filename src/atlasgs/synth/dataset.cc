@@ -22,6 +22,7 @@
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
 #include "atlasgs/util/npy.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace {
@@ -112,7 +113,7 @@ SynthSummary GenerateDataset(const SynthOptions& options, const fs::path& out_di
   options.Validate();
   const auto t0 = Clock::now();
   for (const char* sub : {"images", "sparse", "depths", "normals", "semantics", "gt/depth", "gt/normal", "gt/semantic"})
-    fs::create_directories(out_dir / sub);
+    CreateFolders(out_dir / sub);
 
   SynthScene scene = BuildScene(options.scene, options.seed, options.tilt_gravity);
   if (options.texture == TextureDetail::kLow) ApplyLowTexture(&scene, options.seed);

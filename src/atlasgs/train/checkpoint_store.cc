@@ -43,7 +43,7 @@ fs::path CheckpointStore::PathFor(int iteration) const {
 }
 
 fs::path CheckpointStore::Write(int iteration, const std::function<void(const fs::path&)>& write) {
-  fs::create_directories(dir_);
+  CreateFolders(dir_);
   const fs::path path = PathFor(iteration);
   const fs::path tmp = TemporaryPathFor(path);
   try {

@@ -24,7 +24,7 @@ RenderViewsReport RenderViews(const fs::path& run_dir, const std::string& split,
   const std::vector<int>& views = split == "train" ? trainer.train_views() : trainer.test_views();
   ATLASGS_CHECK(!views.empty(), run_dir.string(), ": no ", split, " views (train with --set eval=true to hold out every ",
                 run.train.llffhold, "th view)");
-  for (const char* d : {"rgb", "depth", "normal", "semantic", "depth_npy", "median_depth_npy", "alpha_npy"}) fs::create_directories(out_dir / d);
+  for (const char* d : {"rgb", "depth", "normal", "semantic", "depth_npy", "median_depth_npy", "alpha_npy"}) CreateFolders(out_dir / d);
 
   torch::NoGradGuard no_grad;
   RenderViewsReport report;

@@ -100,7 +100,7 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
                   ": already holds a run; pass --resume to continue it or choose another folder");
   }
   train.Validate();
-  fs::create_directories(store.folder());
+  CreateFolders(store.folder());
   store.RemoveLeftovers();
 
   DatasetOptions dopt;

@@ -40,6 +40,12 @@ void RenameOver(const fs::path& tmp, const fs::path& path) {
 
 }  // namespace
 
+void CreateFolders(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw Error(StrCat(dir.string(), ": cannot create the folder (", ec.message(), ")"));
+}
+
 fs::path TemporaryPathFor(const fs::path& path) { return path.string() + ".tmp"; }
 
 void CommitFile(const fs::path& tmp, const fs::path& path) {
@@ -57,7 +63,7 @@ void CommitFile(const fs::path& tmp, const fs::path& path) {
 
 void WriteFileBytes(const fs::path& path, const void* data, size_t size) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  ATLASGS_CHECK(out.good(), path.string(), ": cannot open for writing");
+  ATLASGS_CHECK(out.good(), path.string(), ": cannot open for writing (", std::strerror(errno), ")");
   out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
   out.flush();
   if (!out.good()) {

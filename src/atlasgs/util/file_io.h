@@ -11,6 +11,11 @@
 
 namespace atlasgs {
 
+// std::filesystem::create_directories with this project's error: "<dir>: cannot create the folder
+// (<reason>)", naming the folder asked for (the library's message puts the reason first and names
+// the first component it could not make).
+void CreateFolders(const std::filesystem::path& dir);
+
 // The temporary name a durable write of `path` uses: same folder, so the rename stays atomic.
 std::filesystem::path TemporaryPathFor(const std::filesystem::path& path);
 

@@ -33,7 +33,25 @@ TEST(FileIo, WriteIntoAMissingFolderNamesTheFile) {
     WriteTextFileDurable(dir / "missing" / "a.txt", "x");
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find((dir / "missing" / "a.txt.tmp").string()), std::string::npos) << e.what();
+    const std::string what = e.what();
+    EXPECT_NE(what.find((dir / "missing" / "a.txt.tmp").string() + ": cannot open for writing (No such file"),
+              std::string::npos) << what;
+  }
+}
+
+TEST(FileIo, CreateFoldersNamesTheFolderAndTheReason) {
+  const fs::path dir = MakeTestDir();
+  CreateFolders(dir / "a" / "b");
+  EXPECT_TRUE(fs::is_directory(dir / "a" / "b"));
+  CreateFolders(dir / "a" / "b");  // already there: no error
+  WriteTextFileDurable(dir / "file", "x");
+  try {
+    CreateFolders(dir / "file" / "sub");  // root or not, a folder cannot be made inside a file
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind((dir / "file" / "sub").string() + ": cannot create the folder (", 0), 0u) << what;
+    EXPECT_NE(what.find("Not a directory"), std::string::npos) << what;
   }
 }
 

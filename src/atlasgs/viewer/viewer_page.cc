@@ -21,6 +21,7 @@
 #include "atlasgs/util/npy.h"
 #include "atlasgs/viewer/splat_records.h"
 #include "atlasgs/viewer/viewer_assets.h"
+#include "atlasgs/util/file_io.h"
 
 namespace atlasgs {
 namespace fs = std::filesystem;
@@ -243,7 +244,7 @@ ViewerSummary WriteViewer(const fs::path& run_dir, const fs::path& out_dir, cons
   data["summary"] = text;
 
   // --- files ----------------------------------------------------------------------------------------
-  fs::create_directories(out_dir);
+  CreateFolders(out_dir);
   auto write = [&](const fs::path& path, std::string_view text) {
     WriteFileBytesAtomic(path, std::vector<uint8_t>(text.begin(), text.end()));
   };
