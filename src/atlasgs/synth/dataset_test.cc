@@ -419,5 +419,46 @@ TEST(SynthDataset, DeterministicForASeedAndExactWithoutPriorNoise) {
   EXPECT_NE(ReadFileBytes(dir / "a/gt/structure.txt"), ReadFileBytes(dir / "c/gt/structure.txt"));
 }
 
+// The track cap keeps the same points, leaves every track within the cap as it was, and cuts a
+// longer one to its reference view and the views nearest to it in the sequence.
+TEST(SynthDataset, SfmTracksAreCutToTheViewsNearestInTheSequence) {
+  const fs::path dir = MakeTestDir();
+  SynthOptions o;
+  o.num_views = 16;
+  o.width = 64;
+  o.height = 48;
+  o.aa_grid = 1;
+  o.sfm_max_track_length = 1000;
+  GenerateDataset(o, dir / "all");
+  o.sfm_max_track_length = 4;
+  GenerateDataset(o, dir / "cut");
+  const ColmapModel all = ReadColmapModel(dir / "all" / "sparse");
+  const ColmapModel cut = ReadColmapModel(dir / "cut" / "sparse");
+  ASSERT_EQ(all.points3D.size(), cut.points3D.size());
+  int long_tracks = 0;
+  for (const auto& [id, p] : all.points3D) {
+    const ColmapPoint3D& q = cut.points3D.at(id);
+    ASSERT_EQ(p.xyz, q.xyz);
+    std::vector<uint32_t> a, c;
+    for (const auto& t : p.track) a.push_back(t.image_id);
+    for (const auto& t : q.track) c.push_back(t.image_id);
+    if (a.size() <= 4) {
+      ASSERT_EQ(a, c) << "point " << id;
+      continue;
+    }
+    ++long_tracks;
+    ASSERT_EQ(c.size(), 4u) << "point " << id;
+    ASSERT_EQ(c.front(), a.front()) << "point " << id;  // the reference view stays first
+    const auto offset = [&](uint32_t image) { return std::abs(int(image) - int(a.front())); };
+    int kept_max = 0, dropped_min = 1 << 30;
+    for (size_t i = 1; i < c.size(); ++i) kept_max = std::max(kept_max, offset(c[i]));
+    for (size_t i = 1; i < a.size(); ++i)
+      if (std::find(c.begin(), c.end(), a[i]) == c.end()) dropped_min = std::min(dropped_min, offset(a[i]));
+    ASSERT_LE(kept_max, dropped_min) << "point " << id;
+    ASSERT_TRUE(std::is_sorted(c.begin() + 1, c.end())) << "point " << id;
+  }
+  EXPECT_GT(long_tracks, 50);  // the cut was exercised
+}
+
 }  // namespace
 }  // namespace atlasgs

@@ -142,6 +142,9 @@ void SynthOptions::Validate() const {
   ATLASGS_CHECK(sfm_outlier_fraction >= 0 && sfm_outlier_fraction <= 1,
                 "synth: sfm_outlier_fraction must be in [0, 1]");
   ATLASGS_CHECK(sfm_min_track_length >= 2, "synth: sfm_min_track_length must be >= 2");
+  ATLASGS_CHECK(sfm_max_track_length >= sfm_min_track_length,
+                "synth: sfm_max_track_length must be >= sfm_min_track_length (", sfm_min_track_length, "), got ",
+                sfm_max_track_length);
 }
 
 }  // namespace atlasgs

@@ -115,6 +115,11 @@ struct SynthOptions {
   double sfm_keypoint_noise_px = 0.3;    // per-axis noise of the keypoints in the other views
   double sfm_outlier_fraction = 0.02;    // points moved 0.1-0.5 m off the surface
   int sfm_min_track_length = 2;
+  // A keypoint is matched into the views nearest in the sequence first and its track ends at this
+  // length, as a sequential matcher's would. Without it every candidate is matched into every view:
+  // tracks grow with the number of views and the model with its square (1,000 views: 2 GB of
+  // images.bin). 60- and 80-view scenes have tracks of at most ~30, so the cap leaves them unchanged.
+  int sfm_max_track_length = 48;
   // SfM source; with COLMAP its work folder is <out>/colmap (database, logs of every stage).
   SfmSource sfm = SfmSource::kSimulated;
   ColmapRunOptions colmap;

@@ -110,8 +110,15 @@ ColmapModel SimulateSfm(const SynthScene& scene, const RayCaster& caster, const 
     const double z_ref = (cameras[c.view].cam_from_world * c.point).z();
     const float r_ref = responses[c.view][static_cast<size_t>(c.xy.y()) * w + static_cast<size_t>(c.xy.x())];
     c.track.push_back({c.view, c.xy});
-    for (int u = 0; u < num_views; ++u) {
-      if (u == c.view) continue;
+    // Views in order of their distance in the sequence (v+1, v-1, v+2, ...), up to the track cap;
+    // the track is sorted by view afterwards, so a track below the cap is what matching every view
+    // in order gave.
+    const int max_offset = std::max(c.view, num_views - 1 - c.view);
+    for (int step = 1; static_cast<int>(c.track.size()) < options.sfm_max_track_length; ++step) {
+      const int offset = (step + 1) / 2;
+      if (offset > max_offset) break;
+      const int u = (step % 2 == 1) ? c.view + offset : c.view - offset;
+      if (u < 0 || u >= num_views) continue;
       const Eigen::Vector3d proj = cameras[u].Project(c.point);
       if (proj.z() <= 0.05 || proj.x() < 1 || proj.y() < 1 || proj.x() > w - 1 || proj.y() > h - 1) continue;
       const double ratio = proj.z() / z_ref;
@@ -131,6 +138,8 @@ ColmapModel SimulateSfm(const SynthScene& scene, const RayCaster& caster, const 
       xy.y() = std::clamp(xy.y(), 0.0, h - 1e-6);
       c.track.push_back({u, xy});
     }
+    std::sort(c.track.begin() + 1, c.track.end(),
+              [](const Observation& a, const Observation& b) { return a.view < b.view; });
   }
 
   // 3. Assemble the COLMAP model (deterministic order: by reference view, then draw order).
