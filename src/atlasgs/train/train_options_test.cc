@@ -87,6 +87,13 @@ TEST(TrainOptions, IntegerOptionsRejectFractionsAndOutOfRangeNumbers) {
 
 // The fast preset decays every learning rate of the anchor model to the end of its run (the
 // reference keeps the features', the scaling's and the covariance MLP's constant); paper keeps them.
+TEST(TrainOptions, FastPresetKeepsTheNormalPriorWeightFromTheFirstStep) {
+  const LossOptions fast = PresetOptions("fast").loss, paper = PresetOptions("paper").loss;
+  for (double progress : {0.0, 0.05, 0.17, 0.175, 0.5, 1.0})
+    EXPECT_DOUBLE_EQ(fast.NormalPriorWeight(progress), 0.1) << progress;
+  EXPECT_NEAR(paper.NormalPriorWeight(0.17), 0.1 * (0.175 - 0.17) / 0.175, 1e-12);  // the reference's ramp
+}
+
 TEST(TrainOptions, FastPresetDecaysEveryAnchorModelLearningRate) {
   const LearningRates fast = PresetOptions("fast").lr, paper = PresetOptions("paper").lr;
   for (const auto& [name, member] : std::vector<std::pair<const char*, LrSchedule LearningRates::*>>{

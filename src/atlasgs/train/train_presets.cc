@@ -81,6 +81,13 @@
 // 95.8 %, 34.0 -> 36.7 dB; clean street (2 threads) 87.4 -> 89.4 %, 27.8 -> 28.7 dB; realistic street
 // seed 0 81.9 -> 80.7 %, 25.3 -> 25.3 dB (rendered normals worse: road 0.125 -> 0.213, facades 0.023
 // -> 0.083), seed 1 83.7 -> 87.5 %, 24.8 -> 25.4 dB (road 0.196 -> 0.182, facades 0.058 -> 0.028).
+// fast: the normal prior's weight stays at 0.1 from the first step (loss.normal_prior_ramp_until 0).
+// The reference ramps it down from 0.1 to 0 over its first 17.5 % and then jumps back to 0.1
+// (atlasgs-reference.md §9.7 flags it as likely unintended), so the surfels' orientations form
+// without it. One run each, 1 thread: realistic street seeds 0/1/2 F 80.7/87.5/89.1 -> 88.2/88.7/87.8 %
+// (mean 85.8 -> 88.2, range 8.3 -> 0.9 points; test PSNR -0.5/-0.7/-0.5 dB); realistic room seeds 0/1
+// 88.0/88.1 -> 88.3/88.0 %; demo room 95.7 -> 95.8 % (PSNR 36.5 -> 36.2 dB); clean street 88.7 %
+// (89.4 % with the ramp, 2 threads; its `structured` and `+l3d` rows 88.8 and 89.0 % on 1 thread).
 // test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
 // anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
@@ -96,7 +103,7 @@ const char* const kPresets = R"json({
   "fast": {
     "iterations": 3000,
     "anchor": {"voxel_size": 0.02},
-    "loss": {"normal_prior_surface_weight": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0,
+    "loss": {"normal_prior_surface_weight": 0.0, "normal_prior_ramp_until": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0,
              "sfm_depth_propagate": true, "sfm_depth_consensus": 2, "sfm_depth_smooth_map": true,
              "sfm_depth_floor_plane": true},
     "init": {"prior_points": true, "drop_depth_outliers": true},
