@@ -54,6 +54,21 @@ Eigen::Vector3d Camera::RayDirectionInWorld(double x, double y) const {
   return cam_from_world.rotation.transpose() * d_cam;
 }
 
+ViewFrustum::ViewFrustum(const Camera& camera, int width, int height) : cam_from_world_(camera.cam_from_world) {
+  const Intrinsics& k = camera.intrinsics;
+  // x = fx X / Z + cx >= 0  <=>  fx X + cx Z >= 0, and x <= width  <=>  -fx X + (width - cx) Z >= 0 (Z > 0).
+  normals_ = {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(k.fx, 0, k.cx), Eigen::Vector3d(-k.fx, 0, width - k.cx),
+              Eigen::Vector3d(0, k.fy, k.cy), Eigen::Vector3d(0, -k.fy, height - k.cy)};
+  for (auto& n : normals_) n.normalize();
+}
+
+bool ViewFrustum::SphereOutside(const Eigen::Vector3d& centre_in_world, double radius) const {
+  const Eigen::Vector3d c = cam_from_world_ * centre_in_world;
+  for (const auto& n : normals_)
+    if (n.dot(c) + radius < 0) return true;
+  return false;
+}
+
 void DecomposeProjectionMatrix(const Eigen::Matrix<double, 3, 4>& projection, Eigen::Matrix3d* K, Rigid3* cam_from_world) {
   Eigen::Matrix<double, 3, 4> P = projection;
   if (P.leftCols<3>().determinant() < 0) P = -P;  // projective scale: make det(KR) > 0

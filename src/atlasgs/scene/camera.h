@@ -10,6 +10,8 @@
 // - Any principal point is supported; nothing assumes cx = W/2.
 #pragma once
 
+#include <array>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -50,6 +52,20 @@ struct Camera {
   Eigen::Vector3d Project(const Eigen::Vector3d& point_in_world) const;
   // Unit-z ray direction in world coordinates through pixel coordinate (x, y).
   Eigen::Vector3d RayDirectionInWorld(double x, double y) const;
+};
+
+// The view frustum of a camera over a [0, width) x [0, height) pixel rectangle, as the half-spaces
+// through the camera centre in which a point must lie to be in front (z > 0) and project inside it.
+// For culling before projecting many points: a sphere it calls outside holds no point that would
+// project inside (exact, not approximate: the test is conservative in the sphere's favour).
+class ViewFrustum {
+ public:
+  ViewFrustum(const Camera& camera, int width, int height);
+  bool SphereOutside(const Eigen::Vector3d& centre_in_world, double radius) const;
+
+ private:
+  Rigid3 cam_from_world_;
+  std::array<Eigen::Vector3d, 5> normals_;  // unit, camera frame
 };
 
 // Splits a projection matrix P = K [R | t] (any non-zero scale) into intrinsics K (upper triangular,

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
 namespace atlasgs {
 namespace {
 
@@ -18,6 +20,47 @@ TEST(Camera, QuaternionRoundTripAndProjection) {
   const Eigen::Vector3d back = cam.Center() + pix.z() * cam.RayDirectionInWorld(pix.x(), pix.y());
   EXPECT_LT((back - x_world).norm(), 1e-12);
   EXPECT_TRUE((pose.Inverse() * pose).rotation.isIdentity(1e-12));
+}
+
+// A sphere the frustum culls holds no point that projects inside the image; spheres inside or across
+// its edges are kept; the test is tight to within the sphere's radius.
+TEST(Camera, ViewFrustumCullsOnlySpheresWithNoPointInTheImage) {
+  Eigen::Vector4d q(0.9, 0.1, -0.3, 0.2);
+  const Camera cam{{160, 120, 130, 125, 70.5, 66.0}, Rigid3::FromQuaternionWxyz(q.normalized(), Eigen::Vector3d(0.5, -1, 2))};
+  const ViewFrustum frustum(cam, 160, 120);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int culled = 0, kept = 0;
+  for (int s = 0; s < 4000; ++s) {
+    const Eigen::Vector3d centre = cam.Center() + 4 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    const double radius = 0.02 + 0.5 * (u(rng) + 1);
+    if (!frustum.SphereOutside(centre, radius)) {
+      ++kept;
+      continue;
+    }
+    ++culled;
+    for (int i = 0; i < 300; ++i) {
+      Eigen::Vector3d d(u(rng), u(rng), u(rng));
+      // Half on the sphere's surface, where a wrong cull would show first, half inside it.
+      if (i % 2 == 0 || d.norm() > 1) d.normalize();
+      const Eigen::Vector3d p = cam.Project(centre + radius * d);
+      ASSERT_FALSE(p.z() > 0 && p.x() >= 0 && p.x() < 160 && p.y() >= 0 && p.y() < 120)
+          << "sphere " << s << " was culled but point " << i << " projects to " << p.transpose();
+    }
+  }
+  EXPECT_GT(culled, 1000);
+  EXPECT_GT(kept, 500);
+  // On the optical axis: kept. Beyond the left edge by more than its radius: culled; by less: kept.
+  const Eigen::Matrix3d world_from_cam = cam.cam_from_world.rotation.transpose();
+  const auto at_cam = [&](double x, double y, double z) -> Eigen::Vector3d {
+    return cam.Center() + world_from_cam * Eigen::Vector3d(x, y, z);
+  };
+  EXPECT_FALSE(frustum.SphereOutside(at_cam(0, 0, 5), 0.1));
+  const double left_x = (0 - 70.5) / 130 * 5;  // x of the left edge at z = 5
+  const Eigen::Vector3d n = Eigen::Vector3d(130, 0, 70.5).normalized();
+  EXPECT_TRUE(frustum.SphereOutside(at_cam(left_x - 0.11 / n.x(), 0, 5), 0.1));
+  EXPECT_FALSE(frustum.SphereOutside(at_cam(left_x - 0.09 / n.x(), 0, 5), 0.1));
+  EXPECT_TRUE(frustum.SphereOutside(at_cam(0, 0, -1), 0.5));  // behind
 }
 
 TEST(Camera, ResizeKeepsTheImagePlaneGeometry) {

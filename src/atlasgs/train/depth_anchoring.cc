@@ -69,8 +69,49 @@ struct ProjectedPool {
   int valid_cells = 0;      // cells whose centre pixel has a valid prior
 };
 
+// A frame's back-projected targets (ForEachBackProjected's points, in its order), cut into runs of
+// consecutive points with a bounding sphere each, so that a run wholly outside another frame's
+// frustum is skipped without projecting its points. The cull is exact: a skipped point would have
+// failed PixelOf. Without it the consensus projected every frame's targets into every other frame,
+// O(frames^2) projections, most of them outside.
+struct BackProjectedTargets {
+  static constexpr int kRun = 32;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector4d> spheres;  // per run of kRun points: centre, radius
+};
+
+BackProjectedTargets BackProject(const Camera& camera, const torch::Tensor& target, int cell) {
+  BackProjectedTargets b;
+  ForEachBackProjected(camera, View(target), cell, [&](const Eigen::Vector3d& X, int, int) { b.points.push_back(X); });
+  for (size_t i = 0; i < b.points.size(); i += BackProjectedTargets::kRun) {
+    const size_t end = std::min(b.points.size(), i + BackProjectedTargets::kRun);
+    Eigen::Vector3d lo = b.points[i], hi = b.points[i];
+    for (size_t j = i; j < end; ++j) {
+      lo = lo.cwiseMin(b.points[j]);
+      hi = hi.cwiseMax(b.points[j]);
+    }
+    const Eigen::Vector3d c = 0.5 * (lo + hi);
+    double r = 0;
+    for (size_t j = i; j < end; ++j) r = std::max(r, (b.points[j] - c).norm());
+    b.spheres.emplace_back(c.x(), c.y(), c.z(), r * (1 + 1e-9) + 1e-12);
+  }
+  return b;
+}
+
+// The back-projected targets of `views` (frames without a target stay empty).
+std::vector<BackProjectedTargets> BackProjectAll(const Dataset& ds, const std::vector<int>& views,
+                                                 const std::vector<FrameDepthAnchor>& anchors, int cell) {
+  std::vector<BackProjectedTargets> out(ds.frames.size());
+#pragma omp parallel for schedule(dynamic, 1)
+  for (size_t i = 0; i < views.size(); ++i) {
+    const int g = views[i];
+    if (anchors[g].target.defined()) out[g] = BackProject(ds.frames[g].camera, anchors[g].target, cell);
+  }
+  return out;
+}
+
 ProjectedPool ProjectPool(const Dataset& ds, int view, const std::vector<int>& pool,
-                          const std::vector<FrameDepthAnchor>& anchors, int cell) {
+                          const std::vector<BackProjectedTargets>& back_projected, int cell) {
   const Frame& f = ds.frames[view];
   const torch::Tensor prior_t = f.Depth().contiguous();
   const DepthMap prior = View(prior_t);
@@ -79,18 +120,24 @@ ProjectedPool ProjectPool(const Dataset& ds, int view, const std::vector<int>& p
   for (int y = cell / 2; y < prior.height; y += cell)
     for (int x = cell / 2; x < prior.width; x += cell) out.valid_cells += prior.At(x, y) > 0;
   out.zmin.assign(static_cast<size_t>(cw) * ch, std::numeric_limits<float>::infinity());
+  const ViewFrustum frustum(f.camera, prior.width, prior.height);
   for (int g : pool) {
-    const DepthMap target = View(anchors[g].target);
-    ForEachBackProjected(ds.frames[g].camera, target, cell, [&](const Eigen::Vector3d& X, int, int) {
-      const Eigen::Vector3d p = f.camera.Project(X);
-      int x, y;
-      if (!PixelOf(p, prior.width, prior.height, &x, &y)) return;
-      const int c = (y / cell) * cw + x / cell;
-      const float z = static_cast<float>(p.z());
-      out.zmin[c] = std::min(out.zmin[c], z);
-      const float d = prior.At(x, y);
-      if (d > 0) out.points.push_back({c, static_cast<float>(p.x()), static_cast<float>(p.y()), z, d});
-    });
+    const BackProjectedTargets& b = back_projected[g];
+    for (size_t run = 0; run < b.spheres.size(); ++run) {
+      const Eigen::Vector4d& s = b.spheres[run];
+      if (frustum.SphereOutside(s.head<3>(), s[3])) continue;
+      const size_t end = std::min(b.points.size(), (run + 1) * BackProjectedTargets::kRun);
+      for (size_t i = run * BackProjectedTargets::kRun; i < end; ++i) {
+        const Eigen::Vector3d p = f.camera.Project(b.points[i]);
+        int x, y;
+        if (!PixelOf(p, prior.width, prior.height, &x, &y)) continue;
+        const int c = (y / cell) * cw + x / cell;
+        const float z = static_cast<float>(p.z());
+        out.zmin[c] = std::min(out.zmin[c], z);
+        const float d = prior.At(x, y);
+        if (d > 0) out.points.push_back({c, static_cast<float>(p.x()), static_cast<float>(p.y()), z, d});
+      }
+    }
   }
   return out;
 }
@@ -175,6 +222,7 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
     if (out->frames[v].target.defined()) anchored.push_back(v);
   const double tol = out->relative_tolerance;
   std::vector<FrameDepthAnchor> fits(anchored.size());
+  const std::vector<BackProjectedTargets> back_projected = BackProjectAll(ds, anchored, out->frames, o.cell_px);
 #pragma omp parallel for schedule(dynamic, 1)
   for (size_t i = 0; i < anchored.size(); ++i) {
     const int v = anchored[i];
@@ -182,7 +230,7 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
     std::vector<int> pool;
     for (int g : anchored)
       if (g != v) pool.push_back(g);
-    const ProjectedPool projected = ProjectPool(ds, v, pool, out->frames, o.cell_px);
+    const ProjectedPool projected = ProjectPool(ds, v, pool, back_projected, o.cell_px);
     std::vector<DepthSample> samples = CellSamples(projected, [&](const ProjectedPool::Point& p) {
       const double expected = CurrentDepth(current, p.x, p.y, p.prior);
       return std::abs(p.z - expected) <= tol * expected;
@@ -216,10 +264,11 @@ void Propagate(const Dataset& ds, const std::vector<int>& views, const DepthAnch
     if (out.frames[v].round == 0) pool.push_back(v);
   for (int round = 1; round <= o.max_rounds && !unanchored.empty(); ++round) {
     std::vector<DepthAlignment> fits(unanchored.size());
+    const std::vector<BackProjectedTargets> back_projected = BackProjectAll(ds, pool, out.frames, o.cell_px);
 #pragma omp parallel for schedule(dynamic, 1)
     for (size_t i = 0; i < unanchored.size(); ++i) {
       const int v = unanchored[i];
-      const ProjectedPool projected = ProjectPool(ds, v, pool, out.frames, o.cell_px);
+      const ProjectedPool projected = ProjectPool(ds, v, pool, back_projected, o.cell_px);
       const std::vector<DepthSample> own = OwnSamples(ds, v, extra);
       const int need =
           std::max(o.min_points, static_cast<int>(std::ceil(o.min_cell_fraction * projected.valid_cells)));
