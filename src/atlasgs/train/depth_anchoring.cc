@@ -73,7 +73,7 @@ struct ProjectedPool {
 // consecutive points with a bounding sphere each, so that a run wholly outside another frame's
 // frustum is skipped without projecting its points. The cull is exact: a skipped point would have
 // failed PixelOf. Without it the consensus projected every frame's targets into every other frame,
-// O(frames^2) projections, most of them outside.
+// O(frames^2) projections, many of them outside (the cull keeps the order, so the sums are as before).
 struct BackProjectedTargets {
   static constexpr int kRun = 32;
   std::vector<Eigen::Vector3d> points;
