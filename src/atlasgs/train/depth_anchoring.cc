@@ -98,16 +98,16 @@ BackProjectedTargets BackProject(const Camera& camera, const torch::Tensor& targ
   return b;
 }
 
-// The back-projected targets of `views` (frames without a target stay empty).
-std::vector<BackProjectedTargets> BackProjectAll(const Dataset& ds, const std::vector<int>& views,
-                                                 const std::vector<FrameDepthAnchor>& anchors, int cell) {
-  std::vector<BackProjectedTargets> out(ds.frames.size());
+// Back-projects the targets of `views` into (*out)[view] (sized to the dataset's frames on first
+// use; frames without a target stay empty), leaving the other frames' entries as they are.
+void BackProjectTargets(const Dataset& ds, const std::vector<int>& views, const std::vector<FrameDepthAnchor>& anchors,
+                        int cell, std::vector<BackProjectedTargets>* out) {
+  out->resize(ds.frames.size());
 #pragma omp parallel for schedule(dynamic, 1)
   for (size_t i = 0; i < views.size(); ++i) {
     const int g = views[i];
-    if (anchors[g].target.defined()) out[g] = BackProject(ds.frames[g].camera, anchors[g].target, cell);
+    if (anchors[g].target.defined()) (*out)[g] = BackProject(ds.frames[g].camera, anchors[g].target, cell);
   }
-  return out;
 }
 
 ProjectedPool ProjectPool(const Dataset& ds, int view, const std::vector<int>& pool,
@@ -222,7 +222,8 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
     if (out->frames[v].target.defined()) anchored.push_back(v);
   const double tol = out->relative_tolerance;
   std::vector<FrameDepthAnchor> fits(anchored.size());
-  const std::vector<BackProjectedTargets> back_projected = BackProjectAll(ds, anchored, out->frames, o.cell_px);
+  std::vector<BackProjectedTargets> back_projected;
+  BackProjectTargets(ds, anchored, out->frames, o.cell_px, &back_projected);
 #pragma omp parallel for schedule(dynamic, 1)
   for (size_t i = 0; i < anchored.size(); ++i) {
     const int v = anchored[i];
@@ -262,9 +263,11 @@ void Propagate(const Dataset& ds, const std::vector<int>& views, const DepthAnch
   std::vector<int> pool;
   for (int v : views)
     if (out.frames[v].round == 0) pool.push_back(v);
+  // A pool frame's target does not change here: each is back-projected once, when it joins.
+  std::vector<BackProjectedTargets> back_projected;
+  BackProjectTargets(ds, pool, out.frames, o.cell_px, &back_projected);
   for (int round = 1; round <= o.max_rounds && !unanchored.empty(); ++round) {
     std::vector<DepthAlignment> fits(unanchored.size());
-    const std::vector<BackProjectedTargets> back_projected = BackProjectAll(ds, pool, out.frames, o.cell_px);
 #pragma omp parallel for schedule(dynamic, 1)
     for (size_t i = 0; i < unanchored.size(); ++i) {
       const int v = unanchored[i];
@@ -291,8 +294,11 @@ void Propagate(const Dataset& ds, const std::vector<int>& views, const DepthAnch
                " of ", a.fit.points, " samples (scale ", a.fit.scale, ", shift ", a.fit.shift, ")");
     }
     if (still.size() == unanchored.size()) break;
+    std::vector<int> joined;
     for (int v : unanchored)
-      if (out.frames[v].round == round) pool.push_back(v);
+      if (out.frames[v].round == round) joined.push_back(v);
+    BackProjectTargets(ds, joined, out.frames, o.cell_px, &back_projected);
+    pool.insert(pool.end(), joined.begin(), joined.end());
     unanchored = std::move(still);
   }
 }
