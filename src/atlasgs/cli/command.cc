@@ -4,20 +4,21 @@
 #include <csignal>
 #include <map>
 
+#include "atlasgs/util/interrupt.h"
+
 namespace atlasgs {
 namespace {
 std::map<std::string, CommandSetup>& Registry() {
   static std::map<std::string, CommandSetup> registry;  // sorted: stable --help order
   return registry;
 }
-std::atomic<bool> g_interrupted{false};
-void OnInterrupt(int) { g_interrupted = true; }
+void OnInterrupt(int) { InterruptFlag() = true; }
 }  // namespace
 
 const std::atomic<bool>* InterruptFlagOnSignals() {
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
-  return &g_interrupted;
+  return &InterruptFlag();
 }
 
 CommandRegistration::CommandRegistration(const char* name, CommandSetup setup) { Registry()[name] = setup; }

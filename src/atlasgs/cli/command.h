@@ -18,8 +18,9 @@ struct CommandRegistration {
   CommandRegistration(const char* name, CommandSetup setup);
 };
 
-// A flag that Ctrl-C (SIGINT) and SIGTERM set from now on, for long commands that stop cleanly
-// with a checkpoint (train, ablate).
+// Installs the Ctrl-C (SIGINT) and SIGTERM handlers that set the process's interrupt flag
+// (util/interrupt.h) and returns it, for long commands that stop cleanly with a checkpoint (train,
+// ablate); the set-up before training polls it too.
 const std::atomic<bool>* InterruptFlagOnSignals();
 
 // Registers every command with `app`; returns (subcommand, runner) pairs in registration order.

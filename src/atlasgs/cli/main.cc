@@ -5,6 +5,7 @@
 #include "atlasgs/cli/command.h"
 #include "atlasgs/util/allocator.h"
 #include "atlasgs/util/error.h"
+#include "atlasgs/util/interrupt.h"
 #include "atlasgs/util/log.h"
 
 int main(int argc, char** argv) {
@@ -26,6 +27,9 @@ int main(int argc, char** argv) {
   try {
     for (auto& [sub, run] : commands)
       if (sub && sub->parsed()) return run();
+  } catch (const atlasgs::Interrupted& e) {
+    std::cerr << e.what() << std::endl;
+    return 130;  // the shell's status for a command ended by SIGINT
   } catch (const atlasgs::Error& e) {
     std::cerr << "error: " << e.what() << std::endl;
     return 1;

@@ -11,6 +11,7 @@
 #include "atlasgs/scene/frame_priors.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
+#include "atlasgs/util/interrupt.h"
 #include "atlasgs/util/log.h"
 #include "atlasgs/util/strings.h"
 
@@ -153,6 +154,7 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
 #pragma omp parallel for schedule(dynamic)
   for (size_t i = 0; i < n; ++i) {
     try {
+      ThrowIfInterrupted(StrCat("loading ", root.string()));
       Frame& f = ds.frames[i];
       Intrinsics& k = f.camera.intrinsics;
       const fs::path image_path = image_dir / f.name;

@@ -118,6 +118,12 @@ Eigen::Vector3f Frame::RgbAt(int x, int y) const {
   return Eigen::Vector3f(float(p[0]), float(p[1]), float(p[2])) / 255.0f;
 }
 
+float Frame::DepthAt(int x, int y) const {
+  ATLASGS_CHECK(depth_.defined() && x >= 0 && y >= 0 && x < depth_.size(1) && y < depth_.size(0), "frame ", name,
+                ": no pixel (", x, ", ", y, ") in its depth prior");
+  return static_cast<float>(depth_.data_ptr<at::Half>()[int64_t(y) * depth_.size(1) + x]);
+}
+
 void Frame::SetImage(const torch::Tensor& rgb) { image_ = Quantise(rgb, 0, 1, 255, torch::kUInt8); }
 void Frame::SetDepth(const torch::Tensor& depth) { depth_ = StoreDepth(depth); }
 void Frame::SetDepthFar(const torch::Tensor& far) { depth_far_ = StoreFlag(far); }

@@ -27,6 +27,7 @@
 #include "atlasgs/scene/ply_io.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
+#include "atlasgs/util/interrupt.h"
 #include "atlasgs/util/log.h"
 
 namespace atlasgs {
@@ -151,6 +152,7 @@ Dataset LoadMonoSDFDataset(const fs::path& root, const DatasetOptions& options) 
 #pragma omp parallel for schedule(dynamic)
   for (size_t i = 0; i < stems.size(); ++i) {
     try {
+      ThrowIfInterrupted(StrCat("loading ", root.string()));
       Frame& f = ds.frames[i];
       const int w = f.camera.intrinsics.width, h = f.camera.intrinsics.height;
       if (!options.load_images) continue;

@@ -7,6 +7,7 @@
 #include <map>
 #include <set>
 
+#include "atlasgs/util/interrupt.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
 #include "atlasgs/util/median.h"
@@ -46,12 +47,6 @@ bool PixelOf(const Eigen::Vector3d& p, int width, int height, int* x, int* y) {
   return *x >= 0 && *y >= 0 && *x < width && *y < height;
 }
 
-torch::Tensor TargetOf(const Frame& f, const DepthAlignment& a, const SmoothAffineMap& map = {}) {
-  const torch::Tensor prior = f.Depth();  // decoded from float16 once
-  if (!map.empty()) return map.Map(prior);
-  return torch::where(prior > 0, a.scale * prior + a.shift, torch::zeros_like(prior)).contiguous();
-}
-
 // A frame's current metric depth for prior value `prior` at pixel (x, y).
 double CurrentDepth(const FrameDepthAnchor& a, double x, double y, double prior) {
   return a.map.empty() ? a.fit.scale * prior + a.fit.shift : a.map.Apply(x, y, prior);
@@ -80,9 +75,11 @@ struct BackProjectedTargets {
   std::vector<Eigen::Vector4d> spheres;  // per run of kRun points: centre, radius
 };
 
-BackProjectedTargets BackProject(const Camera& camera, const torch::Tensor& target, int cell) {
+BackProjectedTargets BackProject(const Frame& frame, const FrameDepthAnchor& anchor, int cell) {
   BackProjectedTargets b;
-  ForEachBackProjected(camera, View(target), cell, [&](const Eigen::Vector3d& X, int, int) { b.points.push_back(X); });
+  const torch::Tensor target = anchor.Target(frame);
+  ForEachBackProjected(frame.camera, View(target), cell,
+                       [&](const Eigen::Vector3d& X, int, int) { b.points.push_back(X); });
   for (size_t i = 0; i < b.points.size(); i += BackProjectedTargets::kRun) {
     const size_t end = std::min(b.points.size(), i + BackProjectedTargets::kRun);
     Eigen::Vector3d lo = b.points[i], hi = b.points[i];
@@ -106,8 +103,36 @@ void BackProjectTargets(const Dataset& ds, const std::vector<int>& views, const 
 #pragma omp parallel for schedule(dynamic, 1)
   for (size_t i = 0; i < views.size(); ++i) {
     const int g = views[i];
-    if (anchors[g].target.defined()) (*out)[g] = BackProject(ds.frames[g].camera, anchors[g].target, cell);
+    if (InterruptRequested()) continue;
+    if (anchors[g].anchored()) (*out)[g] = BackProject(ds.frames[g], anchors[g], cell);
   }
+  ThrowIfInterrupted("the depth anchoring");
+}
+
+// The frames of `candidates` (other than `view`) whose targets `view` is fitted against: those with a
+// run of back-projected targets in its frustum (the others add no point), at most max_frames of them,
+// the ones with the most such runs (ties to the earlier candidate); in the candidates' order, so that
+// the sums run in the same order as without a limit.
+std::vector<int> PoolFor(const Dataset& ds, int view, const std::vector<int>& candidates,
+                         const std::vector<BackProjectedTargets>& back_projected, int max_frames) {
+  const Camera& camera = ds.frames[view].camera;
+  const ViewFrustum frustum(camera, camera.intrinsics.width, camera.intrinsics.height);
+  std::vector<std::pair<int, int>> in_view;  // (-runs in view, position in candidates)
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    if (candidates[i] == view) continue;
+    int runs = 0;
+    for (const Eigen::Vector4d& s : back_projected[candidates[i]].spheres)
+      runs += !frustum.SphereOutside(s.head<3>(), s[3]);
+    if (runs > 0) in_view.emplace_back(-runs, static_cast<int>(i));
+  }
+  if (static_cast<int>(in_view.size()) > max_frames) {
+    std::partial_sort(in_view.begin(), in_view.begin() + max_frames, in_view.end());
+    in_view.resize(max_frames);
+    std::sort(in_view.begin(), in_view.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+  }
+  std::vector<int> pool;
+  for (const auto& [runs, i] : in_view) pool.push_back(candidates[i]);
+  return pool;
 }
 
 ProjectedPool ProjectPool(const Dataset& ds, int view, const std::vector<int>& pool,
@@ -219,19 +244,18 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
                     const AffineRidge& ridge, DepthAnchoring* out) {
   std::vector<int> anchored;
   for (int v : views)
-    if (out->frames[v].target.defined()) anchored.push_back(v);
+    if (out->frames[v].anchored()) anchored.push_back(v);
   const double tol = out->relative_tolerance;
   std::vector<FrameDepthAnchor> fits(anchored.size());
   std::vector<BackProjectedTargets> back_projected;
   BackProjectTargets(ds, anchored, out->frames, o.cell_px, &back_projected);
 #pragma omp parallel for schedule(dynamic, 1)
   for (size_t i = 0; i < anchored.size(); ++i) {
+    if (InterruptRequested()) continue;
     const int v = anchored[i];
     const FrameDepthAnchor& current = out->frames[v];
-    std::vector<int> pool;
-    for (int g : anchored)
-      if (g != v) pool.push_back(g);
-    const ProjectedPool projected = ProjectPool(ds, v, pool, back_projected, o.cell_px);
+    const ProjectedPool projected = ProjectPool(
+        ds, v, PoolFor(ds, v, anchored, back_projected, o.max_pool_frames), back_projected, o.cell_px);
     std::vector<DepthSample> samples = CellSamples(projected, [&](const ProjectedPool::Point& p) {
       const double expected = CurrentDepth(current, p.x, p.y, p.prior);
       return std::abs(p.z - expected) <= tol * expected;
@@ -244,6 +268,7 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
     const Intrinsics& k = ds.frames[v].camera.intrinsics;  // the prior's size (dataset.h)
     f.map = FitSmoothAffine(samples, k.width, k.height, f.fit, o.smooth);
   }
+  ThrowIfInterrupted("the depth anchoring");
   for (size_t i = 0; i < anchored.size(); ++i) {
     FrameDepthAnchor& a = out->frames[anchored[i]];
     if (!fits[i].fit.ok) continue;
@@ -251,7 +276,6 @@ void ConsensusRound(const Dataset& ds, const std::vector<int>& views, const Dept
     fits[i].fit.point_ids = std::move(a.fit.point_ids);
     a.fit = std::move(fits[i].fit);
     a.map = std::move(fits[i].map);
-    a.target = TargetOf(ds.frames[anchored[i]], a.fit, a.map);
   }
 }
 
@@ -270,13 +294,16 @@ void Propagate(const Dataset& ds, const std::vector<int>& views, const DepthAnch
     std::vector<DepthAlignment> fits(unanchored.size());
 #pragma omp parallel for schedule(dynamic, 1)
     for (size_t i = 0; i < unanchored.size(); ++i) {
+      if (InterruptRequested()) continue;
       const int v = unanchored[i];
-      const ProjectedPool projected = ProjectPool(ds, v, pool, back_projected, o.cell_px);
+      const ProjectedPool projected =
+          ProjectPool(ds, v, PoolFor(ds, v, pool, back_projected, o.max_pool_frames), back_projected, o.cell_px);
       const std::vector<DepthSample> own = OwnSamples(ds, v, extra);
       const int need =
           std::max(o.min_points, static_cast<int>(std::ceil(o.min_cell_fraction * projected.valid_cells)));
       fits[i] = PropagatedFit(projected, own, out.relative_tolerance, need, ridge);
     }
+    ThrowIfInterrupted("the depth anchoring");
     std::vector<int> still;
     for (size_t i = 0; i < unanchored.size(); ++i) {
       const int v = unanchored[i];
@@ -287,7 +314,6 @@ void Propagate(const Dataset& ds, const std::vector<int>& views, const DepthAnch
         still.push_back(v);
         continue;
       }
-      a.target = TargetOf(ds.frames[v], a.fit);
       a.round = round;
       ++out.by_propagation;
       LogDebug("depth anchoring: frame ", ds.frames[v].name, " anchored in round ", round, " from ", a.fit.inliers,
@@ -305,12 +331,33 @@ void Propagate(const Dataset& ds, const std::vector<int>& views, const DepthAnch
 
 }  // namespace
 
+float FrameDepthAnchor::TargetAt(int x, int y, float prior) const {
+  if (!(prior > 0)) return 0;
+  // As a float32 tensor op computes scale * prior + shift, so that the target is what it was when
+  // it was held as a map.
+  if (map.empty()) return static_cast<float>(fit.scale) * prior + static_cast<float>(fit.shift);
+  return static_cast<float>(map.Apply(x + 0.5, y + 0.5, prior));
+}
+
+torch::Tensor FrameDepthAnchor::Target(const Frame& frame) const {
+  if (!anchored()) return {};
+  const torch::Tensor prior = frame.Depth().contiguous();
+  torch::Tensor target = torch::empty_like(prior);
+  const float* p = prior.data_ptr<float>();
+  float* t = target.data_ptr<float>();
+  const int h = static_cast<int>(prior.size(0)), w = static_cast<int>(prior.size(1));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) *t++ = TargetAt(x, y, *p++);
+  return target;
+}
+
 void DepthAnchoringOptions::Validate() const {
   ATLASGS_CHECK(min_points >= 3, "depth anchoring: min_points must be >= 3, got ", min_points);
   ATLASGS_CHECK(cell_px >= 1, "depth anchoring: cell_px must be >= 1, got ", cell_px);
   ATLASGS_CHECK(min_cell_fraction >= 0 && min_cell_fraction <= 1, "depth anchoring: min_cell_fraction in [0, 1]");
   ATLASGS_CHECK(ridge >= 0, "depth anchoring: ridge must be >= 0");
   ATLASGS_CHECK(max_rounds >= 0, "depth anchoring: max_rounds must be >= 0");
+  ATLASGS_CHECK(max_pool_frames >= 1, "depth anchoring: max_pool_frames must be >= 1, got ", max_pool_frames);
 }
 
 void PriorCloudOptions::Validate() const {
@@ -369,6 +416,7 @@ DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& view
   std::vector<double> rms, relative_rms, scales, shifts;
   std::vector<int> unanchored;
   for (int v : views) {
+    ThrowIfInterrupted("the depth anchoring");
     const Frame& f = ds.frames[v];
     if (!f.HasDepth()) continue;
     ++out.with_depth;
@@ -380,7 +428,6 @@ DepthAnchoring AnchorDepthPriors(const Dataset& ds, const std::vector<int>& view
       unanchored.push_back(v);
       continue;
     }
-    a.target = TargetOf(f, a.fit);
     a.round = 0;
     ++out.by_sfm;
     rms.push_back(a.fit.rms);
@@ -408,7 +455,7 @@ PointCloud PriorDepthCloud(const Dataset& ds, const DepthAnchoring& anchoring,
   o.Validate();
   std::vector<int> anchored;
   for (size_t v = 0; v < anchoring.frames.size(); ++v)
-    if (anchoring.frames[v].target.defined()) anchored.push_back(static_cast<int>(v));
+    if (anchoring.frames[v].anchored()) anchored.push_back(static_cast<int>(v));
   const double tol = anchoring.relative_tolerance;
   struct Confirmed {
     Eigen::Vector3d xyz;
@@ -418,6 +465,7 @@ PointCloud PriorDepthCloud(const Dataset& ds, const DepthAnchoring& anchoring,
   std::vector<std::vector<Confirmed>> confirmed(anchored.size());
 #pragma omp parallel for schedule(dynamic, 1)
   for (size_t i = 0; i < anchored.size(); ++i) {
+    if (InterruptRequested()) continue;
     const int f = anchored[i];
     const Frame& frame = ds.frames[f];
     const torch::Tensor image = frame.Image().contiguous();
@@ -425,15 +473,17 @@ PointCloud PriorDepthCloud(const Dataset& ds, const DepthAnchoring& anchoring,
     const int64_t width = image.size(1);
     const torch::Tensor prob = frame.HasSemantics() ? frame.SemanticProb().contiguous() : torch::Tensor();
     const torch::Tensor conf = frame.HasSemantics() ? frame.SemanticConf().contiguous() : torch::Tensor();
-    ForEachBackProjected(ds.frames[f].camera, View(anchoring.frames[f].target), o.stride_px,
+    const torch::Tensor target = anchoring.frames[f].Target(frame);
+    ForEachBackProjected(frame.camera, View(target), o.stride_px,
                          [&](const Eigen::Vector3d& X, int px, int py) {
                            for (int g : anchored) {
                              if (g == f) continue;
-                             const DepthMap t = View(anchoring.frames[g].target);
-                             const Eigen::Vector3d p = ds.frames[g].camera.Project(X);
+                             const Frame& other = ds.frames[g];
+                             const Eigen::Vector3d p = other.camera.Project(X);
                              int x, y;
-                             if (!PixelOf(p, t.width, t.height, &x, &y)) continue;
-                             const float z = t.At(x, y);
+                             if (!PixelOf(p, other.camera.intrinsics.width, other.camera.intrinsics.height, &x, &y))
+                               continue;
+                             const float z = anchoring.frames[g].TargetAt(x, y, other.DepthAt(x, y));
                              if (z > 0 && std::abs(p.z() - z) <= tol * p.z()) {
                                const int64_t pix = py * width + px;
                                const float* c = rgb + 3 * pix;
@@ -448,6 +498,7 @@ PointCloud PriorDepthCloud(const Dataset& ds, const DepthAnchoring& anchoring,
                            }
                          });
   }
+  ThrowIfInterrupted("the prior point cloud");
   using Key = std::array<int64_t, 3>;
   auto key = [&](const Eigen::Vector3d& p) {
     return Key{static_cast<int64_t>(std::floor(p.x() / o.cell_size)), static_cast<int64_t>(std::floor(p.y() / o.cell_size)),

@@ -59,6 +59,10 @@ struct DepthAnchoringOptions {
   double min_cell_fraction = 0.02;
   double ridge = 0.01;     // weight of the pull towards the anchored frames' median (s, t) (AffineRidge)
   int max_rounds = 8;
+  // A frame is fitted against at most this many other frames' targets (propagation and consensus):
+  // those with the most of their back-projected targets in its view. Without a limit a long capture
+  // costs O(frames^2): 1,000 frames of one room took 295 s on 2 threads.
+  int max_pool_frames = 128;
   // Multi-view consensus: rounds of re-fitting every anchored frame against the others' targets,
   // with a smooth affine map of the prior (SmoothAffineMap) instead of one scale and shift.
   int consensus_rounds = 0;
@@ -67,11 +71,19 @@ struct DepthAnchoringOptions {
   void Validate() const;
 };
 
+// A frame's metric depth target is its prior through the accepted fit (or smooth map). It is held as
+// the fit, not as a map: computed on demand it costs no memory per frame (a float32 target was
+// 1.2 MB per 640x480 frame, two sets of them while the trainer re-anchors with the floor plane).
 struct FrameDepthAnchor {
-  torch::Tensor target;  // [H,W] metric depth, 0 where the prior is invalid; undefined if not anchored
   DepthAlignment fit;    // the last fit tried (the accepted one when anchored)
   SmoothAffineMap map;   // when not empty, the target's map (it refines `fit`)
   int round = -1;        // -1 not anchored, 0 by its SfM points, r >= 1 by propagation round r
+  bool anchored() const { return round >= 0; }
+  // The target at pixel (x, y) whose prior depth is `prior`; 0 where the prior is not positive.
+  float TargetAt(int x, int y, float prior) const;
+  // [H,W] the target of `frame` (the frame this anchor belongs to), TargetAt at every pixel;
+  // undefined if not anchored.
+  torch::Tensor Target(const Frame& frame) const;
 };
 
 struct DepthAnchoring {

@@ -9,6 +9,7 @@
 #include "atlasgs/synth/dataset.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/image_io.h"
+#include "atlasgs/util/interrupt.h"
 #include "atlasgs/util/npy.h"
 #include "atlasgs/util/testing.h"
 
@@ -70,7 +71,7 @@ TEST(DepthAnchoring, PropagationAnchorsFramesWithoutSfmPointsAsWellAsTheirSfmFit
   const int n = static_cast<int>(ds.frames.size());
   EXPECT_EQ(direct.by_sfm, n / 2);
   EXPECT_EQ(direct.by_propagation, 0);
-  for (int v = 1; v < n; v += 2) EXPECT_FALSE(direct.frames[v].target.defined());
+  for (int v = 1; v < n; v += 2) EXPECT_FALSE(direct.frames[v].anchored());
 
   o.propagate = true;
   const DepthAnchoring a = AnchorDepthPriors(ds, AllViews(ds), o);
@@ -83,14 +84,14 @@ TEST(DepthAnchoring, PropagationAnchorsFramesWithoutSfmPointsAsWellAsTheirSfmFit
   const Dataset& full = Room();
   const DepthAnchoring reference = AnchorDepthPriors(full, AllViews(full), o);
   for (int v = 1; v < n; v += 2) {
-    ASSERT_TRUE(a.frames[v].target.defined()) << v;
+    ASSERT_TRUE(a.frames[v].anchored()) << v;
     EXPECT_GE(a.frames[v].round, 1);
-    const double propagated = MedianRelativeError(ds, v, a.frames[v].target);
+    const double propagated = MedianRelativeError(ds, v, a.frames[v].Target(ds.frames[v]));
     const double raw = MedianRelativeError(ds, v, ds.frames[v].Depth());
     EXPECT_LT(propagated, 0.03) << "frame " << v;
     EXPECT_LT(propagated, 0.5 * raw) << "frame " << v;
-    ASSERT_TRUE(reference.frames[v].target.defined());
-    EXPECT_LT(propagated, MedianRelativeError(ds, v, reference.frames[v].target) + 0.01) << "frame " << v;
+    ASSERT_TRUE(reference.frames[v].anchored());
+    EXPECT_LT(propagated, MedianRelativeError(full, v, reference.frames[v].Target(full.frames[v])) + 0.01) << "frame " << v;
   }
 }
 
@@ -109,8 +110,8 @@ TEST(DepthAnchoring, PropagatedTargetsAreNotBiasedTowardsTheCamera) {
   double bias = 0;
   int n = 0;
   for (int v = 1; v < static_cast<int>(ds.frames.size()); v += 2) {
-    ASSERT_TRUE(a.frames[v].target.defined()) << v;
-    bias += MedianSignedError(ds, v, a.frames[v].target);
+    ASSERT_TRUE(a.frames[v].anchored()) << v;
+    bias += MedianSignedError(ds, v, a.frames[v].Target(ds.frames[v]));
     ++n;
   }
   EXPECT_LT(std::abs(bias / n), 0.001) << "mean signed error of the propagated targets " << bias / n;
@@ -128,9 +129,9 @@ TEST(DepthAnchoring, ConsensusWithSmoothMapsReducesTheTargetsError) {
   double before = 0, after = 0;
   int smooth = 0;
   for (size_t v = 0; v < ds.frames.size(); ++v) {
-    ASSERT_TRUE(consensus.frames[v].target.defined()) << v;
-    before += MedianRelativeError(ds, static_cast<int>(v), affine.frames[v].target);
-    after += MedianRelativeError(ds, static_cast<int>(v), consensus.frames[v].target);
+    ASSERT_TRUE(consensus.frames[v].anchored()) << v;
+    before += MedianRelativeError(ds, static_cast<int>(v), affine.frames[v].Target(ds.frames[v]));
+    after += MedianRelativeError(ds, static_cast<int>(v), consensus.frames[v].Target(ds.frames[v]));
     smooth += !consensus.frames[v].map.empty();
   }
   const int n = static_cast<int>(ds.frames.size());
@@ -237,9 +238,85 @@ TEST(DepthAnchoring, FloorPlaneSamplesLieOnThePlaneAndMatchTheGtDepthOnTheFloor)
   EXPECT_THROW(FloorPlaneSamples(ds.frames[0], gt.gravity_normal, gt.floor_offset, 0, 10), Error);
 }
 
+// The target is computed from the prior on demand; it is the float32 map that was held before: the
+// global fit as a float32 tensor op computes it, the smooth map as SmoothAffineMap::Map does.
+TEST(DepthAnchoring, TargetIsThePriorThroughItsFitBitForBit) {
+  const Dataset& ds = Room();
+  DepthAnchoringOptions o;
+  const DepthAnchoring affine = AnchorDepthPriors(ds, AllViews(ds), o);
+  o.consensus_rounds = 1;
+  o.smooth_map = true;
+  const DepthAnchoring smooth = AnchorDepthPriors(ds, AllViews(ds), o);
+  for (size_t v = 0; v < ds.frames.size(); ++v) {
+    const torch::Tensor prior = ds.frames[v].Depth();
+    ASSERT_TRUE(affine.frames[v].anchored() && affine.frames[v].map.empty()) << v;
+    const DepthAlignment& fit = affine.frames[v].fit;
+    const torch::Tensor expected = torch::where(prior > 0, fit.scale * prior + fit.shift, torch::zeros_like(prior));
+    const torch::Tensor target = affine.frames[v].Target(ds.frames[v]);
+    EXPECT_TRUE(target.equal(expected)) << v;
+    EXPECT_EQ(target.data_ptr<float>()[37 * prior.size(1) + 50],
+              affine.frames[v].TargetAt(50, 37, ds.frames[v].DepthAt(50, 37)));
+    ASSERT_FALSE(smooth.frames[v].map.empty()) << v;
+    EXPECT_TRUE(smooth.frames[v].Target(ds.frames[v]).equal(smooth.frames[v].map.Map(prior))) << v;
+  }
+  EXPECT_FALSE(FrameDepthAnchor{}.Target(ds.frames[0]).defined());
+}
+
+// With a pool of two frames per fit (of 11), each frame is fitted against the frames that see most
+// of what it sees: the propagated frames are anchored as accurately as with every frame, and the
+// consensus still undoes most of the prior's low-frequency distortion.
+TEST(DepthAnchoring, APoolLimitKeepsTheFramesThatSeeTheMostOfAFrame) {
+  const Dataset sparse = WithoutOddFrameTracks();
+  DepthAnchoringOptions o;
+  const DepthAnchoring all = AnchorDepthPriors(sparse, AllViews(sparse), o);
+  o.max_pool_frames = 2;
+  const DepthAnchoring two = AnchorDepthPriors(sparse, AllViews(sparse), o);
+  const int n = static_cast<int>(sparse.frames.size());
+  EXPECT_EQ(two.by_propagation, n / 2) << two.Summary();
+  for (int v = 1; v < n; v += 2) {
+    ASSERT_TRUE(two.frames[v].anchored()) << v;
+    const double limited = MedianRelativeError(sparse, v, two.frames[v].Target(sparse.frames[v]));
+    EXPECT_LT(limited, 0.03) << "frame " << v;
+    EXPECT_LT(limited, MedianRelativeError(sparse, v, all.frames[v].Target(sparse.frames[v])) + 0.005) << v;
+  }
+
+  const Dataset& ds = Room();
+  DepthAnchoringOptions c;
+  const DepthAnchoring affine = AnchorDepthPriors(ds, AllViews(ds), c);
+  c.consensus_rounds = 2;
+  c.smooth_map = true;
+  c.max_pool_frames = 2;
+  const DepthAnchoring consensus = AnchorDepthPriors(ds, AllViews(ds), c);
+  double before = 0, after = 0;
+  for (size_t v = 0; v < ds.frames.size(); ++v) {
+    before += MedianRelativeError(ds, static_cast<int>(v), affine.frames[v].Target(ds.frames[v]));
+    after += MedianRelativeError(ds, static_cast<int>(v), consensus.frames[v].Target(ds.frames[v]));
+  }
+  EXPECT_LT(after, 0.75 * before) << "mean median error " << before / n << " -> " << after / n;
+}
+
+// Ctrl-C or SIGTERM during the set-up (the CLI sets the flag) stops the loading and the anchoring
+// with Interrupted, which the CLI reports with exit status 130.
+TEST(DepthAnchoring, AnInterruptStopsTheLoadingAndTheAnchoring) {
+  const Dataset& ds = Room();
+  InterruptFlag() = true;
+  try {
+    LoadDataset(ds.root);
+    ADD_FAILURE() << "loading was not interrupted";
+  } catch (const Interrupted& e) {
+    EXPECT_NE(std::string(e.what()).find("loading " + ds.root.string()), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(AnchorDepthPriors(ds, AllViews(ds), {}), Interrupted);
+  InterruptFlag() = false;
+  EXPECT_EQ(AnchorDepthPriors(ds, AllViews(ds), {}).by_sfm, static_cast<int>(ds.frames.size()));
+}
+
 TEST(DepthAnchoring, RejectsBadOptions) {
   DepthAnchoringOptions o;
   o.cell_px = 0;
+  EXPECT_THROW(o.Validate(), Error);
+  o = {};
+  o.max_pool_frames = 0;
   EXPECT_THROW(o.Validate(), Error);
   PriorCloudOptions c;
   c.cell_size = 0;

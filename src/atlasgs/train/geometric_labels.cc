@@ -129,9 +129,9 @@ GeometricLabels LabelFromGeometry(const Dataset& ds, const DepthAnchoring& ancho
   int64_t sampled = 0;
   for (size_t v = 0; v < ds.frames.size(); ++v) {
     const Frame& f = ds.frames[v];
-    if (!f.HasNormal() || v >= anchoring.frames.size() || !anchoring.frames[v].target.defined()) continue;
+    if (!f.HasNormal() || v >= anchoring.frames.size() || !anchoring.frames[v].anchored()) continue;
     ++out.frames_with_heights;
-    const torch::Tensor normal = f.Normal().contiguous(), target = anchoring.frames[v].target.contiguous();
+    const torch::Tensor normal = f.Normal().contiguous(), target = anchoring.frames[v].Target(f);
     const float* pn = normal.data_ptr<float>();
     const float* pt = target.data_ptr<float>();
     const int h = static_cast<int>(target.size(0)), w = static_cast<int>(target.size(1));
@@ -167,8 +167,8 @@ GeometricLabels LabelFromGeometry(const Dataset& ds, const DepthAnchoring& ancho
     const Frame& f = ds.frames[v];
     if (!f.HasNormal()) continue;
     const torch::Tensor normal = f.Normal().contiguous();
-    const bool metric = v < anchoring.frames.size() && anchoring.frames[v].target.defined();
-    const torch::Tensor target = metric ? anchoring.frames[v].target.contiguous() : torch::Tensor();
+    const bool metric = v < anchoring.frames.size() && anchoring.frames[v].anchored();
+    const torch::Tensor target = metric ? anchoring.frames[v].Target(f) : torch::Tensor();
     const float* pn = normal.data_ptr<float>();
     const float* pt = metric ? target.data_ptr<float>() : nullptr;
     const int h = static_cast<int>(normal.size(0)), w = static_cast<int>(normal.size(1));

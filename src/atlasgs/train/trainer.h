@@ -67,9 +67,11 @@ class Trainer {
   // Fresh model from the dataset's point cloud.
   void Initialize();
   const std::vector<int>& train_views() const { return train_views_; }
-  // Metric depth target of a frame (loss.sfm_depth); undefined when the frame is not anchored.
+  // Metric depth target of a frame (loss.sfm_depth), computed from its prior on each call; undefined
+  // when the frame is not anchored.
   torch::Tensor anchored_depth(int frame) const {
-    return frame < static_cast<int>(anchoring_.frames.size()) ? anchoring_.frames[frame].target : torch::Tensor();
+    return frame < static_cast<int>(anchoring_.frames.size()) ? anchoring_.frames[frame].Target(dataset_.frames[frame])
+                                                              : torch::Tensor();
   }
   const DepthAnchoring& depth_anchoring() const { return anchoring_; }
   const std::vector<int>& test_views() const { return test_views_; }
