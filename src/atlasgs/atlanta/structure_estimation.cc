@@ -22,14 +22,16 @@ namespace {
 // Bilinear sample of [H,W,4] probabilities at pixel coordinate (x, y) (COLMAP convention: pixel
 // centres at +0.5). Returns false outside the image. (The reference samples at the keypoint with
 // cv2.remap, i.e. integer-centre coordinates: half a pixel off; fixed here.)
-bool SampleProbabilities(const torch::TensorAccessor<float, 3>& p, int w, int h, double x, double y, double out[4]) {
+bool SampleProbabilities(const Frame& frame, int w, int h, double x, double y, double out[4]) {
   const double u = x - 0.5, v = y - 0.5;
   if (u < -0.5 || v < -0.5 || u > w - 0.5 || v > h - 0.5) return false;
   const int x0 = std::clamp(static_cast<int>(std::floor(u)), 0, w - 1), y0 = std::clamp(static_cast<int>(std::floor(v)), 0, h - 1);
   const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
   const double fx = std::clamp(u - x0, 0.0, 1.0), fy = std::clamp(v - y0, 0.0, 1.0);
+  const Eigen::Vector4f p00 = frame.SemanticProbAt(x0, y0), p01 = frame.SemanticProbAt(x1, y0),
+                        p10 = frame.SemanticProbAt(x0, y1), p11 = frame.SemanticProbAt(x1, y1);
   for (int c = 0; c < 4; ++c)
-    out[c] = (1 - fy) * ((1 - fx) * p[y0][x0][c] + fx * p[y0][x1][c]) + fy * ((1 - fx) * p[y1][x0][c] + fx * p[y1][x1][c]);
+    out[c] = (1 - fy) * ((1 - fx) * p00[c] + fx * p01[c]) + fy * ((1 - fx) * p10[c] + fx * p11[c]);
   return true;
 }
 
@@ -38,21 +40,20 @@ bool SampleProbabilities(const torch::TensorAccessor<float, 3>& p, int w, int h,
 std::vector<int> LiftSemantics(const Dataset& ds) {
   const size_t n = ds.points.size();
   std::vector<int> classes(n, -1);
-  std::vector<torch::Tensor> probs(ds.frames.size());
-  for (size_t f = 0; f < ds.frames.size(); ++f)
-    if (ds.frames[f].HasSemantics()) probs[f] = ds.frames[f].SemanticProb().to(torch::kFloat32).contiguous();
+  // Sampled from the frames' 8-bit maps: decoding every frame's probabilities first held 4.9 MB per
+  // 640x480 frame at once (4.9 GB for 1,000 frames).
 #pragma omp parallel for schedule(dynamic, 256)
   for (size_t i = 0; i < n; ++i) {
     double votes[4] = {0, 0, 0, 0};
     bool any = false;
     auto vote = [&](size_t f) {
-      if (!probs[f].defined()) return;
-      const Camera& cam = ds.frames[f].camera;
+      const Frame& frame = ds.frames[f];
+      if (!frame.HasSemantics()) return;
+      const Camera& cam = frame.camera;
       const Eigen::Vector3d p = cam.Project(ds.points.xyz[i]);
       if (p.z() <= 0) return;
       double s[4];
-      auto acc = probs[f].accessor<float, 3>();
-      if (!SampleProbabilities(acc, cam.intrinsics.width, cam.intrinsics.height, p.x(), p.y(), s)) return;
+      if (!SampleProbabilities(frame, cam.intrinsics.width, cam.intrinsics.height, p.x(), p.y(), s)) return;
       for (int c = 0; c < 4; ++c) votes[c] += s[c];
       any = true;
     };

@@ -124,6 +124,14 @@ float Frame::DepthAt(int x, int y) const {
   return static_cast<float>(depth_.data_ptr<at::Half>()[int64_t(y) * depth_.size(1) + x]);
 }
 
+Eigen::Vector4f Frame::SemanticProbAt(int x, int y) const {
+  ATLASGS_CHECK(semantic_prob_.defined() && x >= 0 && y >= 0 && x < semantic_prob_.size(1) &&
+                    y < semantic_prob_.size(0),
+                "frame ", name, ": no pixel (", x, ", ", y, ") in its semantic probabilities");
+  const uint8_t* p = semantic_prob_.data_ptr<uint8_t>() + (int64_t(y) * semantic_prob_.size(1) + x) * kNumSemanticClasses;
+  return Eigen::Vector4f(float(p[0]), float(p[1]), float(p[2]), float(p[3])) / 255.0f;
+}
+
 void Frame::SetImage(const torch::Tensor& rgb) { image_ = Quantise(rgb, 0, 1, 255, torch::kUInt8); }
 void Frame::SetDepth(const torch::Tensor& depth) { depth_ = StoreDepth(depth); }
 void Frame::SetDepthFar(const torch::Tensor& far) { depth_far_ = StoreFlag(far); }

@@ -45,8 +45,10 @@ struct Frame {
   torch::Tensor Sky() const;
   // One pixel of the image (0 <= x < W, 0 <= y < H), without converting the whole image.
   Eigen::Vector3f RgbAt(int x, int y) const;
-  // One pixel of the depth prior, likewise (the frame must have one).
+  // One pixel of the depth prior, and of the semantic probabilities, likewise (the frame must have
+  // them): the values the whole-map getters give there.
   float DepthAt(int x, int y) const;
+  Eigen::Vector4f SemanticProbAt(int x, int y) const;
 
   // Undefined tensors clear the map. Masks keep only "> 0".
   void SetImage(const torch::Tensor& rgb);

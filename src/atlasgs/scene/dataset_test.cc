@@ -62,6 +62,27 @@ TEST(Frame, MapsRoundTripWithinTheirQuantisation) {
   EXPECT_THROW(f.frame.RgbAt(FullFrame::kW, 0), std::exception);
 }
 
+// The one-pixel getters (used where decoding whole maps of every frame would hold them all at
+// once) give exactly the whole-map getters' values.
+TEST(Frame, PixelGettersGiveTheMapsValuesBitForBit) {
+  const FullFrame f;
+  const torch::Tensor depth = f.frame.Depth().contiguous(), prob = f.frame.SemanticProb().contiguous();
+  const float* d = depth.data_ptr<float>();
+  const float* p = prob.data_ptr<float>();
+  int64_t depth_mismatches = 0, prob_mismatches = 0;
+  for (int y = 0; y < FullFrame::kH; ++y)
+    for (int x = 0; x < FullFrame::kW; ++x, ++d, p += kNumSemanticClasses) {
+      depth_mismatches += f.frame.DepthAt(x, y) != *d;
+      const Eigen::Vector4f q = f.frame.SemanticProbAt(x, y);
+      for (int c = 0; c < kNumSemanticClasses; ++c) prob_mismatches += q[c] != p[c];
+    }
+  EXPECT_EQ(depth_mismatches, 0);
+  EXPECT_EQ(prob_mismatches, 0);
+  EXPECT_THROW(f.frame.DepthAt(0, FullFrame::kH), std::exception);
+  EXPECT_THROW(f.frame.SemanticProbAt(-1, 0), std::exception);
+  EXPECT_THROW(Frame{}.DepthAt(0, 0), std::exception);
+}
+
 TEST(Frame, OutOfRangeAndNonFiniteValuesAreClampedAndUndefinedClears) {
   Frame f;
   const float inf = std::numeric_limits<float>::infinity(), nan = std::numeric_limits<float>::quiet_NaN();

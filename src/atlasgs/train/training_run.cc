@@ -5,6 +5,7 @@
 
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/train/checkpoint_store.h"
+#include "atlasgs/util/allocator.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/file_io.h"
 #include "atlasgs/util/log.h"
@@ -125,6 +126,12 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
                 : std::string());
   }
   for (const auto& line : trainer.DescribeLossTerms()) LogInfo("loss ", line);
+  // The set-up freed the COLMAP model, each frame's float32 maps while it loaded and the anchoring's
+  // work between long-lived blocks, where the heap would keep it (1,000 frames at 640x480: ~2 GB).
+  const int64_t released = ReleaseFreeHeapMemory();
+  LogInfo("memory: ", std::lround(ResidentBytes() / 1e6), " MB resident at the first iteration (",
+          std::lround(released / 1e6), " MB freed by the set-up returned), peak ", std::lround(PeakResidentBytes() / 1e6),
+          " MB so far");
 
   std::ofstream log(options.run_dir / "log.jsonl", std::ios::app);
   std::vector<int> checkpoint_its;
