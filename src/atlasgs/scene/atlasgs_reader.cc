@@ -114,7 +114,7 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
   Dataset ds;
   ds.root = root;
   const fs::path sparse = FindSparseModelDir(root);
-  const ColmapModel model = ReadColmapModel(sparse);
+  ColmapModel model = ReadColmapModel(sparse);
   const fs::path image_dir = root / "images";
   ATLASGS_CHECK(fs::is_directory(image_dir), image_dir.string(), ": image folder not found");
 
@@ -146,6 +146,26 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
         priors[i].*prior.file = FindPrior(root / prior.name, f.stem, prior.extensions);
     }
   }
+
+  // Point cloud straight from points3D (the reference requires a points3D.ply; we do not).
+  ds.points.xyz.reserve(model.points3D.size());
+  for (const auto& [id, pt] : model.points3D) {
+    ds.points.xyz.push_back(pt.xyz);
+    ds.points.rgb.push_back(pt.rgb.cast<float>() / 255.0f);
+    std::vector<uint32_t> track;
+    for (const auto& t : pt.track) track.push_back(frame_of_image.at(t.image_id));
+    std::sort(track.begin(), track.end());
+    track.erase(std::unique(track.begin(), track.end()), track.end());
+    ds.points.tracks.push_back(std::move(track));
+  }
+  bool any_track = false;
+  for (const auto& t : ds.points.tracks) any_track |= !t.empty();
+  if (!any_track) ds.points.tracks.clear();
+
+  // The model is not needed past here: its keypoints and tracks (1.4 GB for 1,000 frames with
+  // 26k observations each) are freed before the frames' maps load.
+  images.clear();
+  model = ColmapModel{};
 
   if (options.load_priors) CheckPriorNames(root, ds.frames);
 
@@ -191,22 +211,6 @@ Dataset LoadAtlasGSDataset(const fs::path& root, const DatasetOptions& options) 
   }
   for (auto& e : errors)
     if (e) std::rethrow_exception(e);
-
-  // Point cloud straight from points3D (the reference requires a points3D.ply; we do not).
-  ds.points.xyz.reserve(model.points3D.size());
-  for (const auto& [id, pt] : model.points3D) {
-    ds.points.xyz.push_back(pt.xyz);
-    ds.points.rgb.push_back(pt.rgb.cast<float>() / 255.0f);
-    std::vector<uint32_t> track;
-    for (const auto& t : pt.track) track.push_back(frame_of_image.at(t.image_id));
-    std::sort(track.begin(), track.end());
-    track.erase(std::unique(track.begin(), track.end()), track.end());
-    ds.points.tracks.push_back(std::move(track));
-  }
-  bool any_track = false;
-  for (const auto& t : ds.points.tracks) any_track |= !t.empty();
-  if (!any_track) ds.points.tracks.clear();
-
   for (const fs::path& s : {sparse / "structure_normal.txt", root / "sparse" / "structure_normal.txt"}) {
     if (fs::exists(s)) {
       ds.structure = ReadStructureFile(s);
