@@ -10,6 +10,7 @@
 #include "atlasgs/train/losses.h"
 #include "atlasgs/train/sfm_depth.h"
 #include "atlasgs/train/view_render.h"
+#include "atlasgs/util/allocator.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/threads.h"
 #include "atlasgs/util/file_io.h"
@@ -116,6 +117,7 @@ void Trainer::AnchorDepthPriors(const std::vector<std::vector<DepthSample>>* flo
   const DepthAnchoringOptions o = DepthAnchoringOptionsFor(options_);
   const auto start = std::chrono::steady_clock::now();
   anchoring_ = atlasgs::AnchorDepthPriors(dataset_, train_views_, o, floor_samples);
+  ReleaseFreeHeapMemory();  // the anchoring's back-projections and projected pools, between the frames' maps
   structure_->SetDepthTolerance(anchoring_.relative_tolerance);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   int64_t plane_samples = 0;

@@ -61,6 +61,7 @@ TrainedRun OpenTrainedRun(const fs::path& run_dir, bool load_priors, const fs::p
   dopt.resolution = run.config.train.resolution;
   dopt.load_priors = load_priors;
   run.dataset = std::make_unique<Dataset>(LoadDataset(run.config.scene, dopt));
+  ReleaseFreeHeapMemory();  // what loading freed between the frames' maps (as RunTraining)
   run.trainer = std::make_unique<Trainer>(run.config.train, *run.dataset);
   Trainer& trainer = *run.trainer;
   CheckpointStore(run_dir).LoadNewestGood([&](const fs::path& p) { trainer.LoadCheckpoint(p); });
@@ -108,6 +109,9 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
   dopt.resolution = train.resolution;
   LogInfo("loading ", options.scene.string(), " (resolution factor ", train.resolution, ")");
   const Dataset dataset = LoadDataset(options.scene, dopt);
+  // Loading frees each frame's float32 maps between the frames' compact ones (2.4 GB retained at
+  // 1,000 frames of 640x480): returned now, before the anchoring adds its own.
+  ReleaseFreeHeapMemory();
   Trainer trainer(train, dataset);
   if (resume) {
     const fs::path ckpt = store.LoadNewestGood([&](const fs::path& p) { trainer.LoadCheckpoint(p); });
@@ -126,8 +130,7 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
                 : std::string());
   }
   for (const auto& line : trainer.DescribeLossTerms()) LogInfo("loss ", line);
-  // The set-up freed the COLMAP model, each frame's float32 maps while it loaded and the anchoring's
-  // work between long-lived blocks, where the heap would keep it (1,000 frames at 640x480: ~2 GB).
+  // What the rest of the set-up freed (the anchoring's work, the initial cloud's) goes back too.
   const int64_t released = ReleaseFreeHeapMemory();
   LogInfo("memory: ", std::lround(ResidentBytes() / 1e6), " MB resident at the first iteration (",
           std::lround(released / 1e6), " MB freed by the set-up returned), peak ", std::lround(PeakResidentBytes() / 1e6),
