@@ -109,12 +109,16 @@ void BackProjectTargets(const Dataset& ds, const std::vector<int>& views, const 
   ThrowIfInterrupted("the depth anchoring");
 }
 
-// The frames of `candidates` (other than `view`) whose targets `view` is fitted against: those with a
-// run of back-projected targets in its frustum (the others add no point), at most max_frames of them,
-// the ones with the most such runs (ties to the earlier candidate); in the candidates' order, so that
-// the sums run in the same order as without a limit.
+// The frames of `candidates` (other than `view`) whose targets `view` is fitted against: all of them
+// when they are at most max_frames (ProjectPool culls what is out of view), else the max_frames with
+// the most runs of back-projected targets in its frustum (ties to the earlier candidate; frames with
+// none add no point); in the candidates' order, so that the sums run as without a limit.
 std::vector<int> PoolFor(const Dataset& ds, int view, const std::vector<int>& candidates,
                          const std::vector<BackProjectedTargets>& back_projected, int max_frames) {
+  std::vector<int> others;
+  for (int g : candidates)
+    if (g != view) others.push_back(g);
+  if (static_cast<int>(others.size()) <= max_frames) return others;  // no ranking: no sphere test twice
   const Camera& camera = ds.frames[view].camera;
   const ViewFrustum frustum(camera, camera.intrinsics.width, camera.intrinsics.height);
   std::vector<std::pair<int, int>> in_view;  // (-runs in view, position in candidates)
