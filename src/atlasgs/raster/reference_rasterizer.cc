@@ -133,10 +133,11 @@ void ReferenceRasterize(const raster_kernels::SurfelInputs<S>& in,
           continue;
         }
         const Vec3 sol = A.inverse() * (-s.center_view);
-        const S u = sol(0), v = sol(1), z = sol(2);
+        const S u = sol(0), v = sol(1);
         const S rho3 = u * u + v * v;
         const S rho2 = S(kFilterInvSquare) * ((s.cx - x) * (s.cx - x) + (s.cy - y) * (s.cy - y));
         const bool use_2d = opt.low_pass_filter && rho2 < rho3;
+        const S z = use_2d && opt.low_pass_centre_depth ? s.center_view.z() : sol(2);
         const S rho = use_2d ? rho2 : rho3;
         flags |= use_2d ? 2 : 0;
         if (!(z >= near)) {

@@ -38,6 +38,7 @@ KernelOptions ToKernelOptions(const RasterSettings& s) {
   o.min_transmittance = s.min_transmittance;
   o.tight_bbox = s.tight_bbox;
   o.low_pass_filter = s.low_pass_filter;
+  o.low_pass_centre_depth = s.low_pass_centre_depth;
   o.detach_semantics = s.detach_semantics;
   o.num_threads = s.num_threads;
   return o;

@@ -15,9 +15,12 @@
 // - support: a surfel is evaluated on the pixels of its screen rectangle |x - centre| <= extent
 //   (extent = max(conic half extent at the opacity-aware cutoff, cutoff * sqrt(2)/2)), not on
 //   every pixel of the 16x16 tiles its square touches: the image does not depend on tiling;
+// - where the low-pass filter wins, the depth is the centre's, not the intersection's
+//   (RasterSettings::low_pass_centre_depth);
 // - the backward is the exact derivative of the forward: zero gradient through the active 0.99
-//   alpha clamp, the low-pass branch's depth gradient also flows through (u, v), and the
-//   low-pass-centre gradient uses the actual cutoff and its dependence on the opacity;
+//   alpha clamp, with e0ed020's intersection depth its low-pass branch's depth gradient also flows
+//   through (u, v), and the low-pass-centre gradient uses the actual cutoff and its dependence on
+//   the opacity;
 // - the quaternion is normalised inside, with gradient;
 // - the plane-distance channel (AtlasGS' visualisation-only output 11) is not produced.
 // The backward's float sums depend on how tiles were split over threads (rounding level).
@@ -51,6 +54,15 @@ struct RasterSettings {
   bool detach_semantics = true;  // semantic losses reach only the semantic inputs
   bool tight_bbox = true;        // AtlasGS' opacity-aware cutoff
   bool low_pass_filter = true;
+  // Where the low-pass filter wins, the depth (expected, median, distortion) is the surfel centre's
+  // view z, as in hbb1/diff-surfel-rasterization's INTERSECT_DEPTH variant, not the ray-plane
+  // intersection's, which e0ed020 (AtlasGS' copy) takes (false). A surfel seen nearly edge-on is drawn
+  // by the low-pass filter, where the ray meets its plane far from the centre: a depth up to metres
+  // off the surfel, whose gradient w.r.t. the rotation grows without bound as the incidence goes to
+  // 0. On the clean street the road surfels within |n . ray| < 0.02 (1 % of them) gave the depth
+  // losses' rotation gradients 5-60x those of all the other road surfels together, outweighed the
+  // normal and structure terms 40x in the shared rotation MLP, and stood the road up (docs/results.md).
+  bool low_pass_centre_depth = true;
   double near_plane = 0.2;
   double far_plane = 100.0;      // distortion depth mapping
   double alpha_max = 0.99;

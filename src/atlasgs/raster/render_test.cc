@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <iostream>
+
 #include "atlasgs/raster/raster_test_util.h"
 #include "atlasgs/raster/reference_rasterizer.h"
 #include "atlasgs/raster/synthetic_surfels.h"
@@ -201,23 +204,40 @@ TEST(RenderSurfels, SurfelPlaneRendersItsOwnDepthAndNormal) {
   };
   const SurfelTensors s{make(means, {count, 3}), make(scales, {count, 2}), make(quats, {count, 4}),
                         make(opacities, {count}), make(colors, {count, 3}), make(semantics, {count, 4})};
-  const RenderOutput out = RenderSurfels(s, camera);
-  const auto K = camera.intrinsics;
-  int checked = 0;
-  for (int y = 0; y < K.height; ++y)
-    for (int x = 0; x < K.width; ++x) {
-      const double alpha = out.alpha[y][x].item<double>();
-      ASSERT_GT(alpha, 0.99) << "pixel " << x << "," << y << " not covered";
-      const Eigen::Vector3d ray((x + 0.5 - K.cx) / K.fx, (y + 0.5 - K.cy) / K.fy, 1.0);
-      const double z = c / n.dot(ray);
-      EXPECT_NEAR(out.depth_sum[y][x].item<double>() / alpha, z, 1e-6 * z) << x << "," << y;
-      EXPECT_NEAR(out.median_depth[y][x].item<double>(), z, 1e-6 * z) << x << "," << y;
-      Eigen::Vector3d rendered_normal(out.normal[y][x][0].item<double>(), out.normal[y][x][1].item<double>(),
-                                      out.normal[y][x][2].item<double>());
-      EXPECT_GT(rendered_normal.normalized().dot(n), 1 - 1e-9) << x << "," << y;
-      ++checked;
-    }
-  EXPECT_EQ(checked, K.width * K.height);
+  // The surfels are ~0.8 px wide, so the low-pass filter draws many pixels. With e0ed020's
+  // intersection depth every pixel gets the plane's exact depth. With the centre depth
+  // (low_pass_centre_depth, the default) those pixels blend the depths of the centres within the
+  // filter's reach (3 sqrt(2)/2 = 2.12 px), front ones weighted more: an error up to the plane's
+  // depth change over that reach (measured: up to 0.8 % of the depth here, where the tilted plane's
+  // depth changes 1-2 cm per pixel; docs/results.md).
+  for (const bool centre_depth : {false, true}) {
+    RasterSettings settings;
+    settings.low_pass_centre_depth = centre_depth;
+    const RenderOutput out = RenderSurfels(s, camera, settings);
+    const auto K = camera.intrinsics;
+    int checked = 0;
+    double worst = 0;
+    for (int y = 0; y < K.height; ++y)
+      for (int x = 0; x < K.width; ++x) {
+        const double alpha = out.alpha[y][x].item<double>();
+        ASSERT_GT(alpha, 0.99) << "pixel " << x << "," << y << " not covered";
+        const Eigen::Vector3d ray((x + 0.5 - K.cx) / K.fx, (y + 0.5 - K.cy) / K.fy, 1.0);
+        const double z = c / n.dot(ray);
+        // |dz/dpixel| of the plane n.X = c along the image axes.
+        const double dz_dpx = std::abs(c) / (n.dot(ray) * n.dot(ray)) * std::hypot(n.x() / K.fx, n.y() / K.fy);
+        const double tolerance = centre_depth ? dz_dpx * 3 * std::sqrt(0.5) : 1e-6 * z;
+        const double depth = out.depth_sum[y][x].item<double>() / alpha;
+        worst = std::max(worst, std::abs(depth - z) / z);
+        EXPECT_NEAR(depth, z, tolerance) << x << "," << y;
+        EXPECT_NEAR(out.median_depth[y][x].item<double>(), z, tolerance) << x << "," << y;
+        Eigen::Vector3d rendered_normal(out.normal[y][x][0].item<double>(), out.normal[y][x][1].item<double>(),
+                                        out.normal[y][x][2].item<double>());
+        EXPECT_GT(rendered_normal.normalized().dot(n), 1 - 1e-9) << x << "," << y;
+        ++checked;
+      }
+    std::cout << "  centre depth " << centre_depth << ": worst relative depth error " << worst << "\n";
+    EXPECT_EQ(checked, K.width * K.height);
+  }
 }
 
 TEST(RenderSurfels, EmptySceneAndValidation) {

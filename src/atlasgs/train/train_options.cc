@@ -26,6 +26,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("num_threads", o.num_threads);
   v("max_bad_steps", o.max_bad_steps);
   v("detach_semantics", o.detach_semantics);
+  v("low_pass_centre_depth", o.low_pass_centre_depth);
   v("anchor.voxel_size", o.anchor.voxel_size);
   v("anchor.num_offsets", o.anchor.num_offsets);
   v("anchor.feature_dim", o.anchor.feature_dim);

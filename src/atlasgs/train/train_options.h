@@ -254,6 +254,8 @@ struct TrainOptions {
   ExposureOptions exposure;
   SkyOptions sky;
   bool detach_semantics = true;
+  // RasterSettings::low_pass_centre_depth; the reference's rasterizer (e0ed020): false.
+  bool low_pass_centre_depth = true;
 
   // Absolute iteration of a fraction of the run (rounded, >= 0).
   int At(double fraction) const;

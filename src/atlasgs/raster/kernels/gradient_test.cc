@@ -163,6 +163,18 @@ TEST(RasterGradients, MatchFiniteDifferencesWithoutTightBoxOrLowPass) {
   CheckAgainstFiniteDifferences(problem, set, 15);
 }
 
+// The scenes of MatchFiniteDifferencesAllChannels, which checked e0ed020's depth before the centre
+// depth became the default.
+TEST(RasterGradients, MatchFiniteDifferencesWithE0ed020sIntersectionDepthInTheLowPassBranch) {
+  for (uint64_t seed : {31, 32}) {
+    Problem problem(32, 32, seed);
+    problem.opt.detach_semantics = false;
+    problem.opt.low_pass_centre_depth = false;
+    const SurfelSet set = RandomSurfels(24, problem.camera, seed);
+    CheckAgainstFiniteDifferences(problem, set, 15);
+  }
+}
+
 TEST(RasterGradients, MatchFiniteDifferencesWithClampAndEarlyStop) {
   Problem problem(24, 24, 51);
   problem.opt.detach_semantics = false;

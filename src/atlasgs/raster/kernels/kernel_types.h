@@ -18,7 +18,7 @@ inline constexpr double kFilterSize = 0.70710678118654752;
 inline constexpr double kFilterInvSquare = 2.0;
 
 // Constants and switches; the defaults are those of AtlasGS (diff-surfel-rasterization e0ed020 with
-// TIGHTBBOX = 1, NUM_SEMANTICS = 4, detach_sem = True).
+// TIGHTBBOX = 1, NUM_SEMANTICS = 4, detach_sem = True), except low_pass_centre_depth.
 struct KernelOptions {
   double near_plane = 0.2;          // centre cull and per-pixel intersection cull (view z)
   double far_plane = 100.0;         // only used by the distortion depth mapping
@@ -27,6 +27,9 @@ struct KernelOptions {
   double min_transmittance = 1e-4;  // stop (without blending) when T would fall below this
   bool tight_bbox = true;           // opacity-aware cutoff sqrt(max(9 + 2 ln o, 1e-6)) instead of 3
   bool low_pass_filter = true;      // rho = min(rho3d, 2 |dx|^2)
+  // Where the low-pass filter wins, the depth is the centre's view z (Tw.z), not the ray-plane
+  // intersection's as in e0ed020 (false); see RasterSettings::low_pass_centre_depth.
+  bool low_pass_centre_depth = true;
   bool detach_semantics = true;     // semantic channels add nothing to dL/dalpha
   int num_threads = 0;              // OpenMP threads; 0 = OpenMP default
 };

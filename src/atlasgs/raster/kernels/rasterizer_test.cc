@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <iostream>
 #include <memory>
 
 #include "atlasgs/raster/raster_test_util.h"
@@ -78,6 +79,9 @@ TEST(TileRasterizer, MatchesReferenceWithOtherSwitches) {
   opt.tight_bbox = false;
   ExpectMatchesReference<double>(set, camera, opt, 1e-10);
   opt.low_pass_filter = false;
+  ExpectMatchesReference<double>(set, camera, opt, 1e-10);
+  opt = KernelOptions{};
+  opt.low_pass_centre_depth = false;
   ExpectMatchesReference<double>(set, camera, opt, 1e-10);
   opt = KernelOptions{};
   opt.num_threads = 1;
@@ -249,6 +253,15 @@ TEST(TileRasterizer, SurfelsBehindCameraAndEdgeOnAreHarmless) {
                     set.quats[4 * i + 3] = q.z();
     }
   }
+  // An exactly edge-on surfel's view cosine (culled at 0) and support rectangle are at the edge of
+  // rounding, and the kernels and the reference decide them differently. With e0ed020's
+  // intersection depth its pixels fail the near-plane test in both, so the two agree; with the
+  // centre depth (the default) one of them may draw it with the low-pass filter where the other
+  // culls it, so only finiteness is checked there.
+  KernelOptions e0ed020;
+  e0ed020.low_pass_centre_depth = false;
+  // Radii of the (ill-conditioned) edge-on conics may differ by rounding: not compared.
+  ExpectMatchesReference<double>(set, camera, e0ed020, 1e-10, nullptr, false);
   ImageSet<double> img(32, 32, set.count);
   TileRasterizer<double> r;
   const auto typed = set.As<double>();
@@ -257,8 +270,6 @@ TEST(TileRasterizer, SurfelsBehindCameraAndEdgeOnAreHarmless) {
   for (int i = 0; i < 10; ++i) EXPECT_EQ(img.radii[i], 0) << i;
   for (int c = 0; c < ImageSet<double>::kNumChannels; ++c)
     for (double v : img.channels[c]) ASSERT_TRUE(std::isfinite(v));
-  // Radii of the (ill-conditioned) edge-on conics may differ by rounding: not compared.
-  ExpectMatchesReference<double>(set, camera, KernelOptions{}, 1e-10, nullptr, false);
   // Backward stays finite too.
   std::vector<double> ones(32 * 32 * 4, 1.0);
   raster_kernels::ImageGrads<double> g{ones.data(), ones.data(), ones.data(), ones.data(),
@@ -272,6 +283,69 @@ TEST(TileRasterizer, SurfelsBehindCameraAndEdgeOnAreHarmless) {
                         &grads.semantics, &g2d})
     for (double x : *v) ASSERT_TRUE(std::isfinite(x));
   for (int i = 0; i < 10; ++i) EXPECT_EQ(grads.means[3 * i], 0.0);
+}
+
+// One surfel 2 m ahead of a 48 x 48 camera, its normal at `incidence` = |n . ray| to the viewing ray
+// (tilted about the camera's y axis: seen edge-on it is a vertical line through the image centre),
+// and the gradient of sum(depth_sum) w.r.t. its quaternion. Also returns depth_sum / alpha at the
+// most opaque pixel.
+double DepthRotationGradient(double incidence, bool centre_depth, double* depth_at_most_opaque = nullptr) {
+  const Camera camera = TestCamera(48, 48, 24.0, 24.0);
+  SurfelSet set = RandomSurfels(1, camera, 7);
+  const Rigid3 world_from_cam = camera.cam_from_world.Inverse();
+  const Eigen::Vector3d p_cam(0.003, 0.002, 2.0);
+  const Eigen::Vector3d p = world_from_cam * p_cam;
+  for (int c = 0; c < 3; ++c) set.means[c] = p[c];
+  set.scales[0] = set.scales[1] = 0.1;
+  set.opacities[0] = 0.8;
+  const double tilt = std::acos(incidence);
+  const Eigen::Vector3d n_cam(-std::sin(tilt), 0, -std::cos(tilt)), v_cam(0, 1, 0);
+  Eigen::Matrix3d rot_cam;
+  rot_cam << v_cam.cross(n_cam), v_cam, n_cam;
+  const Eigen::Quaterniond q(world_from_cam.rotation * rot_cam);
+  set.quats = {q.w(), q.x(), q.y(), q.z()};
+  KernelOptions opt;
+  opt.low_pass_centre_depth = centre_depth;
+  ImageSet<double> img(48, 48, 1);
+  TileRasterizer<double> r;
+  const auto typed = set.As<double>();
+  r.Forward(typed.View(1), ToCameraParams<double>(camera), opt, img.View(), nullptr);
+  if (depth_at_most_opaque) {
+    const auto& alpha = img.channels[2];
+    const int pix = int(std::max_element(alpha.begin(), alpha.end()) - alpha.begin());
+    *depth_at_most_opaque = img.channels[1][pix] / alpha[pix];
+  }
+  std::vector<double> zeros(48 * 48 * 4, 0.0), ones(48 * 48, 1.0);
+  raster_kernels::ImageGrads<double> g{zeros.data(), ones.data(), zeros.data(), zeros.data(),
+                                       zeros.data(), zeros.data(), zeros.data()};
+  SurfelSet grads;
+  grads.Resize(1);
+  std::vector<double> g2d(2);
+  r.Backward(g, {grads.means.data(), grads.scales.data(), grads.quats.data(), grads.opacities.data(),
+                 grads.colors.data(), grads.semantics.data(), g2d.data()});
+  return Eigen::Map<const Eigen::Vector4d>(grads.quats.data()).norm();
+}
+
+// A surfel seen nearly edge-on is drawn by the low-pass filter, where the ray meets its plane far
+// from the centre: that intersection's depth, and its gradient w.r.t. the rotation, grow without
+// bound as the incidence goes to 0. With low_pass_centre_depth the low-pass pixels take the
+// centre's depth and give the rotation no depth gradient; a surfel seen face-on is unchanged.
+TEST(TileRasterizer, CentreDepthKeepsAnEdgeOnSurfelsDepthGradientBounded) {
+  double depth_hit = 0, depth_centre = 0;
+  std::cout << "  |d sum(depth) / dq| by incidence, intersection / centre depth:";
+  for (double incidence : {0.003, 0.01, 0.03, 0.1, 0.9})
+    std::cout << " " << incidence << ": " << DepthRotationGradient(incidence, false) << " / "
+              << DepthRotationGradient(incidence, true);
+  const double edge_on_hit = DepthRotationGradient(0.01, false, &depth_hit);
+  const double edge_on_centre = DepthRotationGradient(0.01, true, &depth_centre);
+  const double face_on_hit = DepthRotationGradient(0.9, false), face_on_centre = DepthRotationGradient(0.9, true);
+  std::cout << "; depth at the most opaque pixel " << depth_hit << " / " << depth_centre << "\n";
+  EXPECT_NEAR(depth_centre, 2.0, 1e-9);            // the centre's view z
+  EXPECT_GT(std::abs(depth_hit - 2.0), 0.05);
+  EXPECT_GT(edge_on_hit, 100 * edge_on_centre);
+  EXPECT_GT(DepthRotationGradient(0.003, false), 2 * edge_on_hit);  // grows as the incidence falls
+  EXPECT_LT(DepthRotationGradient(0.003, true), 2 * edge_on_centre);
+  EXPECT_NEAR(face_on_centre, face_on_hit, 1e-3 * face_on_hit);
 }
 
 TEST(TileRasterizer, PrincipalPointShiftsImage) {

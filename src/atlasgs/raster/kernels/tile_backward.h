@@ -98,6 +98,7 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   const S dm_scale = far * near / (far - near);
   const S alpha_max = S(opt.alpha_max), alpha_min = S(opt.alpha_min);
   const bool low_pass = opt.low_pass_filter;
+  const bool centre_depth = low_pass && opt.low_pass_centre_depth;
   const bool sem_alpha = !opt.detach_semantics;
   using VV = simd::V<S>;
   using MV = simd::M<S>;
@@ -152,7 +153,10 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
         const VV rho2 = S(kFilterInvSquare) * (dx * dx + dy_sq);
         const MV use_2d = low_pass ? MV(rho2 < rho3) : MV{};
         const VV rho = use_2d ? rho2 : rho3;
-        const VV z = u * tw0 + v * tw1 + tw2;
+        // With centre_depth the low-pass branch's depth is tw2 alone: no depth gradient through (u, v).
+        const MV depth_at_centre = centre_depth ? use_2d : MV{};
+        const VV z_hit = u * tw0 + v * tw1 + tw2;
+        const VV z = depth_at_centre ? simd::Splat(tw2) : z_hit;
         const VV gauss = simd::Exp(S(-0.5) * rho);
         const VV alpha_raw = opacity * gauss;
         const MV clamped = alpha_raw > alpha_max;
@@ -202,8 +206,9 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
         const VV dgauss = clamped ? zero : opacity * da;
         const VV d_opacity = clamped ? zero : gauss * da;
         const VV dg_rho = -dgauss * gauss;
-        const VV du = dz * tw0 + (use_2d ? zero : dg_rho * u);
-        const VV dv = dz * tw1 + (use_2d ? zero : dg_rho * v);
+        const VV dz_uv = depth_at_centre ? zero : dz;  // the part of dz that flows through (u, v)
+        const VV du = dz_uv * tw0 + (use_2d ? zero : dg_rho * u);
+        const VV dv = dz_uv * tw1 + (use_2d ? zero : dg_rho * v);
         const VV dcx = use_2d ? dg_rho * S(kFilterInvSquare) * dx : zero;
         const VV dcy = use_2d ? dg_rho * (S(kFilterInvSquare) * dy) : zero;
         const VV dpx = du * inv, dpy = dv * inv, dpz = -(u * du + v * dv) * inv;
@@ -217,8 +222,8 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
         a_tv0 -= valid ? dl0 : zero;
         a_tv1 -= valid ? dl1 : zero;
         a_tv2 -= valid ? dl2 : zero;
-        a_tw0 += valid ? x * dk0 + y * dl0 + dz * u : zero;
-        a_tw1 += valid ? x * dk1 + y * dl1 + dz * v : zero;
+        a_tw0 += valid ? x * dk0 + y * dl0 + dz_uv * u : zero;
+        a_tw1 += valid ? x * dk1 + y * dl1 + dz_uv * v : zero;
         a_tw2 += valid ? x * dk2 + y * dl2 + dz : zero;
         a_cx += valid ? dcx : zero;
         a_cy += valid ? dcy : zero;

@@ -54,6 +54,7 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
   const S alpha_max = S(opt.alpha_max), alpha_min = S(opt.alpha_min);
   const S t_min = S(opt.min_transmittance);
   const bool low_pass = opt.low_pass_filter;
+  const bool centre_depth = low_pass && opt.low_pass_centre_depth;
   using VV = simd::V<S>;
   using MV = simd::M<S>;
   constexpr int kLanes = simd::kLanes;
@@ -98,8 +99,10 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
         const VV rho3 = u * u + v * v;
         const VV dx = gcx - x;
         const VV rho2 = S(kFilterInvSquare) * (dx * dx + dy_sq);
-        const VV rho = low_pass ? ((rho2 < rho3) ? rho2 : rho3) : rho3;
-        const VV z = u * tw0 + v * tw1 + tw2;
+        const MV use_2d = low_pass ? MV(rho2 < rho3) : MV{};
+        const VV rho = use_2d ? rho2 : rho3;
+        const VV z_hit = u * tw0 + v * tw1 + tw2;
+        const VV z = centre_depth ? (use_2d ? simd::Splat(tw2) : z_hit) : z_hit;
         const VV gauss = simd::Exp(S(-0.5) * rho);
         VV alpha = opacity * gauss;
         alpha = alpha > alpha_max ? alpha_maxv : alpha;
