@@ -15,8 +15,8 @@
 // - support: a surfel is evaluated on the pixels of its screen rectangle |x - centre| <= extent
 //   (extent = max(conic half extent at the opacity-aware cutoff, cutoff * sqrt(2)/2)), not on
 //   every pixel of the 16x16 tiles its square touches: the image does not depend on tiling;
-// - where the low-pass filter wins, the depth is the centre's, not the intersection's
-//   (RasterSettings::low_pass_centre_depth);
+// - where the low-pass filter wins, the depth is not always the intersection's
+//   (RasterSettings::low_pass_depth);
 // - the backward is the exact derivative of the forward: zero gradient through the active 0.99
 //   alpha clamp, with e0ed020's intersection depth its low-pass branch's depth gradient also flows
 //   through (u, v), and the low-pass-centre gradient uses the actual cutoff and its dependence on
@@ -34,6 +34,7 @@
 #include <memory>
 #include <string>
 
+#include "atlasgs/raster/kernels/kernel_types.h"
 #include "atlasgs/scene/camera.h"
 
 namespace atlasgs {
@@ -54,15 +55,18 @@ struct RasterSettings {
   bool detach_semantics = true;  // semantic losses reach only the semantic inputs
   bool tight_bbox = true;        // AtlasGS' opacity-aware cutoff
   bool low_pass_filter = true;
-  // Where the low-pass filter wins, the depth (expected, median, distortion) is the surfel centre's
-  // view z, as in hbb1/diff-surfel-rasterization's INTERSECT_DEPTH variant, not the ray-plane
-  // intersection's, which e0ed020 (AtlasGS' copy) takes (false). A surfel seen nearly edge-on is drawn
-  // by the low-pass filter, where the ray meets its plane far from the centre: a depth up to metres
-  // off the surfel, whose gradient w.r.t. the rotation grows without bound as the incidence goes to
-  // 0. On the clean street the road surfels within |n . ray| < 0.02 (1 % of them) gave the depth
-  // losses' rotation gradients 5-60x those of all the other road surfels together, outweighed the
-  // normal and structure terms 40x in the shared rotation MLP, and stood the road up (docs/results.md).
-  bool low_pass_centre_depth = true;
+  // The depth (expected, median, distortion) where the low-pass filter draws a surfel. A surfel seen
+  // nearly edge-on is drawn by the low-pass filter, where the ray meets its plane far from the
+  // centre: e0ed020 (AtlasGS' copy; kIntersection) takes that depth, up to metres off the surfel,
+  // with a gradient w.r.t. the rotation that grows without bound as the incidence goes to 0. On the
+  // clean street the road surfels within |n . ray| < 0.02 (1 % of them) gave the depth losses'
+  // rotation gradients 5-60x those of all the other road surfels together, outweighed the normal and
+  // structure terms 40x in the shared rotation MLP, and stood the road up (docs/results.md).
+  // kCentre (hbb1/diff-surfel-rasterization's INTERSECT_DEPTH variant) takes the centre's view z,
+  // which blurs a plane tiled with sub-pixel surfels by their depth differences; kClamped keeps the
+  // intersection where it lies within the disk the surfel can reach (LowPassDepthRadius), which
+  // holds both such planes exact and the edge-on gradient bounded.
+  raster_kernels::LowPassDepth low_pass_depth = raster_kernels::LowPassDepth::kClamped;
   double near_plane = 0.2;
   double far_plane = 100.0;      // distortion depth mapping
   double alpha_max = 0.99;
@@ -73,6 +77,11 @@ struct RasterSettings {
 
   void Validate() const;  // throws atlasgs::Error
 };
+
+// "intersection", "centre" or "clamped" (RasterSettings::low_pass_depth); throws atlasgs::Error
+// naming the valid values otherwise.
+raster_kernels::LowPassDepth ParseLowPassDepth(const std::string& name);
+const char* LowPassDepthName(raster_kernels::LowPassDepth mode);
 
 struct RenderOutput {
   torch::Tensor color;         // [H, W, 3]  sum w c + T bg

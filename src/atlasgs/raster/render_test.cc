@@ -205,14 +205,19 @@ TEST(RenderSurfels, SurfelPlaneRendersItsOwnDepthAndNormal) {
   const SurfelTensors s{make(means, {count, 3}), make(scales, {count, 2}), make(quats, {count, 4}),
                         make(opacities, {count}), make(colors, {count, 3}), make(semantics, {count, 4})};
   // The surfels are ~0.8 px wide, so the low-pass filter draws many pixels. With e0ed020's
-  // intersection depth every pixel gets the plane's exact depth. With the centre depth
-  // (low_pass_centre_depth, the default) those pixels blend the depths of the centres within the
-  // filter's reach (3 sqrt(2)/2 = 2.12 px), front ones weighted more: an error up to the plane's
-  // depth change over that reach (measured: up to 0.8 % of the depth here, where the tilted plane's
-  // depth changes 1-2 cm per pixel; docs/results.md).
-  for (const bool centre_depth : {false, true}) {
+  // intersection depth every pixel gets the plane's exact depth. With the centre depth those pixels
+  // blend the depths of the centres within the filter's reach (3 sqrt(2)/2 = 2.12 px), front ones
+  // weighted more: an error up to the plane's depth change over that reach (measured: up to 0.8 % of
+  // the depth here, where the tilted plane's depth changes 1-2 cm per pixel; docs/results.md). The
+  // clamped depth of each surfel lies on the plane between its centre's and the exact one (the same
+  // blend weights), so it stays within the same bound, and is exact where the intersection is within
+  // the clamp's disk: its mean error over the image is below the centre depth's.
+  using raster_kernels::LowPassDepth;
+  double mean_error[3] = {};
+  int mode_index = 0;
+  for (const LowPassDepth mode : {LowPassDepth::kIntersection, LowPassDepth::kCentre, LowPassDepth::kClamped}) {
     RasterSettings settings;
-    settings.low_pass_centre_depth = centre_depth;
+    settings.low_pass_depth = mode;
     const RenderOutput out = RenderSurfels(s, camera, settings);
     const auto K = camera.intrinsics;
     int checked = 0;
@@ -225,9 +230,10 @@ TEST(RenderSurfels, SurfelPlaneRendersItsOwnDepthAndNormal) {
         const double z = c / n.dot(ray);
         // |dz/dpixel| of the plane n.X = c along the image axes.
         const double dz_dpx = std::abs(c) / (n.dot(ray) * n.dot(ray)) * std::hypot(n.x() / K.fx, n.y() / K.fy);
-        const double tolerance = centre_depth ? dz_dpx * 3 * std::sqrt(0.5) : 1e-6 * z;
+        const double tolerance = mode == LowPassDepth::kIntersection ? 1e-6 * z : dz_dpx * 3 * std::sqrt(0.5);
         const double depth = out.depth_sum[y][x].item<double>() / alpha;
         worst = std::max(worst, std::abs(depth - z) / z);
+        mean_error[mode_index] += std::abs(depth - z) / z / (K.width * K.height);
         EXPECT_NEAR(depth, z, tolerance) << x << "," << y;
         EXPECT_NEAR(out.median_depth[y][x].item<double>(), z, tolerance) << x << "," << y;
         Eigen::Vector3d rendered_normal(out.normal[y][x][0].item<double>(), out.normal[y][x][1].item<double>(),
@@ -235,9 +241,12 @@ TEST(RenderSurfels, SurfelPlaneRendersItsOwnDepthAndNormal) {
         EXPECT_GT(rendered_normal.normalized().dot(n), 1 - 1e-9) << x << "," << y;
         ++checked;
       }
-    std::cout << "  centre depth " << centre_depth << ": worst relative depth error " << worst << "\n";
+    std::cout << "  " << LowPassDepthName(mode) << " depth: worst relative depth error " << worst << ", mean "
+              << mean_error[mode_index] << "\n";
     EXPECT_EQ(checked, K.width * K.height);
+    ++mode_index;
   }
+  EXPECT_LT(mean_error[2], mean_error[1]);
 }
 
 TEST(RenderSurfels, EmptySceneAndValidation) {

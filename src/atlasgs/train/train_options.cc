@@ -5,6 +5,7 @@
 #include <map>
 #include <type_traits>
 
+#include "atlasgs/raster/render.h"
 #include "atlasgs/util/error.h"
 
 namespace atlasgs {
@@ -26,7 +27,7 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("num_threads", o.num_threads);
   v("max_bad_steps", o.max_bad_steps);
   v("detach_semantics", o.detach_semantics);
-  v("low_pass_centre_depth", o.low_pass_centre_depth);
+  v("low_pass_depth", o.low_pass_depth);
   v("anchor.voxel_size", o.anchor.voxel_size);
   v("anchor.num_offsets", o.anchor.num_offsets);
   v("anchor.feature_dim", o.anchor.feature_dim);
@@ -250,6 +251,7 @@ int TrainOptions::At(double fraction) const {
 void TrainOptions::Validate() const {
   ATLASGS_CHECK(model == "atlasgs" || model == "2dgs", "model must be 'atlasgs' or '2dgs', got '", model, "'");
   ATLASGS_CHECK(iterations > 0, "iterations must be > 0, got ", iterations);
+  ParseLowPassDepth(low_pass_depth);
   ATLASGS_CHECK(resolution >= 1, "resolution must be >= 1, got ", resolution);
   ATLASGS_CHECK(llffhold >= 2, "llffhold must be >= 2");
   ATLASGS_CHECK(log_every > 0, "log_every must be > 0");
@@ -310,6 +312,11 @@ void ApplyJson(TrainOptions& options, const nlohmann::json& overrides, const std
   for (const auto& entry : flat) {  // not a structured binding: the lambda below captures them
     const std::string& key = entry.first;
     const nlohmann::json& value = entry.second;
+    if (key == "low_pass_centre_depth") {  // the boolean of earlier versions' configurations
+      ATLASGS_CHECK(value.is_boolean(), source, ": '", key, "' has the wrong type (got ", value.dump(), ")");
+      options.low_pass_depth = value.get<bool>() ? "centre" : "intersection";
+      continue;
+    }
     bool found = false;
     VisitFields(options, [&](const std::string& k, auto& field) {
       if (k != key) return;

@@ -254,8 +254,10 @@ struct TrainOptions {
   ExposureOptions exposure;
   SkyOptions sky;
   bool detach_semantics = true;
-  // RasterSettings::low_pass_centre_depth; the reference's rasterizer (e0ed020): false.
-  bool low_pass_centre_depth = true;
+  // RasterSettings::low_pass_depth: "intersection" (the reference's rasterizer, e0ed020), "centre" or
+  // "clamped". Configurations of earlier versions may say low_pass_centre_depth = true / false
+  // instead: "centre" / "intersection".
+  std::string low_pass_depth = "clamped";
 
   // Absolute iteration of a fraction of the run (rounded, >= 0).
   int At(double fraction) const;

@@ -64,6 +64,30 @@ TEST(TrainOptions, OverridesJsonAndSetRoundTrip) {
   EXPECT_THROW(ApplySetting(o, "loss.semantic=3x"), Error);  // a string for a bool
 }
 
+// The low-pass depth is one of three names; the boolean of earlier configurations still reads, so
+// that their runs resume with the depth they were trained with.
+TEST(TrainOptions, LowPassDepthNamesAndTheEarlierBoolean) {
+  TrainOptions o = PresetOptions("fast");
+  for (const char* name : {"intersection", "centre", "clamped"}) {
+    ApplySetting(o, std::string("low_pass_depth=") + name);
+    EXPECT_NO_THROW(o.Validate()) << name;
+  }
+  ApplyJson(o, nlohmann::json::parse(R"({"low_pass_centre_depth": false})"), "old/config.json");
+  EXPECT_EQ(o.low_pass_depth, "intersection");
+  ApplyJson(o, nlohmann::json::parse(R"({"low_pass_centre_depth": true})"), "old/config.json");
+  EXPECT_EQ(o.low_pass_depth, "centre");
+  EXPECT_FALSE(ToJson(o).contains("low_pass_centre_depth"));
+  EXPECT_THROW(ApplyJson(o, nlohmann::json::parse(R"({"low_pass_centre_depth": "yes"})"), "cfg"), Error);
+  ApplySetting(o, "low_pass_depth=center");
+  try {
+    o.Validate();
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'intersection', 'centre' or 'clamped', got 'center'"), std::string::npos)
+        << e.what();
+  }
+}
+
 // Integer options take integers in their range only: nlohmann converted 3e19 to an int with undefined
 // behaviour (fuzz finding, src/atlasgs/fuzz/regressions/config); an integral float is fine.
 TEST(TrainOptions, IntegerOptionsRejectFractionsAndOutOfRangeNumbers) {

@@ -444,12 +444,12 @@ TEST(Trainer, PlanesFromRenderFollowTheRenderedCeiling) {
   ds.structure = wrong;
   TrainOptions o = PresetOptions("test");
   o.iterations = 300;  // the semantics of the test preset label the ceiling from ~200 its on
-  // The rasterizer's depth of e0ed020 (low_pass_centre_depth=false), with which this option and the
-  // 3 cm below were measured: with the centre depth the same run's three updates put the ceiling 2.2,
-  // 1.5 and 3.1 cm below the GT (e0ed020: 2.5, 1.8 and 1.0 cm above); this tiny model's rendered
+  // With the rasterizer's default, clamped low-pass depth the three updates put the ceiling 1.0 and
+  // 1.6 cm below and 1.35 cm above the GT (e0ed020's intersection depth: 2.5, 1.8 and 1.0 cm above;
+  // the centre's depth: 2.2, 1.5 and 3.1 cm below, past the 3 cm here); this tiny model's rendered
   // ceiling is a few cm off the GT either way.
   for (const char* s : {"structure.start=0.8", "structure.wall_directions_interval=0.1", "structure.refit=false",
-                        "structure.planes_from_render=true", "low_pass_centre_depth=false"})
+                        "structure.planes_from_render=true"})
     ApplySetting(o, s);
   Trainer t(o, ds);
   t.Initialize();

@@ -163,15 +163,38 @@ TEST(RasterGradients, MatchFiniteDifferencesWithoutTightBoxOrLowPass) {
   CheckAgainstFiniteDifferences(problem, set, 15);
 }
 
-// The scenes of MatchFiniteDifferencesAllChannels, which checked e0ed020's depth before the centre
-// depth became the default.
-TEST(RasterGradients, MatchFiniteDifferencesWithE0ed020sIntersectionDepthInTheLowPassBranch) {
+// The scenes of MatchFiniteDifferencesAllChannels (the default, clamped depth) with the low-pass
+// branch's other depths: e0ed020's intersection and the centre's.
+TEST(RasterGradients, MatchFiniteDifferencesWithTheOtherLowPassDepths) {
+  for (const auto mode : {raster_kernels::LowPassDepth::kIntersection, raster_kernels::LowPassDepth::kCentre}) {
+    for (uint64_t seed : {31, 32}) {
+      Problem problem(32, 32, seed);
+      problem.opt.detach_semantics = false;
+      problem.opt.low_pass_depth = mode;
+      const SurfelSet set = RandomSurfels(24, problem.camera, seed);
+      CheckAgainstFiniteDifferences(problem, set, 15);
+    }
+  }
+}
+
+// The scenes of MatchFiniteDifferencesAllChannels have low-pass pixels whose intersection lies
+// beyond the clamp's disk, so the clamp's own derivative (through |(u, v)|) is checked there: the
+// three depths render different depth maps on them.
+TEST(RasterGradients, TheFiniteDifferenceScenesExerciseTheClampedDepth) {
+  using raster_kernels::LowPassDepth;
   for (uint64_t seed : {31, 32}) {
     Problem problem(32, 32, seed);
-    problem.opt.detach_semantics = false;
-    problem.opt.low_pass_centre_depth = false;
     const SurfelSet set = RandomSurfels(24, problem.camera, seed);
-    CheckAgainstFiniteDifferences(problem, set, 15);
+    const int depth_channel = 1;
+    ASSERT_STREQ(ImageSet<double>::kChannelNames[depth_channel], "depth_sum");
+    double depth[3];
+    int m = 0;
+    for (const auto mode : {LowPassDepth::kIntersection, LowPassDepth::kCentre, LowPassDepth::kClamped}) {
+      problem.opt.low_pass_depth = mode;
+      depth[m++] = problem.Losses(set)[depth_channel];
+    }
+    EXPECT_GT(std::abs(depth[2] - depth[0]), 1e-6 * std::abs(depth[0])) << "seed " << seed;
+    EXPECT_GT(std::abs(depth[2] - depth[1]), 1e-6 * std::abs(depth[1])) << "seed " << seed;
   }
 }
 

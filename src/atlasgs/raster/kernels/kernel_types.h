@@ -5,6 +5,7 @@
 // centre of pixel (i, j) is at (i + 0.5, j + 0.5)); all arrays are row-major, images [H, W, C].
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 namespace atlasgs::raster_kernels {
@@ -17,8 +18,21 @@ inline constexpr int kNumSemantics = 4;
 inline constexpr double kFilterSize = 0.70710678118654752;
 inline constexpr double kFilterInvSquare = 2.0;
 
+// The depth (expected, median, distortion) of a pixel where the low-pass filter draws a surfel
+// (rho2d < rho3d); see RasterSettings::low_pass_depth.
+enum class LowPassDepth {
+  kIntersection,  // the ray-plane intersection's, wherever it lies (e0ed020)
+  kCentre,        // the centre's view z (hbb1/diff-surfel-rasterization's INTERSECT_DEPTH variant)
+  kClamped,       // the intersection's, moved along the plane to the disk rho3d <= 2 ln(1 / alpha_min)
+};
+
+// The disk's radius (in units of the surfel's scales) beyond which no 3D Gaussian evaluation reaches
+// alpha_min: in the 3D branch every blended pixel lies within it, so the clamp acts only where the
+// low-pass filter draws.
+inline double LowPassDepthRadius(double alpha_min) { return std::sqrt(2.0 * std::log(1.0 / alpha_min)); }
+
 // Constants and switches; the defaults are those of AtlasGS (diff-surfel-rasterization e0ed020 with
-// TIGHTBBOX = 1, NUM_SEMANTICS = 4, detach_sem = True), except low_pass_centre_depth.
+// TIGHTBBOX = 1, NUM_SEMANTICS = 4, detach_sem = True), except low_pass_depth.
 struct KernelOptions {
   double near_plane = 0.2;          // centre cull and per-pixel intersection cull (view z)
   double far_plane = 100.0;         // only used by the distortion depth mapping
@@ -27,9 +41,7 @@ struct KernelOptions {
   double min_transmittance = 1e-4;  // stop (without blending) when T would fall below this
   bool tight_bbox = true;           // opacity-aware cutoff sqrt(max(9 + 2 ln o, 1e-6)) instead of 3
   bool low_pass_filter = true;      // rho = min(rho3d, 2 |dx|^2)
-  // Where the low-pass filter wins, the depth is the centre's view z (Tw.z), not the ray-plane
-  // intersection's as in e0ed020 (false); see RasterSettings::low_pass_centre_depth.
-  bool low_pass_centre_depth = true;
+  LowPassDepth low_pass_depth = LowPassDepth::kClamped;
   bool detach_semantics = true;     // semantic channels add nothing to dL/dalpha
   int num_threads = 0;              // OpenMP threads; 0 = OpenMP default
 };

@@ -80,9 +80,11 @@ TEST(TileRasterizer, MatchesReferenceWithOtherSwitches) {
   ExpectMatchesReference<double>(set, camera, opt, 1e-10);
   opt.low_pass_filter = false;
   ExpectMatchesReference<double>(set, camera, opt, 1e-10);
-  opt = KernelOptions{};
-  opt.low_pass_centre_depth = false;
-  ExpectMatchesReference<double>(set, camera, opt, 1e-10);
+  for (const auto mode : {raster_kernels::LowPassDepth::kIntersection, raster_kernels::LowPassDepth::kCentre}) {
+    opt = KernelOptions{};
+    opt.low_pass_depth = mode;
+    ExpectMatchesReference<double>(set, camera, opt, 1e-10);
+  }
   opt = KernelOptions{};
   opt.num_threads = 1;
   ExpectMatchesReference<double>(set, camera, opt, 1e-10);
@@ -256,10 +258,10 @@ TEST(TileRasterizer, SurfelsBehindCameraAndEdgeOnAreHarmless) {
   // An exactly edge-on surfel's view cosine (culled at 0) and support rectangle are at the edge of
   // rounding, and the kernels and the reference decide them differently. With e0ed020's
   // intersection depth its pixels fail the near-plane test in both, so the two agree; with the
-  // centre depth (the default) one of them may draw it with the low-pass filter where the other
-  // culls it, so only finiteness is checked there.
+  // centre's or the clamped depth (the default) one of them may draw it with the low-pass filter
+  // where the other culls it, so only finiteness is checked there.
   KernelOptions e0ed020;
-  e0ed020.low_pass_centre_depth = false;
+  e0ed020.low_pass_depth = raster_kernels::LowPassDepth::kIntersection;
   // Radii of the (ill-conditioned) edge-on conics may differ by rounding: not compared.
   ExpectMatchesReference<double>(set, camera, e0ed020, 1e-10, nullptr, false);
   ImageSet<double> img(32, 32, set.count);
@@ -285,11 +287,12 @@ TEST(TileRasterizer, SurfelsBehindCameraAndEdgeOnAreHarmless) {
   for (int i = 0; i < 10; ++i) EXPECT_EQ(grads.means[3 * i], 0.0);
 }
 
-// One surfel 2 m ahead of a 48 x 48 camera, its normal at `incidence` = |n . ray| to the viewing ray
-// (tilted about the camera's y axis: seen edge-on it is a vertical line through the image centre),
-// and the gradient of sum(depth_sum) w.r.t. its quaternion. Also returns depth_sum / alpha at the
-// most opaque pixel.
-double DepthRotationGradient(double incidence, bool centre_depth, double* depth_at_most_opaque = nullptr) {
+// One surfel 2 m ahead of a 48 x 48 camera (scales 0.1 m), its normal at `incidence` = |n . ray| to
+// the viewing ray (tilted about the camera's y axis: seen edge-on it is a vertical line through the
+// image centre), and the gradient of sum(depth_sum) w.r.t. its quaternion. Also returns
+// depth_sum / alpha at the most opaque pixel.
+double DepthRotationGradient(double incidence, raster_kernels::LowPassDepth mode,
+                             double* depth_at_most_opaque = nullptr) {
   const Camera camera = TestCamera(48, 48, 24.0, 24.0);
   SurfelSet set = RandomSurfels(1, camera, 7);
   const Rigid3 world_from_cam = camera.cam_from_world.Inverse();
@@ -305,7 +308,7 @@ double DepthRotationGradient(double incidence, bool centre_depth, double* depth_
   const Eigen::Quaterniond q(world_from_cam.rotation * rot_cam);
   set.quats = {q.w(), q.x(), q.y(), q.z()};
   KernelOptions opt;
-  opt.low_pass_centre_depth = centre_depth;
+  opt.low_pass_depth = mode;
   ImageSet<double> img(48, 48, 1);
   TileRasterizer<double> r;
   const auto typed = set.As<double>();
@@ -328,24 +331,35 @@ double DepthRotationGradient(double incidence, bool centre_depth, double* depth_
 
 // A surfel seen nearly edge-on is drawn by the low-pass filter, where the ray meets its plane far
 // from the centre: that intersection's depth, and its gradient w.r.t. the rotation, grow without
-// bound as the incidence goes to 0. With low_pass_centre_depth the low-pass pixels take the
-// centre's depth and give the rotation no depth gradient; a surfel seen face-on is unchanged.
-TEST(TileRasterizer, CentreDepthKeepsAnEdgeOnSurfelsDepthGradientBounded) {
-  double depth_hit = 0, depth_centre = 0;
-  std::cout << "  |d sum(depth) / dq| by incidence, intersection / centre depth:";
+// bound as the incidence goes to 0. The centre's depth gives the low-pass pixels no depth gradient
+// w.r.t. the rotation; the clamped depth stays on the surfel's disk (within LowPassDepthRadius x
+// scale of the centre's depth), so its gradient stays bounded too. A surfel seen face-on is drawn
+// (nearly) the same by all three.
+TEST(TileRasterizer, CentreAndClampedDepthsKeepAnEdgeOnSurfelsDepthGradientBounded) {
+  using raster_kernels::LowPassDepth;
+  const LowPassDepth hit = LowPassDepth::kIntersection, centre = LowPassDepth::kCentre,
+                     clamped = LowPassDepth::kClamped;
+  std::cout << "  |d sum(depth) / dq| by incidence, intersection / centre / clamped depth:";
   for (double incidence : {0.003, 0.01, 0.03, 0.1, 0.9})
-    std::cout << " " << incidence << ": " << DepthRotationGradient(incidence, false) << " / "
-              << DepthRotationGradient(incidence, true);
-  const double edge_on_hit = DepthRotationGradient(0.01, false, &depth_hit);
-  const double edge_on_centre = DepthRotationGradient(0.01, true, &depth_centre);
-  const double face_on_hit = DepthRotationGradient(0.9, false), face_on_centre = DepthRotationGradient(0.9, true);
-  std::cout << "; depth at the most opaque pixel " << depth_hit << " / " << depth_centre << "\n";
-  EXPECT_NEAR(depth_centre, 2.0, 1e-9);            // the centre's view z
+    std::cout << " " << incidence << ": " << DepthRotationGradient(incidence, hit) << " / "
+              << DepthRotationGradient(incidence, centre) << " / " << DepthRotationGradient(incidence, clamped);
+  double depth_hit = 0, depth_centre = 0, depth_clamped = 0;
+  const double edge_on_hit = DepthRotationGradient(0.01, hit, &depth_hit);
+  const double edge_on_centre = DepthRotationGradient(0.01, centre, &depth_centre);
+  const double edge_on_clamped = DepthRotationGradient(0.01, clamped, &depth_clamped);
+  std::cout << "; depth at the most opaque pixel " << depth_hit << " / " << depth_centre << " / "
+            << depth_clamped << "\n";
+  EXPECT_NEAR(depth_centre, 2.0, 1e-9);  // the centre's view z
   EXPECT_GT(std::abs(depth_hit - 2.0), 0.05);
+  EXPECT_LE(std::abs(depth_clamped - 2.0), raster_kernels::LowPassDepthRadius(1.0 / 255.0) * 0.1);
   EXPECT_GT(edge_on_hit, 100 * edge_on_centre);
-  EXPECT_GT(DepthRotationGradient(0.003, false), 2 * edge_on_hit);  // grows as the incidence falls
-  EXPECT_LT(DepthRotationGradient(0.003, true), 2 * edge_on_centre);
-  EXPECT_NEAR(face_on_centre, face_on_hit, 1e-3 * face_on_hit);
+  EXPECT_GT(edge_on_hit, 10 * edge_on_clamped);
+  EXPECT_GT(DepthRotationGradient(0.003, hit), 2 * edge_on_hit);  // grows as the incidence falls
+  EXPECT_LT(DepthRotationGradient(0.003, centre), 2 * edge_on_centre);
+  EXPECT_LT(DepthRotationGradient(0.003, clamped), 2 * edge_on_clamped);
+  const double face_on_hit = DepthRotationGradient(0.9, hit);
+  EXPECT_NEAR(DepthRotationGradient(0.9, centre), face_on_hit, 1e-3 * face_on_hit);
+  EXPECT_NEAR(DepthRotationGradient(0.9, clamped), face_on_hit, 1e-3 * face_on_hit);
 }
 
 TEST(TileRasterizer, PrincipalPointShiftsImage) {

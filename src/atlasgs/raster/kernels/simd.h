@@ -90,6 +90,23 @@ inline bool Any(const M<S>& m) {
   return false;
 }
 
+// Lane-wise square root, x >= 0.
+inline V<float> Sqrt(V<float> x) {
+#if defined(__AVX__)
+  __m256 v;
+  std::memcpy(&v, &x, sizeof(v));
+  v = _mm256_sqrt_ps(v);
+  std::memcpy(&x, &v, sizeof(x));
+#else
+  for (int i = 0; i < kLanes; ++i) x[i] = std::sqrt(x[i]);
+#endif
+  return x;
+}
+inline V<double> Sqrt(V<double> x) {
+  for (int i = 0; i < kLanes; ++i) x[i] = std::sqrt(x[i]);
+  return x;
+}
+
 // exp(x) for x <= 0, lane-wise; the float version is the same algorithm as KernelExp(float), so
 // scalar and vector code agree bit for bit; double uses std::exp (tests only).
 inline V<float> Exp(V<float> x) {

@@ -5,8 +5,9 @@
 // atomics; the caller reduces the pairs of each splat).
 //
 // Exactness (differences from the reference backward): the alpha clamp has zero gradient where
-// it is active; in the low-pass branch the depth z still depends on (u, v), so dL/dz is also
-// pushed through the ray-splat intersection (the reference only adds dL/dz (u, v, 1) to Tw).
+// it is active; in the low-pass branch the depth z (LowPassDepth kIntersection, kClamped) still
+// depends on (u, v), so dL/dz is also pushed through the ray-splat intersection (the reference only
+// adds dL/dz (u, v, 1) to Tw).
 #pragma once
 
 #include <algorithm>
@@ -21,14 +22,14 @@ namespace atlasgs::raster_kernels {
 template <typename S>
 struct alignas(64) BackwardTileScratch {
   // Inputs per pixel.
-  S dcolor[3][kTilePixels], ddepth[kTilePixels], dalpha[kTilePixels], dnormal[3][kTilePixels];
-  S dmedian[kTilePixels], ddist[kTilePixels], dsem[kNumSemantics][kTilePixels];
-  S bg_dot[kTilePixels], final_t[kTilePixels], final_a[kTilePixels], m1[kTilePixels], m2[kTilePixels];
-  S last[kTilePixels], median[kTilePixels];
+  S dcolor[3][kPlanePixels], ddepth[kPlanePixels], dalpha[kPlanePixels], dnormal[3][kPlanePixels];
+  S dmedian[kPlanePixels], ddist[kPlanePixels], dsem[kNumSemantics][kPlanePixels];
+  S bg_dot[kPlanePixels], final_t[kPlanePixels], final_a[kPlanePixels], m1[kPlanePixels], m2[kPlanePixels];
+  S last[kPlanePixels], median[kPlanePixels];
   // Running state: T and the "behind" accumulators (value blended behind the current surfel,
   // normalised by the transmittance in front of it).
-  S t[kTilePixels], b_color[3][kTilePixels], b_depth[kTilePixels], b_alpha[kTilePixels];
-  S b_normal[3][kTilePixels], b_sem[kNumSemantics][kTilePixels], b_dist[kTilePixels];
+  S t[kPlanePixels], b_color[3][kPlanePixels], b_depth[kPlanePixels], b_alpha[kPlanePixels];
+  S b_normal[3][kPlanePixels], b_sem[kNumSemantics][kPlanePixels], b_dist[kPlanePixels];
 };
 
 namespace detail {
@@ -98,7 +99,8 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   const S dm_scale = far * near / (far - near);
   const S alpha_max = S(opt.alpha_max), alpha_min = S(opt.alpha_min);
   const bool low_pass = opt.low_pass_filter;
-  const bool centre_depth = low_pass && opt.low_pass_centre_depth;
+  const LowPassDepth depth_mode = opt.low_pass_depth;
+  const S depth_radius = S(LowPassDepthRadius(opt.alpha_min));
   const bool sem_alpha = !opt.detach_semantics;
   using VV = simd::V<S>;
   using MV = simd::M<S>;
@@ -153,10 +155,9 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
         const VV rho2 = S(kFilterInvSquare) * (dx * dx + dy_sq);
         const MV use_2d = low_pass ? MV(rho2 < rho3) : MV{};
         const VV rho = use_2d ? rho2 : rho3;
-        // With centre_depth the low-pass branch's depth is tw2 alone: no depth gradient through (u, v).
-        const MV depth_at_centre = centre_depth ? use_2d : MV{};
         const VV z_hit = u * tw0 + v * tw1 + tw2;
-        const VV z = depth_at_centre ? simd::Splat(tw2) : z_hit;
+        const LowPassDepthLanes<S> depth = LowPassDepthOf<S>(depth_mode, use_2d, z_hit, rho3, tw2, depth_radius);
+        const VV z = depth.z;
         const VV gauss = simd::Exp(S(-0.5) * rho);
         const VV alpha_raw = opacity * gauss;
         const MV clamped = alpha_raw > alpha_max;
@@ -206,9 +207,14 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
         const VV dgauss = clamped ? zero : opacity * da;
         const VV d_opacity = clamped ? zero : gauss * da;
         const VV dg_rho = -dgauss * gauss;
-        const VV dz_uv = depth_at_centre ? zero : dz;  // the part of dz that flows through (u, v)
-        const VV du = dz_uv * tw0 + (use_2d ? zero : dg_rho * u);
-        const VV dv = dz_uv * tw1 + (use_2d ? zero : dg_rho * v);
+        // z = tw2 + share (z_hit - tw2): dz/dz_hit = share; a clamped share = radius / |(u, v)| adds
+        // -share (z_hit - tw2) (u, v) / |(u, v)|^2 to dz/d(u, v).
+        const VV dz_uv = dz * depth.share;
+        const VV kappa = depth.clamped ? (z_hit - tw2) / rho3 : zero;
+        const VV dz_du = depth.clamped ? dz_uv * (tw0 - kappa * u) : dz_uv * tw0;
+        const VV dz_dv = depth.clamped ? dz_uv * (tw1 - kappa * v) : dz_uv * tw1;
+        const VV du = dz_du + (use_2d ? zero : dg_rho * u);
+        const VV dv = dz_dv + (use_2d ? zero : dg_rho * v);
         const VV dcx = use_2d ? dg_rho * S(kFilterInvSquare) * dx : zero;
         const VV dcy = use_2d ? dg_rho * (S(kFilterInvSquare) * dy) : zero;
         const VV dpx = du * inv, dpy = dv * inv, dpz = -(u * du + v * dv) * inv;

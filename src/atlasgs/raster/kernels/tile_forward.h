@@ -8,6 +8,7 @@
 
 #include "atlasgs/raster/kernels/fast_math.h"
 #include "atlasgs/raster/kernels/kernel_types.h"
+#include "atlasgs/raster/kernels/low_pass_depth.h"
 #include "atlasgs/raster/kernels/simd.h"
 
 namespace atlasgs::raster_kernels {
@@ -22,13 +23,18 @@ struct PixelState {
   int32_t* median = nullptr; // position in the tile list of the median surfel (-1: none)
 };
 
+// The per-pixel planes of the tile scratch are kTilePixels long plus a pad: unpadded, every fourth
+// plane starts a multiple of 4 KiB after the first, and the loads of one plane wait on the stores
+// to another (4K aliasing; 3-6 % of the forward on the raster benchmark).
+inline constexpr int kPlanePixels = kTilePixels + 16;
+
 // Per-thread scratch for one tile; lives outside the pixel loops.
 template <typename S>
 struct alignas(64) ForwardTileScratch {
-  S t[kTilePixels], done[kTilePixels];
-  S color[3][kTilePixels], depth[kTilePixels], normal[3][kTilePixels], sem[kNumSemantics][kTilePixels];
-  S m1[kTilePixels], m2[kTilePixels], dist[kTilePixels];
-  S median_depth[kTilePixels], median_index[kTilePixels], last[kTilePixels];
+  S t[kPlanePixels], done[kPlanePixels];
+  S color[3][kPlanePixels], depth[kPlanePixels], normal[3][kPlanePixels], sem[kNumSemantics][kPlanePixels];
+  S m1[kPlanePixels], m2[kPlanePixels], dist[kPlanePixels];
+  S median_depth[kPlanePixels], median_index[kPlanePixels], last[kPlanePixels];
 };
 
 inline namespace ATLASGS_RASTER_ISA {
@@ -54,7 +60,8 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
   const S alpha_max = S(opt.alpha_max), alpha_min = S(opt.alpha_min);
   const S t_min = S(opt.min_transmittance);
   const bool low_pass = opt.low_pass_filter;
-  const bool centre_depth = low_pass && opt.low_pass_centre_depth;
+  const LowPassDepth depth_mode = opt.low_pass_depth;
+  const S depth_radius = S(LowPassDepthRadius(opt.alpha_min));
   using VV = simd::V<S>;
   using MV = simd::M<S>;
   constexpr int kLanes = simd::kLanes;
@@ -102,7 +109,7 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
         const MV use_2d = low_pass ? MV(rho2 < rho3) : MV{};
         const VV rho = use_2d ? rho2 : rho3;
         const VV z_hit = u * tw0 + v * tw1 + tw2;
-        const VV z = centre_depth ? (use_2d ? simd::Splat(tw2) : z_hit) : z_hit;
+        const VV z = LowPassDepthOf<S>(depth_mode, use_2d, z_hit, rho3, tw2, depth_radius).z;
         const VV gauss = simd::Exp(S(-0.5) * rho);
         VV alpha = opacity * gauss;
         alpha = alpha > alpha_max ? alpha_maxv : alpha;
