@@ -246,7 +246,7 @@ TEST(RenderSurfels, SurfelPlaneRendersItsOwnDepthAndNormal) {
     EXPECT_EQ(checked, K.width * K.height);
     ++mode_index;
   }
-  EXPECT_LT(mean_error[2], mean_error[1]);
+  EXPECT_LT(mean_error[2], 0.1 * mean_error[1]);  // measured: 1.0e-5 against 2.0e-3 (worst 0.036 % against 0.81 %)
 }
 
 TEST(RenderSurfels, EmptySceneAndValidation) {

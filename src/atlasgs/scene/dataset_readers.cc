@@ -1,6 +1,7 @@
 #include "atlasgs/scene/dataset_readers.h"
 
 #include "atlasgs/scene/frame_priors.h"
+#include "atlasgs/util/allocator.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
 
@@ -76,6 +77,9 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   }
   for (auto& e : errors)
     if (e) std::rethrow_exception(e);
+  // Loading frees each frame's float32 maps between the frames' compact ones (2.4 GB retained at
+  // 1,000 frames of 640x480): returned to the system before the caller's work adds its own.
+  ReleaseFreeHeapMemory();
   return ds;
 }
 

@@ -61,7 +61,6 @@ TrainedRun OpenTrainedRun(const fs::path& run_dir, bool load_priors, const fs::p
   dopt.resolution = run.config.train.resolution;
   dopt.load_priors = load_priors;
   run.dataset = std::make_unique<Dataset>(LoadDataset(run.config.scene, dopt));
-  ReleaseFreeHeapMemory();  // what loading freed between the frames' maps (as RunTraining)
   run.trainer = std::make_unique<Trainer>(run.config.train, *run.dataset);
   Trainer& trainer = *run.trainer;
   CheckpointStore(run_dir).LoadNewestGood([&](const fs::path& p) { trainer.LoadCheckpoint(p); });
@@ -109,9 +108,6 @@ TrainRunResult RunTraining(const TrainRunOptions& options, const std::atomic<boo
   dopt.resolution = train.resolution;
   LogInfo("loading ", options.scene.string(), " (resolution factor ", train.resolution, ")");
   const Dataset dataset = LoadDataset(options.scene, dopt);
-  // Loading frees each frame's float32 maps between the frames' compact ones (2.4 GB retained at
-  // 1,000 frames of 640x480): returned now, before the anchoring adds its own.
-  ReleaseFreeHeapMemory();
   Trainer trainer(train, dataset);
   if (resume) {
     const fs::path ckpt = store.LoadNewestGood([&](const fs::path& p) { trainer.LoadCheckpoint(p); });
