@@ -11,22 +11,6 @@
 
 namespace atlasgs {
 
-raster_kernels::LowPassDepth ParseLowPassDepth(const std::string& name) {
-  using raster_kernels::LowPassDepth;
-  for (const LowPassDepth mode : {LowPassDepth::kIntersection, LowPassDepth::kCentre, LowPassDepth::kClamped})
-    if (name == LowPassDepthName(mode)) return mode;
-  throw Error(StrCat("low_pass_depth must be 'intersection', 'centre' or 'clamped', got '", name, "'"));
-}
-
-const char* LowPassDepthName(raster_kernels::LowPassDepth mode) {
-  switch (mode) {
-    case raster_kernels::LowPassDepth::kIntersection: return "intersection";
-    case raster_kernels::LowPassDepth::kCentre: return "centre";
-    case raster_kernels::LowPassDepth::kClamped: return "clamped";
-  }
-  return "?";
-}
-
 void RasterSettings::Validate() const {
   for (double b : background) ATLASGS_CHECK(std::isfinite(b), "RasterSettings: background must be finite");
   ATLASGS_CHECK(near_plane > 0, "RasterSettings: near_plane must be > 0, got ", near_plane);

@@ -78,11 +78,6 @@ struct RasterSettings {
   void Validate() const;  // throws atlasgs::Error
 };
 
-// "intersection", "centre" or "clamped" (RasterSettings::low_pass_depth); throws atlasgs::Error
-// naming the valid values otherwise.
-raster_kernels::LowPassDepth ParseLowPassDepth(const std::string& name);
-const char* LowPassDepthName(raster_kernels::LowPassDepth mode);
-
 struct RenderOutput {
   torch::Tensor color;         // [H, W, 3]  sum w c + T bg
   torch::Tensor depth_sum;     // [H, W]     sum w z (expected depth = depth_sum / alpha)

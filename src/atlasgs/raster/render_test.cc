@@ -241,7 +241,7 @@ TEST(RenderSurfels, SurfelPlaneRendersItsOwnDepthAndNormal) {
         EXPECT_GT(rendered_normal.normalized().dot(n), 1 - 1e-9) << x << "," << y;
         ++checked;
       }
-    std::cout << "  " << LowPassDepthName(mode) << " depth: worst relative depth error " << worst << ", mean "
+    std::cout << "  " << raster_kernels::LowPassDepthName(mode) << " depth: worst relative depth error " << worst << ", mean "
               << mean_error[mode_index] << "\n";
     EXPECT_EQ(checked, K.width * K.height);
     ++mode_index;

@@ -5,7 +5,7 @@
 #include <map>
 #include <type_traits>
 
-#include "atlasgs/raster/render.h"
+#include "atlasgs/raster/kernels/kernel_types.h"
 #include "atlasgs/util/error.h"
 
 namespace atlasgs {
@@ -251,7 +251,7 @@ int TrainOptions::At(double fraction) const {
 void TrainOptions::Validate() const {
   ATLASGS_CHECK(model == "atlasgs" || model == "2dgs", "model must be 'atlasgs' or '2dgs', got '", model, "'");
   ATLASGS_CHECK(iterations > 0, "iterations must be > 0, got ", iterations);
-  ParseLowPassDepth(low_pass_depth);
+  raster_kernels::ParseLowPassDepth(low_pass_depth);
   ATLASGS_CHECK(resolution >= 1, "resolution must be >= 1, got ", resolution);
   ATLASGS_CHECK(llffhold >= 2, "llffhold must be >= 2");
   ATLASGS_CHECK(log_every > 0, "log_every must be > 0");

@@ -223,7 +223,7 @@ void Trainer::Initialize() {
 RasterSettings Trainer::raster_settings() const {
   RasterSettings s;
   s.detach_semantics = options_.detach_semantics;
-  s.low_pass_depth = ParseLowPassDepth(options_.low_pass_depth);
+  s.low_pass_depth = raster_kernels::ParseLowPassDepth(options_.low_pass_depth);
   s.num_threads = options_.num_threads;
   return s;
 }

@@ -7,6 +7,9 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
+
+#include "atlasgs/util/error.h"
 
 namespace atlasgs::raster_kernels {
 
@@ -25,6 +28,23 @@ enum class LowPassDepth {
   kCentre,        // the centre's view z (hbb1/diff-surfel-rasterization's INTERSECT_DEPTH variant)
   kClamped,       // the intersection's, moved along the plane to the disk rho3d <= 2 ln(1 / alpha_min)
 };
+
+inline const char* LowPassDepthName(LowPassDepth mode) {
+  switch (mode) {
+    case LowPassDepth::kIntersection: return "intersection";
+    case LowPassDepth::kCentre: return "centre";
+    case LowPassDepth::kClamped: return "clamped";
+  }
+  return "?";
+}
+
+// "intersection", "centre" or "clamped"; throws atlasgs::Error naming the valid values otherwise.
+// Header-only, so that option parsing needs no rasterizer library.
+inline LowPassDepth ParseLowPassDepth(const std::string& name) {
+  for (const LowPassDepth mode : {LowPassDepth::kIntersection, LowPassDepth::kCentre, LowPassDepth::kClamped})
+    if (name == LowPassDepthName(mode)) return mode;
+  throw Error(StrCat("low_pass_depth must be 'intersection', 'centre' or 'clamped', got '", name, "'"));
+}
 
 // The disk's radius (in units of the surfel's scales) beyond which no 3D Gaussian evaluation reaches
 // alpha_min: in the 3D branch every blended pixel lies within it, so the clamp acts only where the
