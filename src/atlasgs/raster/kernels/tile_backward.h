@@ -210,9 +210,12 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
         // z = tw2 + share (z_hit - tw2): dz/dz_hit = share; a clamped share = radius / |(u, v)| adds
         // -share (z_hit - tw2) (u, v) / |(u, v)|^2 to dz/d(u, v).
         const VV dz_uv = dz * depth.share;
-        const VV kappa = depth.clamped ? (z_hit - tw2) / rho3 : zero;
-        const VV dz_du = depth.clamped ? dz_uv * (tw0 - kappa * u) : dz_uv * tw0;
-        const VV dz_dv = depth.clamped ? dz_uv * (tw1 - kappa * v) : dz_uv * tw1;
+        VV dz_du = dz_uv * tw0, dz_dv = dz_uv * tw1;
+        if (simd::Any<S>(depth.clamped)) {  // the division only where some lane needs it
+          const VV kappa = depth.clamped ? (z_hit - tw2) / rho3 : zero;
+          dz_du = depth.clamped ? dz_uv * (tw0 - kappa * u) : dz_du;
+          dz_dv = depth.clamped ? dz_uv * (tw1 - kappa * v) : dz_dv;
+        }
         const VV du = dz_du + (use_2d ? zero : dg_rho * u);
         const VV dv = dz_dv + (use_2d ? zero : dg_rho * v);
         const VV dcx = use_2d ? dg_rho * S(kFilterInvSquare) * dx : zero;
