@@ -23,11 +23,10 @@ uint64_t HashCombine(uint64_t h, uint64_t v) {
 // the centre's, the intersection's, or the intersection moved along the plane to the disk
 // |(u, v)| <= LowPassDepthRadius (the centre's where that is NaN: a ray parallel to the plane).
 template <typename S>
-S LowPassDepthAt(const raster_kernels::KernelOptions& opt, S centre_z, S intersection_z, S rho3) {
+S LowPassDepthAt(raster_kernels::LowPassDepth mode, S radius, S centre_z, S intersection_z, S rho3) {
   using raster_kernels::LowPassDepth;
-  if (opt.low_pass_depth == LowPassDepth::kIntersection) return intersection_z;
-  if (opt.low_pass_depth == LowPassDepth::kCentre) return centre_z;
-  const S radius = S(raster_kernels::LowPassDepthRadius(opt.alpha_min));
+  if (mode == LowPassDepth::kIntersection) return intersection_z;
+  if (mode == LowPassDepth::kCentre) return centre_z;
   if (!(rho3 > radius * radius)) return intersection_z;
   const S z = centre_z + radius / std::sqrt(rho3) * (intersection_z - centre_z);
   return std::isnan(z) ? centre_z : z;
@@ -125,6 +124,7 @@ void ReferenceRasterize(const raster_kernels::SurfelInputs<S>& in,
     return static_cast<float>(a.depth) < static_cast<float>(b.depth);
   });
   const S near = S(opt.near_plane), far = S(opt.far_plane);
+  const S depth_radius = S(raster_kernels::LowPassDepthRadius(opt.alpha_min));
   if (signature) {
     signature->surfel_hash = surfel_hash;
     signature->pixel_hashes.assign(size_t(cam.width) * cam.height, 0);
@@ -151,13 +151,11 @@ void ReferenceRasterize(const raster_kernels::SurfelInputs<S>& in,
         const S rho3 = u * u + v * v;
         const S rho2 = S(kFilterInvSquare) * ((s.cx - x) * (s.cx - x) + (s.cy - y) * (s.cy - y));
         const bool use_2d = opt.low_pass_filter && rho2 < rho3;
-        const S z = use_2d ? LowPassDepthAt(opt, s.center_view.z(), sol(2), rho3) : sol(2);
+        const S z = use_2d ? LowPassDepthAt(opt.low_pass_depth, depth_radius, s.center_view.z(), sol(2), rho3) : sol(2);
         const S rho = use_2d ? rho2 : rho3;
         flags |= use_2d ? 2 : 0;
-        if (use_2d && opt.low_pass_depth == raster_kernels::LowPassDepth::kClamped) {  // the clamp's kink
-          const S radius = S(raster_kernels::LowPassDepthRadius(opt.alpha_min));
-          h = HashCombine(h, rho3 > radius * radius ? 1 : 2);
-        }
+        if (use_2d && opt.low_pass_depth == raster_kernels::LowPassDepth::kClamped)  // the clamp's kink
+          h = HashCombine(h, rho3 > depth_radius * depth_radius ? 1 : 2);
         if (!(z >= near)) {
           h = HashCombine(h, uint64_t(s.index) << 8 | flags | 4);
           continue;

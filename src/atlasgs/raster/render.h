@@ -18,9 +18,9 @@
 // - where the low-pass filter wins, the depth is not always the intersection's
 //   (RasterSettings::low_pass_depth);
 // - the backward is the exact derivative of the forward: zero gradient through the active 0.99
-//   alpha clamp, with e0ed020's intersection depth its low-pass branch's depth gradient also flows
-//   through (u, v), and the low-pass-centre gradient uses the actual cutoff and its dependence on
-//   the opacity;
+//   alpha clamp, with the intersection's and the clamped low-pass depth the low-pass branch's depth
+//   gradient also flows through (u, v), and the low-pass-centre gradient uses the actual cutoff and
+//   its dependence on the opacity;
 // - the quaternion is normalised inside, with gradient;
 // - the plane-distance channel (AtlasGS' visualisation-only output 11) is not produced.
 // The backward's float sums depend on how tiles were split over threads (rounding level).
