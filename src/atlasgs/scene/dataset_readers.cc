@@ -42,7 +42,9 @@ void OrientNormalsTowardCamera(Frame& f, const fs::path& root) {
   f.SetNormal(torch::where(away.unsqueeze(-1), -normal, normal));
 }
 
-void Downscale(Frame& f, double factor) {
+}  // namespace
+
+void DownscaleFrame(Frame& f, double factor) {
   Intrinsics& k = f.camera.intrinsics;
   const int w = DownscaledSize(k.width, factor), h = DownscaledSize(k.height, factor);
   if (w == k.width && h == k.height) return;
@@ -58,8 +60,6 @@ void Downscale(Frame& f, double factor) {
   if (f.HasDepthFar()) f.SetDepthFar(ResizeMask(f.DepthFar(), w, h));
 }
 
-}  // namespace
-
 Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   options.Validate();
   const DatasetLayout layout = DetectLayout(root);
@@ -70,7 +70,7 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   for (size_t i = 0; i < ds.frames.size(); ++i) {
     try {
       OrientNormalsTowardCamera(ds.frames[i], root);
-      Downscale(ds.frames[i], options.resolution);
+      DownscaleFrame(ds.frames[i], options.resolution);
     } catch (...) {
       errors[i] = std::current_exception();
     }

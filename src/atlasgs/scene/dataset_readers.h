@@ -28,6 +28,9 @@ DatasetLayout DetectLayout(const std::filesystem::path& root);
 // semantics/), which makes it an AtlasGS dataset.
 bool HasPriorFolders(const std::filesystem::path& root);
 Dataset LoadDataset(const std::filesystem::path& root, const DatasetOptions& options = {});
+// A frame's image, priors and intrinsics downscaled by `factor` >= 1 (frame_priors.h's filters),
+// as loading with DatasetOptions::resolution does; unchanged where the size does not change.
+void DownscaleFrame(Frame& frame, double factor);
 
 Dataset LoadAtlasGSDataset(const std::filesystem::path& root, const DatasetOptions& options);
 Dataset LoadMonoSDFDataset(const std::filesystem::path& root, const DatasetOptions& options);

@@ -18,6 +18,8 @@ void VisitFields(TrainOptions& o, Visitor&& v) {
   v("model", o.model);
   v("iterations", o.iterations);
   v("resolution", o.resolution);
+  v("coarse_until", o.coarse_until);
+  v("coarse_factor", o.coarse_factor);
   v("seed", o.seed);
   v("eval", o.eval);
   v("llffhold", o.llffhold);
@@ -253,6 +255,8 @@ void TrainOptions::Validate() const {
   ATLASGS_CHECK(iterations > 0, "iterations must be > 0, got ", iterations);
   raster_kernels::ParseLowPassDepth(low_pass_depth);
   ATLASGS_CHECK(resolution >= 1, "resolution must be >= 1, got ", resolution);
+  ATLASGS_CHECK(coarse_until >= 0 && coarse_until < 1, "coarse_until must be a fraction in [0, 1), got ", coarse_until);
+  ATLASGS_CHECK(coarse_factor >= 1 && std::isfinite(coarse_factor), "coarse_factor must be >= 1, got ", coarse_factor);
   ATLASGS_CHECK(llffhold >= 2, "llffhold must be >= 2");
   ATLASGS_CHECK(log_every > 0, "log_every must be > 0");
   ATLASGS_CHECK(At(growth_schedule.interval) >= 1, "growth.interval x iterations must be >= 1 iteration");

@@ -226,6 +226,12 @@ struct TrainOptions {
   std::string model = "atlasgs";  // "atlasgs" (anchors) or "2dgs" (explicit surfels, ablation row 1)
   int iterations = 40000;
   double resolution = 1.0;        // downscale factor applied on load
+  // Coarse to fine (not in the reference): iterations up to `coarse_until` (a fraction of the run;
+  // 0 = off) train on the views downscaled by a further `coarse_factor` (image, priors, masks and
+  // depth targets alike, as `resolution` does), where the rasterizer and the per-pixel losses cost
+  // about 1 / coarse_factor^2 of a full-resolution step.
+  double coarse_until = 0;
+  double coarse_factor = 2;
   uint64_t seed = 0;
   bool eval = false;              // hold out every 8th view (sorted by name), as --eval
   int llffhold = 8;

@@ -6,6 +6,8 @@
 #include <sstream>
 
 #include "atlasgs/atlanta/floor_refine.h"
+#include "atlasgs/scene/dataset_readers.h"
+#include "atlasgs/scene/frame_priors.h"
 #include "atlasgs/scene/point_filter.h"
 #include "atlasgs/train/losses.h"
 #include "atlasgs/train/sfm_depth.h"
@@ -260,6 +262,33 @@ std::vector<std::string> Trainer::DescribeLossTerms() const {
   return lines;
 }
 
+Trainer::StepView Trainer::ViewForStep(int view, bool coarse) {
+  const torch::Tensor sky = sky_.active() ? sky_masks_[view] : torch::Tensor();
+  if (!coarse) {
+    if (!coarse_views_.empty()) {
+      coarse_views_.clear();
+      ReleaseFreeHeapMemory();
+      LogInfo("coarse to fine: full resolution from iteration ", iteration_);
+    }
+    return {&dataset_.frames[view], sky, anchored_depth(view)};
+  }
+  auto found = coarse_views_.find(view);
+  if (found == coarse_views_.end()) {
+    const Intrinsics& full = dataset_.frames[view].camera.intrinsics;
+    CoarseView c{dataset_.frames[view], {}, {}};
+    DownscaleFrame(c.frame, options_.coarse_factor);
+    const Intrinsics& k = c.frame.camera.intrinsics;
+    if (sky.defined()) c.sky = ResizeMask(sky, k.width, k.height);
+    if (const torch::Tensor target = anchored_depth(view); target.defined())
+      c.anchored_depth = ResizeDepth(target, k.width, k.height);
+    if (coarse_views_.empty())
+      LogInfo("coarse to fine: iterations up to ", options_.At(options_.coarse_until), " at 1/", options_.coarse_factor,
+              " resolution (", full.width, "x", full.height, " -> ", k.width, "x", k.height, ")");
+    found = coarse_views_.emplace(view, std::move(c)).first;
+  }
+  return {&found->second.frame, found->second.sky, found->second.anchored_depth};
+}
+
 int Trainer::NextView() {
   if (view_stack_.empty()) {
     view_stack_ = train_views_;
@@ -290,7 +319,10 @@ StepReport Trainer::Step() {
   }
   const int view = NextView();
   rep.view = view;
-  const Frame& frame = dataset_.frames[view];
+  const StepView step_view = ViewForStep(view, Coarse(it));
+  const Frame& frame = *step_view.frame;
+  rep.width = frame.camera.intrinsics.width;
+  rep.height = frame.camera.intrinsics.height;
   const auto& l = options_.loss;
 
   auto t0 = Clock::now();
@@ -315,7 +347,7 @@ StepReport Trainer::Step() {
     };
     const torch::Tensor color = exposure_.Apply(view, sky_.Composite(maps.color, maps.alpha, frame.camera));
     // Sky pixels: opacity to 0, and no normal term pulls surfels into them.
-    const torch::Tensor sky = sky_.active() ? sky_masks_[view] : torch::Tensor();
+    const torch::Tensor& sky = step_view.sky;
     const torch::Tensor keep = sky.defined() ? (1 - sky).unsqueeze(-1) : torch::Tensor();
     if (sky.defined()) add("sky", options_.sky.lambda, SkyBackground::OpacityLoss(maps.alpha, sky));
     const torch::Tensor image = frame.Image();  // decoded from 8 bits once per step
@@ -331,7 +363,7 @@ StepReport Trainer::Step() {
       add("depth", l.lambda_depth,
           ScaleShiftInvariantDepthLoss(maps.depth, prior, depth_mask(prior), l.depth_grad_alpha, l.depth_scales));
     }
-    if (const torch::Tensor target = anchored_depth(view);
+    if (const torch::Tensor& target = step_view.anchored_depth;
         l.sfm_depth && it > options_.At(l.sfm_depth_from) && target.defined())
       add("sfm_depth", l.lambda_sfm_depth, AnchoredDepthLoss(maps.depth, target, depth_mask(target)));
     if (l.normal_prior && frame.HasNormal()) {

@@ -46,6 +46,7 @@ struct StepTimings {
 struct StepReport {
   int iteration = 0;  // 1-based, as the reference counts
   int view = -1;
+  int width = 0, height = 0;  // the size the view was rendered at (smaller in the coarse phase)
   double loss = 0, psnr = 0;
   std::map<std::string, double> terms;
   int64_t surfels = 0, anchors = 0;
@@ -101,6 +102,15 @@ class Trainer {
 
  private:
   int NextView();
+  // A training view as one step sees it: the frame, its sky mask (undefined: none) and its metric
+  // depth target (undefined: not anchored), downscaled in the coarse phase (options coarse_until).
+  struct StepView {
+    const Frame* frame = nullptr;
+    torch::Tensor sky, anchored_depth;
+  };
+  StepView ViewForStep(int view, bool coarse);
+  // Whether iteration `it` trains at the coarse resolution.
+  bool Coarse(int it) const { return options_.coarse_until > 0 && it <= options_.At(options_.coarse_until); }
   std::string NonFiniteGradient();  // "gradient of <parameter>" or ""
   // Counts a skipped step (warning; throws after max_bad_steps in a row).
   void CountBadStep(StepReport& rep, const Frame& frame);
@@ -123,6 +133,12 @@ class Trainer {
   SkyBackground sky_;
   int64_t anchor_budget_ = 0;
   std::vector<int> train_views_, test_views_, view_stack_;
+  // The coarse phase's downscaled views, made on first use and freed when the phase ends.
+  struct CoarseView {
+    Frame frame;
+    torch::Tensor sky, anchored_depth;
+  };
+  std::map<int, CoarseView> coarse_views_;
   std::optional<Eigen::Vector4d> anchoring_floor_;  // (up, d_f) of the floor-plane re-anchoring, if any
   DepthAnchoring anchoring_;  // metric depth targets per frame; empty when no option needs them
   std::mt19937_64 rng_;

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <set>
 
 #include "atlasgs/atlanta/structure_estimation.h"
 #include "atlasgs/scene/dataset_readers.h"
@@ -576,6 +577,65 @@ TEST(Trainer, StructureOutdoorSceneHasNoCeilingAndTrains) {
   // Learning keeps gravity near the GT (the re-fit keeps the normal; the losses move it slowly).
   const AtlantaStructure gt = ReadStructureFile(d / "gt" / "structure.txt");
   EXPECT_GT(std::abs(t.structure().Current().gravity_normal.dot(gt.gravity_normal)), std::cos(2 * M_PI / 180));
+}
+
+// coarse_until 0.5 of 40 iterations: steps 1-20 render the views at half size, with every prior,
+// the depth targets and the sky mask downscaled alike, the rest at full size; a run interrupted in
+// the coarse phase resumes bit for bit.
+TEST(Trainer, CoarseToFineTrainsTheFirstStepsOnDownscaledViewsAndResumes) {
+  TrainOptions options = PresetOptions("test");
+  options.iterations = 40;
+  options.coarse_until = 0.5;
+  options.loss.sfm_depth = true;
+  const fs::path room = SmallRoom();
+  {
+    const Dataset ds = LoadDataset(room);
+    Trainer t(options, ds);
+    t.Initialize();
+    const Intrinsics& k = ds.frames[0].camera.intrinsics;
+    std::set<std::string> coarse_terms;
+    while (!t.Done()) {
+      const StepReport rep = t.Step();
+      ASSERT_TRUE(rep.skipped.empty()) << rep.iteration << ": " << rep.skipped;
+      const bool coarse = rep.iteration <= 20;
+      EXPECT_EQ(rep.width, coarse ? DownscaledSize(k.width, 2) : k.width) << rep.iteration;
+      EXPECT_EQ(rep.height, coarse ? DownscaledSize(k.height, 2) : k.height) << rep.iteration;
+      if (coarse)
+        for (const auto& [name, value] : rep.terms) coarse_terms.insert(name);
+    }
+    for (const char* term : {"rgb", "depth", "sfm_depth", "normal_prior", "semantic"})
+      EXPECT_TRUE(coarse_terms.count(term)) << term << " not trained in the coarse phase";
+    EXPECT_EQ(ds.frames[0].camera.intrinsics.width, k.width);  // the dataset's frames are left as they are
+  }
+  const auto [straight, interrupted] = StraightAndResumed(room, options, "coarse", 13);
+  const Dataset ds = LoadDataset(room);
+  Trainer ta(options, ds), tb(options, ds);
+  ta.LoadCheckpoint(LatestCheckpoint(straight));
+  tb.LoadCheckpoint(LatestCheckpoint(interrupted));
+  ExpectSameModel(ta, tb);
+}
+
+// The street's sky mask is downscaled with its view: the coarse phase keeps the sky empty too.
+TEST(Trainer, CoarseToFineDownscalesTheSkyMask) {
+  const fs::path d = MakeTestDir() / "street";
+  GenerateDataset(SmallSceneOptions(SynthSceneType::kStreet), d);
+  const Dataset ds = LoadDataset(d);
+  TrainOptions o = PresetOptions("test");
+  o.iterations = 20;  // growth.interval 0.05 needs 20
+  o.coarse_until = 0.2;
+  Trainer t(o, ds);
+  t.Initialize();
+  ASSERT_TRUE(t.sky().active());
+  int coarse_sky_views = 0;
+  while (!t.Done()) {
+    const StepReport rep = t.Step();
+    ASSERT_TRUE(rep.skipped.empty()) << rep.skipped;
+    if (rep.iteration > 4 || !t.sky_masks()[rep.view].defined()) continue;
+    ++coarse_sky_views;
+    EXPECT_TRUE(rep.terms.count("sky")) << rep.iteration;
+    EXPECT_LT(rep.width, ds.frames[rep.view].camera.intrinsics.width);
+  }
+  EXPECT_GT(coarse_sky_views, 0);
 }
 
 TEST(Trainer, SplitHoldsOutEveryEighthView) {

@@ -41,6 +41,7 @@ nlohmann::json ReportJson(const StepReport& r, double seconds) {
   if (!r.skipped.empty()) j["skipped"] = r.skipped;
   j["skipped_steps"] = r.skipped_total;
   j["pixel_pairs"] = r.pixel_pairs;
+  j["size"] = {r.width, r.height};
   for (const auto& [name, ms] : r.timings.Milliseconds()) j["timings_ms"][name] = ms;
   return j;
 }
