@@ -12,6 +12,7 @@
 #include "atlasgs/report/svg_chart.h"
 #include "atlasgs/scene/dataset_readers.h"
 #include "atlasgs/train/losses.h"
+#include "atlasgs/train/render_views.h"
 #include "atlasgs/train/trainer.h"
 #include "atlasgs/train/training_run.h"
 #include "atlasgs/train/view_render.h"
@@ -135,7 +136,7 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
     size_t next_shown = 0;
     for (size_t i = 0; i < metric_idx.size(); ++i) {
       const Frame& f = ds.frames[split_views[metric_idx[i]]];
-      const ViewMaps m = RenderView(trainer.model().DecodeForView(f.camera), f.camera, trainer.raster_settings());
+      const ViewMaps m = RenderTrainedView(trainer, f);
       const double psnr = Psnr(m.color, f.Image());
       const double ssim = Ssim(m.color.clamp(0, 1), f.Image()).item<double>();
       summary.mean_psnr += psnr / metric_idx.size();

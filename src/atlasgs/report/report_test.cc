@@ -11,6 +11,7 @@
 #include "atlasgs/mesh/extract_mesh.h"
 #include "atlasgs/report/svg_chart.h"
 #include "atlasgs/report/test_util.h"
+#include "atlasgs/train/render_views.h"
 #include "atlasgs/util/testing.h"
 
 namespace atlasgs {
@@ -48,6 +49,24 @@ TEST(ReportHelpers, NiceTicksAndCharts) {
 // every section and decodable embedded images. 60 iterations: after 30 the held-out PSNR sat at 4.9-5.1 dB,
 // on either side of the check depending on float summation order (the torch and the fused decoder
 // diverge from iteration 10 on at 1e-5 and then chaotically); after 60 it is 6.2-6.7 dB.
+// A street's run renders its learned sky behind the surfels: the report's held-out PSNR is the one
+// `render` measures (the report opens the run without priors, so the sky comes from the checkpoint).
+// Without the sky the report scored the realistic street's views 5.6-6.0 dB against 29.7 dB.
+TEST(Report, StreetReportRendersTheLearnedSky) {
+  const fs::path dir = MakeTestDir();
+  GenerateDataset(SmallSceneOptions(SynthSceneType::kStreet), dir / "street");
+  report_testing::ShortRun(dir / "street", dir / "run", "atlasgs", 20, /*eval=*/true);
+  const RenderViewsReport rendered = RenderViews(dir / "run", "test", dir / "rendered");
+  ReportOptions o;
+  o.num_views = 1;
+  o.mesh_views = 0;
+  const ReportSummary s = WriteReport(dir / "run", o);
+  ASSERT_EQ(s.split, "test");
+  ASSERT_EQ(s.metric_views, static_cast<int>(rendered.views.size()));
+  EXPECT_NEAR(s.mean_psnr, rendered.mean_psnr, 1e-9);
+  EXPECT_NEAR(s.mean_ssim, rendered.mean_ssim, 1e-9);
+}
+
 TEST(Report, EndToEndOnTinyRun) {
   const fs::path dir = MakeTestDir();
   const fs::path scene = report_testing::TinyRoom(dir / "scene", 9);

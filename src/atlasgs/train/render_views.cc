@@ -15,6 +15,12 @@
 namespace atlasgs {
 namespace fs = std::filesystem;
 
+ViewMaps RenderTrainedView(const Trainer& trainer, const Frame& frame) {
+  ViewMaps m = RenderView(trainer.model().DecodeForView(frame.camera), frame.camera, trainer.raster_settings());
+  m.color = trainer.sky().Composite(m.color, m.alpha, frame.camera);
+  return m;
+}
+
 RenderViewsReport RenderViews(const fs::path& run_dir, const std::string& split, const fs::path& out_dir) {
   ATLASGS_CHECK(split == "train" || split == "test", "--split must be train or test, got '", split, "'");
   const TrainedRun opened = OpenTrainedRun(run_dir);
@@ -31,8 +37,7 @@ RenderViewsReport RenderViews(const fs::path& run_dir, const std::string& split,
   nlohmann::json per_view = nlohmann::json::array();
   for (size_t i = 0; i < views.size(); ++i) {
     const Frame& f = ds.frames[views[i]];
-    ViewMaps m = RenderView(trainer.model().DecodeForView(f.camera), f.camera, trainer.raster_settings());
-    m.color = trainer.sky().Composite(m.color, m.alpha, f.camera);
+    const ViewMaps m = RenderTrainedView(trainer, f);
     RenderedView rv;
     rv.name = f.name;
     const torch::Tensor image = f.Image();

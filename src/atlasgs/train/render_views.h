@@ -5,6 +5,9 @@
 #include <string>
 #include <vector>
 
+#include "atlasgs/train/trainer.h"
+#include "atlasgs/train/view_render.h"
+
 namespace atlasgs {
 
 struct RenderedView {
@@ -16,6 +19,10 @@ struct RenderViewsReport {
   std::vector<RenderedView> views;
   double mean_psnr = 0, mean_ssim = 0;
 };
+
+// A view of a trained run as training saw it: the rasterizer's maps with the learned sky (if any)
+// composited behind the surfels in `color`.
+ViewMaps RenderTrainedView(const Trainer& trainer, const Frame& frame);
 
 // Writes <out>/{rgb,depth,normal,semantic}/<stem>.png, <out>/{depth,median_depth,alpha}_npy/<stem>.npy and
 // <out>/metrics.json. split = "train" | "test" (test needs a run trained with eval = true).

@@ -195,8 +195,16 @@ void SkyBackground::Save(torch::serialize::OutputArchive& archive) const {
 }
 
 void SkyBackground::Load(torch::serialize::InputArchive& archive) {
-  if (!active_) return;
-  if (!Adam::Saved(archive, kParam)) {
+  const bool saved = Adam::Saved(archive, kParam);
+  if (!active_) {
+    // Opened without the priors that find the sky (a run opened for its mesh or report): the
+    // checkpoint's environment still renders behind the surfels, as it did in training.
+    if (!saved || !options_.enabled) return;
+    params_.Add(kParam, torch::zeros({9, 3}), options_.lr.At(0));
+    active_ = true;
+    summary_ = "sky from the checkpoint";
+  }
+  if (!saved) {
     LogWarning("the checkpoint has no sky environment colour; it starts at the sky's mean colour");
     return;
   }

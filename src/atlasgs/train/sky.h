@@ -66,6 +66,7 @@ class SkyBackground {
   Adam& params() { return params_; }
   const Adam& params() const { return params_; }
   void Save(torch::serialize::OutputArchive& archive) const;
+  // Loads the environment; a checkpoint that has one activates an inactive sky (sky.enabled).
   void Load(torch::serialize::InputArchive& archive);
   std::string Summary() const { return summary_; }
 

@@ -263,7 +263,8 @@ std::vector<std::string> Trainer::DescribeLossTerms() const {
 }
 
 Trainer::StepView Trainer::ViewForStep(int view, bool coarse) {
-  const torch::Tensor sky = sky_.active() ? sky_masks_[view] : torch::Tensor();
+  // (A sky restored from a checkpoint may have no masks: the frames no longer show one.)
+  const torch::Tensor sky = sky_.active() && view < static_cast<int>(sky_masks_.size()) ? sky_masks_[view] : torch::Tensor();
   if (!coarse) {
     if (!coarse_views_.empty()) {
       coarse_views_.clear();
