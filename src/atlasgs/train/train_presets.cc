@@ -88,6 +88,13 @@
 // (mean 85.8 -> 88.2, range 8.3 -> 0.9 points; test PSNR -0.5/-0.7/-0.5 dB); realistic room seeds 0/1
 // 88.0/88.1 -> 88.3/88.0 %; demo room 95.7 -> 95.8 % (PSNR 36.5 -> 36.2 dB); clean street 88.7 %
 // (89.4 % with the ramp, 2 threads; its `structured` and `+l3d` rows 88.8 and 89.0 % on 1 thread).
+// fast: coarse to fine (coarse_until 0.3, not in the reference): the first 30 % of the run trains on
+// views at half size, ending before the structure terms (35 %) so that their re-fit and losses see
+// full-resolution views. Such a step costs about half a full one; training 9-17 % shorter. One run
+// each, 1 thread, side by side with the same binary without it (docs/results.md): demo room seeds
+// 0/1 F 95.75/95.77 -> 95.79/95.80 %, test PSNR 39.80/39.79 -> 39.33/39.70 dB; realistic room 88.76 ->
+// 88.92 %, 26.79 -> 26.82 dB; clean street 89.66 -> 89.76 %, 29.65 -> 29.51 dB; realistic street
+// 89.91 -> 89.61 %, 25.65 -> 25.56 dB.
 // test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
 // anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
@@ -102,6 +109,7 @@ const char* const kPresets = R"json({
   "paper": {},
   "fast": {
     "iterations": 3000,
+    "coarse_until": 0.3,
     "anchor": {"voxel_size": 0.02},
     "loss": {"normal_prior_surface_weight": 0.0, "normal_prior_ramp_until": 0.0, "sfm_depth": true, "lambda_sfm_depth": 1.0,
              "sfm_depth_propagate": true, "sfm_depth_consensus": 2, "sfm_depth_smooth_map": true,
