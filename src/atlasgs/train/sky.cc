@@ -209,6 +209,10 @@ void SkyBackground::Load(torch::serialize::InputArchive& archive) {
     return;
   }
   params_.Load(archive);
+  const torch::Tensor& sh = params_.Param(kParam);
+  ATLASGS_CHECK(sh.dim() == 2 && sh.size(0) == 9 && sh.size(1) == 3 && sh.scalar_type() == torch::kFloat32,
+                "checkpoint: the sky environment must be a float [9, 3] tensor, got ", sh.sizes(), " ",
+                sh.scalar_type());
 }
 
 }  // namespace atlasgs
