@@ -579,9 +579,9 @@ TEST(Trainer, StructureOutdoorSceneHasNoCeilingAndTrains) {
   EXPECT_GT(std::abs(t.structure().Current().gravity_normal.dot(gt.gravity_normal)), std::cos(2 * M_PI / 180));
 }
 
-// coarse_until 0.5 of 40 iterations: steps 1-20 render the views at half size, with every prior,
-// the depth targets and the sky mask downscaled alike, the rest at full size; a run interrupted in
-// the coarse phase resumes bit for bit.
+// coarse_until 0.5 of 40 iterations: steps 1-20 render the views at half size, with every prior and
+// the depth targets downscaled alike (the sky mask: the next test), the rest at full size; a run
+// interrupted in the coarse phase resumes bit for bit.
 TEST(Trainer, CoarseToFineTrainsTheFirstStepsOnDownscaledViewsAndResumes) {
   TrainOptions options = PresetOptions("test");
   options.iterations = 40;
