@@ -45,13 +45,9 @@ TEST(ReportHelpers, NiceTicksAndCharts) {
   EXPECT_NE(LineChartSvg({}, {}).find("no data"), std::string::npos);
 }
 
-// End to end: a test-preset run on a tiny synth room -> mesh -> eval metrics.json -> report.html with
-// every section and decodable embedded images. 60 iterations: after 30 the held-out PSNR sat at 4.9-5.1 dB,
-// on either side of the check depending on float summation order (the torch and the fused decoder
-// diverge from iteration 10 on at 1e-5 and then chaotically); after 60 it is 6.2-6.7 dB.
 // A street's run renders its learned sky behind the surfels: the report's held-out PSNR is the one
 // `render` measures (the report opens the run without priors, so the sky comes from the checkpoint).
-// Without the sky the report scored the realistic street's views 5.6-6.0 dB against 29.7 dB.
+// Without the sky the report scored the streets' test views 5.4-6.0 dB where render measured 25.6-29.7 dB.
 TEST(Report, StreetReportRendersTheLearnedSky) {
   const fs::path dir = MakeTestDir();
   GenerateDataset(SmallSceneOptions(SynthSceneType::kStreet), dir / "street");
@@ -67,6 +63,10 @@ TEST(Report, StreetReportRendersTheLearnedSky) {
   EXPECT_NEAR(s.mean_ssim, rendered.mean_ssim, 1e-9);
 }
 
+// End to end: a test-preset run on a tiny synth room -> mesh -> eval metrics.json -> report.html with
+// every section and decodable embedded images. 60 iterations: after 30 the held-out PSNR sat at 4.9-5.1 dB,
+// on either side of the check depending on float summation order (the torch and the fused decoder
+// diverge from iteration 10 on at 1e-5 and then chaotically); after 60 it is 6.2-6.7 dB.
 TEST(Report, EndToEndOnTinyRun) {
   const fs::path dir = MakeTestDir();
   const fs::path scene = report_testing::TinyRoom(dir / "scene", 9);

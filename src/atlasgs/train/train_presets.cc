@@ -93,8 +93,8 @@
 // full-resolution views. Such a step costs about half a full one; training 9-17 % shorter. One run
 // each, 1 thread, side by side with the same binary without it (docs/results.md): demo room seeds
 // 0/1 F 95.75/95.77 -> 95.79/95.80 %, test PSNR 39.80/39.79 -> 39.33/39.70 dB; realistic room seeds
-// 0/1 88.76/88.80 -> 88.92/88.82 %, 26.79/26.75 -> 26.82/26.73 dB; clean street 89.66 -> 89.76 %, 29.65 -> 29.51 dB; realistic street
-// 89.91 -> 89.61 %, 25.65 -> 25.56 dB.
+// 0/1 88.76/88.80 -> 88.92/88.82 %, 26.79/26.75 -> 26.82/26.73 dB; clean street 89.66 -> 89.76 %,
+// 29.65 -> 29.51 dB; realistic street 89.91 -> 89.61 %, 25.65 -> 25.56 dB.
 // test: no anchor budget (growth.max_anchors 0): its scenes are tiny (64 x 48 images), where one
 // anchor per 64 training pixels is fewer than the initial anchors and would stop all growth.
 #include <map>
