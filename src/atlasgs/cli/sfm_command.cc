@@ -3,8 +3,11 @@
 // `atlasgs sfm triangulate <scene>`: replaces a scene's SfM points by COLMAP's, triangulated from its
 // images at its existing (fixed) poses and intrinsics, as the reference's process_colmap.py does.
 // The old model folder is kept as <model>.bak (or .bak.1, ...).
+#include <algorithm>
 #include <iomanip>
 #include <iostream>
+#include <map>
+#include <numeric>
 
 #include "atlasgs/cli/command.h"
 #include "atlasgs/scene/dataset_readers.h"
@@ -116,15 +119,34 @@ fs::path ModelDirOf(const fs::path& path) {
   return fs::exists(path / "images.bin") || fs::exists(path / "images.txt") ? path : FindSparseModelDir(path);
 }
 
-int RunCompare(const std::string& estimate, const std::string& reference) {
+int RunCompare(const std::string& estimate, const std::string& reference, int worst) {
   const fs::path est_dir = ModelDirOf(estimate), ref_dir = ModelDirOf(reference);
-  const PoseComparison c = ComparePoses(ReadColmapModel(est_dir), ReadColmapModel(ref_dir));
+  const ColmapModel est = ReadColmapModel(est_dir);
+  const PoseComparison c = ComparePoses(est, ReadColmapModel(ref_dir));
   std::cout << std::fixed << std::setprecision(4) << "sfm compare: " << c.matched << " images in both " << est_dir.string()
-            << " and " << ref_dir.string() << "; similarity scale " << c.scale << "\n"
+            << " and " << ref_dir.string() << "; similarity scale " << c.scale << ", fitted on " << c.fitted
+            << " images (those within 3x the median errors)\n"
             << "  camera centres after alignment: median " << c.MedianCentreError() << ", max " << c.MaxCentreError()
             << " (reference units)\n"
             << std::setprecision(3) << "  rotations after alignment: median " << c.MedianRotationError() << " deg, max "
             << c.MaxRotationError() << " deg\n";
+  if (worst > 0) {
+    // The images with the largest centre errors, with the 3D points each observes (weakly supported
+    // registrations are the usual suspects).
+    std::map<std::string, int> observed;
+    for (const auto& [id, image] : est.images)
+      observed[fs::path(image.name).filename().string()] =
+          int(std::count_if(image.point3D_ids.begin(), image.point3D_ids.end(), [](int64_t p) { return p >= 0; }));
+    std::vector<int> order(c.matched);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return c.centre_errors[a] > c.centre_errors[b]; });
+    std::cout << "  worst images (centre error, rotation error, 3D points observed):\n";
+    for (int k = 0; k < std::min(worst, c.matched); ++k) {
+      const int i = order[k];
+      std::cout << std::setprecision(4) << "    " << c.names[i] << "  " << c.centre_errors[i] << "  "
+                << std::setprecision(3) << c.rotation_errors[i] << " deg  " << observed[c.names[i]] << "\n";
+    }
+  }
   return 0;
 }
 
@@ -142,6 +164,15 @@ CommandRunner Setup(CLI::App& app) {
   sfm->add_flag("--per-image-cameras", p->options.per_image_cameras, "One camera per photo (several cameras or zooms)");
   sfm->add_flag("--low-texture", p->options.low_texture,
                 "More SIFT features on plain surfaces (peak threshold / 3, domain-size pooling)");
+  sfm->add_option("--abs-pose-max-error", p->options.abs_pose_max_error,
+                  "Mapper: a view registers with 2D-3D inliers within this many px (COLMAP's default 12)")
+      ->capture_default_str();
+  sfm->add_option("--filter-max-error", p->options.filter_max_reproj_error,
+                  "Mapper: observations beyond this many px are dropped (COLMAP's default 4)")
+      ->capture_default_str();
+  sfm->add_option("--init-min-inliers", p->options.init_min_num_inliers,
+                  "Mapper: verified matches of the first pair, at least (COLMAP's default 100)")
+      ->capture_default_str();
   sfm->add_option("--poses", p->poses, "COLMAP model (cameras, images) with the photos' known PINHOLE poses");
   sfm->add_option("--matcher", p->matcher, "exhaustive | sequential")->capture_default_str();
   sfm->add_option("--overlap", p->options.colmap.sequential_overlap, "Sequential matcher: neighbours matched per image")
@@ -162,13 +193,15 @@ CommandRunner Setup(CLI::App& app) {
       ->capture_default_str();
   tri->add_option("--colmap", a->options.colmap, "COLMAP executable")->capture_default_str();
   auto cmp = std::make_shared<std::pair<std::string, std::string>>();
+  auto worst = std::make_shared<int>(0);
   CLI::App* compare = sfm->add_subcommand(
       "compare", "Camera pose errors of a model against a reference model after a similarity alignment");
   compare->add_option("model", cmp->first, "Model folder (or scene) to check")->required();
   compare->add_option("--reference", cmp->second, "Reference model folder (or scene), e.g. the GT poses")->required();
-  return [a, p, tri, compare, cmp] {
+  compare->add_option("--worst", *worst, "List the N images with the largest centre errors")->capture_default_str();
+  return [a, p, tri, compare, cmp, worst] {
     if (tri->parsed()) return RunTriangulate(*a);
-    if (compare->parsed()) return RunCompare(cmp->first, cmp->second);
+    if (compare->parsed()) return RunCompare(cmp->first, cmp->second, *worst);
     ATLASGS_CHECK(!p->photos.empty() && !p->scene.empty(),
                   "sfm: give a photo folder and the scene to write (atlasgs sfm <photos> -o <scene>), or "
                   "`atlasgs sfm triangulate <scene>`");

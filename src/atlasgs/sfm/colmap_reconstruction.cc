@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <set>
@@ -23,6 +24,12 @@ void SfmSceneOptions::Validate() const {
   static const std::set<std::string> kModels = {"PINHOLE", "SIMPLE_RADIAL", "OPENCV"};
   ATLASGS_CHECK(kModels.count(camera_model), "sfm: unknown camera model '", camera_model,
                 "' (expected PINHOLE, SIMPLE_RADIAL or OPENCV)");
+  ATLASGS_CHECK(abs_pose_max_error > 0 && std::isfinite(abs_pose_max_error), "sfm: abs_pose_max_error must be > 0 px, got ",
+                abs_pose_max_error);
+  ATLASGS_CHECK(filter_max_reproj_error > 0 && std::isfinite(filter_max_reproj_error),
+                "sfm: filter_max_reproj_error must be > 0 px, got ", filter_max_reproj_error);
+  ATLASGS_CHECK(init_min_num_inliers >= 15, "sfm: init_min_num_inliers must be >= 15 (COLMAP's verified-pair minimum), got ",
+                init_min_num_inliers);
   ATLASGS_CHECK(poses.empty() || fs::is_directory(poses), poses.string(),
                 ": --poses must be a COLMAP model folder (cameras and images .bin or .txt)");
 }
@@ -133,7 +140,10 @@ SfmSceneResult BuildSceneFromPhotos(const fs::path& photo_dir, const fs::path& s
     const ProcessResult mapped = runner.Run("mapper", "mapper",
                                             {"--database_path", db.string(), "--image_path", photo_dir.string(),
                                              "--output_path", (work / "sparse").string(), "--Mapper.num_threads",
-                                             threads});
+                                             threads, "--Mapper.abs_pose_max_error", ColmapNumber(options.abs_pose_max_error),
+                                             "--Mapper.filter_max_reproj_error",
+                                             ColmapNumber(options.filter_max_reproj_error), "--Mapper.init_min_num_inliers",
+                                             std::to_string(options.init_min_num_inliers)});
     if (!mapped.Succeeded() && mapped.term_signal != 0) throw Error(runner.FailureMessage("mapper", "mapper", mapped));
     const auto models = MapperModels(work / "sparse");
     result.num_models = int(models.size());
@@ -196,41 +206,78 @@ PoseComparison ComparePoses(const ColmapModel& estimate, const ColmapModel& refe
   }
   c.matched = int(c.names.size());
   ATLASGS_CHECK(c.matched >= 3, "sfm: only ", c.matched, " images are in both models; the comparison needs 3");
-  Eigen::Matrix3Xd est(3, c.matched), gt(3, c.matched);
+  std::vector<Eigen::Vector3d> est(c.matched), gt(c.matched);
   for (int i = 0; i < c.matched; ++i) {
-    est.col(i) = est_poses[i].Inverse().translation;
-    gt.col(i) = ref_poses[i].Inverse().translation;
+    est[i] = est_poses[i].Inverse().translation;
+    gt[i] = ref_poses[i].Inverse().translation;
   }
-  // reference ~ s M estimate + t. M from the cameras' orientations: each camera gives
-  // R_ref^T R_est, and M is their chordal mean (the rotation nearest their sum). Centres alone fix R
-  // poorly when the cameras lie near a plane, as a walk around a room does. s and t then fit the
-  // centres in the least-squares sense.
-  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
-  for (int i = 0; i < c.matched; ++i) sum += ref_poses[i].rotation.transpose() * est_poses[i].rotation;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d fix = Eigen::Matrix3d::Identity();
-  fix(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
-  // With X_ref = s M X_est + t a camera's rotation maps as R_ref = R_est M^T, i.e. M = R_ref^T R_est.
-  const Eigen::Matrix3d rot = svd.matrixU() * fix * svd.matrixV().transpose();
-  const Eigen::Vector3d est_mean = est.rowwise().mean(), gt_mean = gt.rowwise().mean();
-  double num = 0, den = 0;
-  for (int i = 0; i < c.matched; ++i) {
-    num += (rot * (est.col(i) - est_mean)).dot(gt.col(i) - gt_mean);
-    den += (est.col(i) - est_mean).squaredNorm();
+  // reference ~ s M estimate + t, fitted on the images in `use`. M from the cameras' orientations:
+  // each camera gives R_ref^T R_est, and M is their chordal mean (the rotation nearest their sum).
+  // Centres alone fix R poorly when the cameras lie near a plane, as a walk around a room does. s
+  // and t then fit the centres in the least-squares sense.
+  struct Similarity {
+    double scale = 1;
+    Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  };
+  auto fit = [&](const std::vector<char>& use) {
+    Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d est_mean = Eigen::Vector3d::Zero(), gt_mean = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (int i = 0; i < c.matched; ++i) {
+      if (!use[i]) continue;
+      sum += ref_poses[i].rotation.transpose() * est_poses[i].rotation;
+      est_mean += est[i], gt_mean += gt[i], ++n;
+    }
+    est_mean /= n, gt_mean /= n;
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d fix = Eigen::Matrix3d::Identity();
+    fix(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+    // With X_ref = s M X_est + t a camera's rotation maps as R_ref = R_est M^T, i.e. M = R_ref^T R_est.
+    Similarity sim;
+    sim.rot = svd.matrixU() * fix * svd.matrixV().transpose();
+    double num = 0, den = 0;
+    for (int i = 0; i < c.matched; ++i) {
+      if (!use[i]) continue;
+      num += (sim.rot * (est[i] - est_mean)).dot(gt[i] - gt_mean);
+      den += (est[i] - est_mean).squaredNorm();
+    }
+    ATLASGS_CHECK(den > 0 && num > 0,
+                  "sfm: the matched cameras of the estimate do not spread (or the frames are mirrored)");
+    sim.scale = num / den;
+    sim.shift = gt_mean - sim.scale * sim.rot * est_mean;
+    return sim;
+  };
+  auto errors = [&](const Similarity& sim) {
+    c.scale = sim.scale;
+    c.centre_errors.clear();
+    c.rotation_errors.clear();
+    for (int i = 0; i < c.matched; ++i) {
+      c.centre_errors.push_back((sim.scale * sim.rot * est[i] + sim.shift - gt[i]).norm());
+      // A reference-world point X is X_est = rot^T (X - t) / s in the estimate's frame, so the
+      // estimate's camera rotation in the reference frame is R_est rot^T.
+      const Eigen::Matrix3d d = ref_poses[i].rotation.transpose() * est_poses[i].rotation * sim.rot.transpose();
+      c.rotation_errors.push_back(Eigen::AngleAxisd(d).angle() * 180 / M_PI);
+    }
+  };
+  // A few misplaced cameras would drag a least-squares fit and spread their error over all the
+  // others: fit again on the cameras within 3x the median centre error (and 3x the median
+  // rotation error) of the previous fit, until the set stops changing.
+  double spread = 0;
+  for (int i = 0; i < c.matched; ++i) spread = std::max(spread, (gt[i] - gt[0]).norm());
+  std::vector<char> use(c.matched, 1);
+  errors(fit(use));
+  for (int round = 0; round < 5; ++round) {
+    const double centre_bound = std::max(3 * MedianOf(c.centre_errors), 1e-9 * spread);
+    const double rotation_bound = std::max(3 * MedianOf(c.rotation_errors), 1e-6);
+    std::vector<char> next(c.matched);
+    for (int i = 0; i < c.matched; ++i)
+      next[i] = c.centre_errors[i] <= centre_bound && c.rotation_errors[i] <= rotation_bound;
+    if (std::count(next.begin(), next.end(), 1) < std::max(3, c.matched / 2) || next == use) break;
+    use = next;
+    errors(fit(use));
   }
-  ATLASGS_CHECK(den > 0 && num > 0, "sfm: the matched cameras of the estimate do not spread (or the frames are mirrored)");
-  c.scale = num / den;
-  Eigen::Matrix4d sim = Eigen::Matrix4d::Identity();
-  sim.block<3, 3>(0, 0) = c.scale * rot;
-  sim.block<3, 1>(0, 3) = gt_mean - c.scale * rot * est_mean;
-  for (int i = 0; i < c.matched; ++i) {
-    const Eigen::Vector3d centre = sim.block<3, 3>(0, 0) * est.col(i) + sim.block<3, 1>(0, 3);
-    c.centre_errors.push_back((centre - gt.col(i)).norm());
-    // A reference-world point X is X_est = rot^T (X - t) / s in the estimate's frame, so the
-    // estimate's camera rotation in the reference frame is R_est rot^T.
-    const Eigen::Matrix3d d = ref_poses[i].rotation.transpose() * est_poses[i].rotation * rot.transpose();
-    c.rotation_errors.push_back(Eigen::AngleAxisd(d).angle() * 180 / M_PI);
-  }
+  c.fitted = int(std::count(use.begin(), use.end(), 1));
   return c;
 }
 

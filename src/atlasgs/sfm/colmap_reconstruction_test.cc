@@ -27,6 +27,13 @@ TEST(SfmScene, OptionsAndBadInputsAreNamed) {
   EXPECT_NO_THROW(o.Validate());
   o.camera_model = "FISHEYE";
   EXPECT_THROW_WITH(o.Validate(), "unknown camera model 'FISHEYE'");
+  SfmSceneOptions no_tolerance, nan_filter, small_pair;
+  no_tolerance.abs_pose_max_error = 0;
+  EXPECT_THROW_WITH(no_tolerance.Validate(), "abs_pose_max_error must be > 0 px, got 0");
+  nan_filter.filter_max_reproj_error = std::nan("");
+  EXPECT_THROW_WITH(nan_filter.Validate(), "filter_max_reproj_error must be > 0 px");
+  small_pair.init_min_num_inliers = 10;
+  EXPECT_THROW_WITH(small_pair.Validate(), "init_min_num_inliers must be >= 15");
   const fs::path dir = MakeTestDir();
   const SfmSceneOptions defaults;
   EXPECT_THROW_WITH(BuildSceneFromPhotos(dir / "nope", dir / "scene", defaults), "nope: photo folder not found");
@@ -40,6 +47,32 @@ TEST(SfmScene, OptionsAndBadInputsAreNamed) {
   SfmSceneOptions no_colmap;
   no_colmap.colmap.colmap = "atlasgs-no-such-colmap";
   EXPECT_THROW_WITH(BuildSceneFromPhotos(dir / "two", dir / "scene", no_colmap), "./run setup");
+}
+
+// The mapper gets the acceptance thresholds of the options (a stand-in colmap records its
+// arguments and, as the mapper, registers nothing: the error says so).
+TEST(SfmScene, MapperGetsTheAcceptanceThresholds) {
+  const fs::path dir = MakeTestDir();
+  fs::create_directories(dir / "photos");
+  for (const char* n : {"a.png", "b.png", "c.png"}) std::ofstream(dir / "photos" / n) << "x";
+  const fs::path fake = dir / "fake colmap";
+  std::ofstream(fake) << "#!/bin/sh\necho \"$*\" >> '" << (dir / "calls.txt").string() << "'\n"
+                      << "[ \"$1\" = mapper ] && exit 1\nexit 0\n";
+  fs::permissions(fake, fs::perms::owner_all);
+  SfmSceneOptions options;
+  options.colmap.colmap = fake.string();
+  options.abs_pose_max_error = 3.5;
+  options.filter_max_reproj_error = 1.5;
+  options.init_min_num_inliers = 150;
+  EXPECT_THROW_WITH(BuildSceneFromPhotos(dir / "photos", dir / "scene", options), "mapper registered 0 of 3 photos");
+  std::ifstream calls(dir / "calls.txt");
+  std::string line, mapper;
+  while (std::getline(calls, line))
+    if (line.rfind("mapper ", 0) == 0) mapper = line;
+  ASSERT_FALSE(mapper.empty());
+  for (const char* arg : {"--Mapper.abs_pose_max_error 3.5 ", "--Mapper.filter_max_reproj_error 1.5 ",
+                          "--Mapper.init_min_num_inliers 150"})
+    EXPECT_NE(mapper.find(arg), std::string::npos) << arg << " not in: " << mapper;
 }
 
 // Poses withheld: every view registers, and after a similarity alignment the centres and rotations
@@ -121,13 +154,29 @@ TEST(SfmScene, ComparePosesUndoesASimilarity) {
   const PoseComparison c = ComparePoses(moved, reference);
   EXPECT_EQ(c.matched, kCameras);
   EXPECT_NEAR(c.scale, 1 / s, 0.01);
-  // The moved camera pulls the fit a little; its own error stays near 10 cm and 2 degrees.
-  EXPECT_NEAR(c.centre_errors[3], 0.1, 0.01);
-  EXPECT_NEAR(c.rotation_errors[3], 2, 0.1);
+  // The robust fit leaves the moved camera out: it shows its own 10 cm and 2 degrees, the others
+  // none (a least-squares fit on all would spread ~2.5 mm over them).
+  EXPECT_EQ(c.fitted, kCameras - 1);
+  EXPECT_NEAR(c.centre_errors[3], 0.1, 1e-6);
+  EXPECT_NEAR(c.rotation_errors[3], 2, 1e-4);
   for (int v = 0; v < kCameras; ++v) {
     if (v == 3) continue;
-    EXPECT_LT(c.rotation_errors[v], 0.1) << v;
+    EXPECT_LT(c.centre_errors[v], 1e-6) << v;
+    EXPECT_LT(c.rotation_errors[v], 1e-4) << v;
   }
+  // Five cameras thrown 1.5 m off (misregistered views) leave the fit of the others exact.
+  ColmapModel thrown = moved;
+  for (int v : {0, 7, 15, 22, 31}) {
+    Rigid3 pose = thrown.images[uint32_t(v + 1)].CamFromWorld();
+    Rigid3 world_from_cam = pose.Inverse();
+    world_from_cam.translation += s * (turn * Eigen::Vector3d(0, 1.5, 0));
+    pose = world_from_cam.Inverse();
+    thrown.images[uint32_t(v + 1)].tvec = pose.translation;
+  }
+  const PoseComparison t = ComparePoses(thrown, reference);
+  EXPECT_EQ(t.fitted, kCameras - 6);
+  for (int v : {0, 7, 15, 22, 31}) EXPECT_NEAR(t.centre_errors[v], 1.5, 1e-6) << v;
+  EXPECT_LT(t.MedianCentreError(), 1e-6);
   ColmapModel few;
   few.images[1] = reference.images[1];
   EXPECT_THROW_WITH(ComparePoses(few, reference), "only 1 images");
