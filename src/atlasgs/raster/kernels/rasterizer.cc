@@ -204,6 +204,14 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
 #pragma omp parallel for schedule(static) num_threads(threads)
   for (int64_t i = 0; i < n; ++i) {
     const int64_t k = compact_index_[i];
+    if (i + 16 < n) {  // the splats and their reduced gradients are in depth order: hide the gather latency
+      const int64_t ahead = compact_index_[i + 16];
+      if (ahead >= 0) {
+        __builtin_prefetch(&splats_[ahead]);
+        __builtin_prefetch(reduced_.data() + ahead * SplatGrad::kSize);
+        __builtin_prefetch(reduced_.data() + ahead * SplatGrad::kSize + 16);
+      }
+    }
     if (k < 0) {
       auto zero = [i](S* p, int channels) {
         if (p) std::fill(p + i * channels, p + (i + 1) * channels, S(0));
