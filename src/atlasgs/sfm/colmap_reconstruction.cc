@@ -262,7 +262,8 @@ PoseComparison ComparePoses(const ColmapModel& estimate, const ColmapModel& refe
   };
   // A few misplaced cameras would drag a least-squares fit and spread their error over all the
   // others: fit again on the cameras within 3x the median centre error (and 3x the median
-  // rotation error) of the previous fit, until the set stops changing.
+  // rotation error) of the previous fit, until the set stops changing (at most 5 rounds, and
+  // never on fewer than half the cameras).
   double spread = 0;
   for (int i = 0; i < c.matched; ++i) spread = std::max(spread, (gt[i] - gt[0]).norm());
   std::vector<char> use(c.matched, 1);

@@ -31,10 +31,11 @@ struct SfmSceneOptions {
   // The mapper's acceptance thresholds, stricter than COLMAP 3.8's (12 px, 4 px, 100). Measured on
   // 80-view rooms, clean and realistic, with and without low_texture (docs/sfm.md): COLMAP's
   // thresholds let views with ambiguous matches on repetitive texture register 0.4-1.3 m off and
-  // keep observations that double the median centre error; these register as many views (one fewer
-  // in one of the four) with half the median error and no view off by more than 0.5 m. A larger
-  // first pair matters too: COLMAP halves init_min_num_inliers until it finds a pair, so a sparse
-  // capture still starts.
+  // keep observations that double the median centre error; these register as many views on three
+  // of four databases (one fewer on the fourth; a second matching of it, COLMAP's matching not being
+  // deterministic, 16 views instead of 28) with half the median error and no view off by more than
+  // 0.5 m. A larger first pair matters too: COLMAP halves init_min_num_inliers until it finds a
+  // pair, so a sparse capture still starts.
   double abs_pose_max_error = 4;       // px: a view registers with 2D-3D inliers within this
   double filter_max_reproj_error = 2;  // px: observations beyond this are dropped after each BA
   int init_min_num_inliers = 200;      // verified matches of the first pair, at least
@@ -74,7 +75,8 @@ namespace atlasgs {
 // fit of the camera centres given that rotation. These are the errors of a reconstruction whose
 // frame is arbitrary. (Centres alone fix the rotation poorly for cameras near a plane.) The fit is
 // robust: it is repeated on the cameras within 3x the median centre and rotation errors of the
-// previous fit, so that a few misplaced cameras show their own error instead of spreading it.
+// previous fit (at most 5 rounds, never on fewer than half of them), so that a few misplaced
+// cameras show their own error instead of spreading it over the others.
 struct PoseComparison {
   int matched = 0;                      // images in both models
   int fitted = 0;                       // of those, the ones the final similarity was fitted on
