@@ -106,7 +106,9 @@ int RunPhotos(const PhotoArgs& a) {
             << ", mean reprojection error " << r.stats.mean_reprojection_error << " px\n";
   if (!r.unregistered.empty()) {
     LogWarning("sfm: ", r.unregistered.size(), " photos could not be registered and are not in the scene: ",
-               JoinFirst(r.unregistered, 10));
+               JoinFirst(r.unregistered, 10),
+               "; photos of plain walls or ceilings hold too few SIFT features to match: try --low-texture, or "
+               "give the capture's own poses with --poses (docs/sfm.md)");
   }
   std::cout << "sfm: wrote " << (scene / "images").string() << " and " << r.model_dir.string()
             << " (binary, text, points3D.ply); check it with `atlasgs info " << scene.string() << "`\n";
