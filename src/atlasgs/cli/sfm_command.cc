@@ -93,6 +93,7 @@ int RunPhotos(const PhotoArgs& a) {
   SfmSceneOptions options = a.options;
   options.colmap.matcher = ParseSfmMatcher(a.matcher);
   options.poses = a.poses;
+  options.Validate();  // before the banner, so that a bad option is the only thing said
   const fs::path scene = a.scene;
   std::cout << "sfm: a scene from the photos in " << a.photos << " -> " << scene.string()
             << (a.poses.empty() ? " (poses estimated by COLMAP's mapper, camera model " + options.camera_model + ")"
