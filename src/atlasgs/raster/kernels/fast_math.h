@@ -9,28 +9,32 @@
 namespace atlasgs::raster_kernels {
 
 // exp(x) for x <= 0 (the rasterizer only needs exp(-rho/2)); Cephes-style range reduction
-// x = n ln2 + r, |r| <= ln2/2, degree-6 polynomial, 2^n from the exponent bits. Relative error
+// x = n ln2 + r, |r| <= ln2/2, degree-7 polynomial, 2^n from the exponent bits. Relative error
 // about 2 ulp for float; flushes to 0 below -87. NaN propagates (as NaN or garbage that every
 // later comparison rejects: callers mask invalid lanes explicitly).
+//
+// Written for latency, because the tile kernels wait on it (the exp is the longest chain of a
+// pixel's evaluation): n = round(x / ln2) by adding 1.5 2^23, which leaves n in the low mantissa
+// bits (no float-int-float conversions), and the polynomial by Estrin's scheme (depth 4 instead
+// of Horner's 7).
+inline constexpr float kExpRoundMagic = 12582912.0f;  // 1.5 * 2^23
 inline float KernelExp(float x) {
   x = x < -87.0f ? -87.0f : x;
-  const float t = x * 1.44269504088896341f;
-  // Round to nearest for t <= 0.5 using truncation (cvttps2dq is SSE2; floor is not).
-  const int32_t n = static_cast<int32_t>(t - 0.5f);
-  const float nf = static_cast<float>(n);
+  const float shifted = x * 1.44269504088896341f + kExpRoundMagic;
+  const float nf = shifted - kExpRoundMagic;
   float r = x - nf * 0.693359375f;
   r = r - nf * -2.12194440e-4f;
-  float p = 1.9875691500e-4f;
-  p = p * r + 1.3981999507e-3f;
-  p = p * r + 8.3334519073e-3f;
-  p = p * r + 4.1665795894e-2f;
-  p = p * r + 1.6666665459e-1f;
-  p = p * r + 5.0000001201e-1f;
-  p = p * r * r + r + 1.0f;
-  const int32_t bits = (n + 127) << 23;
+  const float r2 = r * r, r4 = r2 * r2;
+  const float lo = 5.0000001201e-1f + r * 1.6666665459e-1f;
+  const float mid = 4.1665795894e-2f + r * 8.3334519073e-3f;
+  const float hi = 1.3981999507e-3f + r * 1.9875691500e-4f;
+  const float p = (lo + r2 * mid) + r4 * hi;
+  int32_t bits;
+  std::memcpy(&bits, &shifted, sizeof(bits));
+  bits = (bits + 127) << 23;  // the low bits hold n; the magic's own bits shift out
   float scale;
   std::memcpy(&scale, &bits, sizeof(scale));
-  return p * scale;
+  return (p * r2 + (r + 1.0f)) * scale;
 }
 inline double KernelExp(double x) { return std::exp(x); }
 

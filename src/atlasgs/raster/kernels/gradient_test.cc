@@ -1,9 +1,10 @@
-// Backward of the tile rasterizer against central finite differences, in double, for every input
+// Backward of the tile rasterizer against fourth-order central finite differences, in double, for every input
 // and every output channel. Parameters whose perturbation changes a discrete decision of the
 // forward (support, branch, clamp, stop, median, culling; see RasterSignature) are skipped, never
 // given a looser tolerance.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <random>
@@ -92,8 +93,13 @@ std::vector<double>* Field(SurfelSet& s, int f) {
 }
 constexpr const char* kFieldNames[6] = {"means", "scales", "quats", "opacities", "colors", "semantics"};
 
+// Fourth-order central differences, (8 (f(x+e) - f(x-e)) - (f(x+2e) - f(x-2e))) / 12e: the
+// truncation error is O(e^4), so e can be 1e-5 and the rounding noise of the difference (which
+// grows as 1/e) is ten times smaller than a second-order difference's at the 1e-6 it needs. The
+// distortion channel needs that: its per-pixel sums cancel, so the forward's rounding error is
+// well above 10 ulp of the sum of |terms| that the noise floor below assumes.
 void CheckAgainstFiniteDifferences(const Problem& problem, const SurfelSet& set, int max_skipped_percent) {
-  const double eps = std::getenv("ATLASGS_FD_EPS") ? std::atof(std::getenv("ATLASGS_FD_EPS")) : 1e-6;
+  const double eps = std::getenv("ATLASGS_FD_EPS") ? std::atof(std::getenv("ATLASGS_FD_EPS")) : 1e-5;
   SurfelSet analytic[kChannels];
   for (int c = 0; c < kChannels; ++c) analytic[c] = problem.Gradients(set, c);
   const RasterSignature base = problem.Signature(set);
@@ -109,27 +115,29 @@ void CheckAgainstFiniteDifferences(const Problem& problem, const SurfelSet& set,
     for (size_t k = 0; k < size; ++k) {
       double& x = (*Field(probe, f))[k];
       const double x0 = x;
-      x = x0 + eps;
-      const RasterSignature sig_plus = problem.Signature(probe);
-      std::array<double, kChannels> abs_plus, abs_minus;
-      const auto loss_plus = problem.Losses(probe, &abs_plus);
-      x = x0 - eps;
-      const RasterSignature sig_minus = problem.Signature(probe);
-      const auto loss_minus = problem.Losses(probe, &abs_minus);
+      std::array<double, kChannels> loss[4], abs_sum[4];  // at x0 + 2e, x0 + e, x0 - e, x0 - 2e
+      bool same_decisions = true;
+      const double steps[4] = {2 * eps, eps, -eps, -2 * eps};
+      for (int j = 0; j < 4; ++j) {
+        x = x0 + steps[j];
+        same_decisions = same_decisions && problem.Signature(probe) == base;
+        loss[j] = problem.Losses(probe, &abs_sum[j]);
+      }
       x = x0;
-      if (!(sig_plus == base) || !(sig_minus == base)) {
+      if (!same_decisions) {
         ++skipped;
         continue;
       }
       ++checked;
       for (int c = 0; c < kChannels; ++c) {
-        const double fd = (loss_plus[c] - loss_minus[c]) / (2 * eps);
+        const double fd = (8 * (loss[1][c] - loss[2][c]) - (loss[0][c] - loss[3][c])) / (12 * eps);
         const double an = (*Field(analytic[c], f))[k];
         // Relative error, with a floor at 1e-3 of the largest gradient of this field/channel so
         // that components that are ~0 are compared in absolute terms, plus the rounding noise of
-        // the difference quotient (10 ulp of the sum of |terms| of the loss, / eps).
+        // the difference quotient (10 ulp of the sum of |terms| of each loss, weighted as in fd).
         const double denom = std::max({std::abs(an), 1e-3 * scale[c], 1e-300});
-        const double noise = 10 * 2.2e-16 * (abs_plus[c] + abs_minus[c]) / (2 * eps);
+        const double noise =
+            10 * 2.2e-16 * (8 * (abs_sum[1][c] + abs_sum[2][c]) + abs_sum[0][c] + abs_sum[3][c]) / (12 * eps);
         const double rel = std::max(0.0, std::abs(fd - an) - noise) / denom;
         worst[c] = std::max(worst[c], rel);
         EXPECT_LE(rel, 1e-5) << kFieldNames[f] << "[" << k << "] channel "

@@ -8,36 +8,37 @@
 #pragma once
 
 #include "atlasgs/raster/kernels/kernel_types.h"
-#include "atlasgs/raster/kernels/simd.h"
+#include "atlasgs/raster/kernels/simd_pair.h"
 
 namespace atlasgs::raster_kernels {
 inline namespace ATLASGS_RASTER_ISA {
 
 template <typename S>
 struct LowPassDepthLanes {
-  simd::V<S> z;
-  simd::V<S> share;    // dz / dz_hit with the share held fixed
-  simd::M<S> clamped;  // lanes where the share is radius / |(u, v)| < 1 and so depends on (u, v)
+  simd::Pair<S> z;
+  simd::Pair<S> share;    // dz / dz_hit with the share held fixed
+  simd::MaskPair<S> clamped;  // lanes where the share is radius / |(u, v)| < 1 and so depends on (u, v)
 };
 
 // use_2d: the low-pass filter's lanes; rho3 = u^2 + v^2. A non-finite clamped depth (a ray nearly
 // parallel to the plane, z_hit infinite) takes the centre's.
 template <typename S>
-inline LowPassDepthLanes<S> LowPassDepthOf(LowPassDepth mode, const simd::M<S>& use_2d,
-                                           const simd::V<S>& z_hit, const simd::V<S>& rho3, S tw2,
+inline LowPassDepthLanes<S> LowPassDepthOf(LowPassDepth mode, const simd::MaskPair<S>& use_2d,
+                                           const simd::Pair<S>& z_hit, const simd::Pair<S>& rho3, S tw2,
                                            S radius) {
-  using VV = simd::V<S>;
-  using MV = simd::M<S>;
-  const VV one = simd::Splat(S(1)), zero = simd::Splat(S(0)), centre = simd::Splat(tw2);
-  if (mode == LowPassDepth::kIntersection) return {z_hit, one, MV{}};
-  if (mode == LowPassDepth::kCentre) return {use_2d ? centre : z_hit, use_2d ? zero : one, MV{}};
-  const MV far = use_2d & (rho3 > radius * radius);
-  if (!simd::Any<S>(far)) return {z_hit, one, MV{}};
-  const VV share = far ? radius / simd::Sqrt(far ? rho3 : one) : one;
-  const VV z_clamped = tw2 + share * (z_hit - tw2);
-  const MV finite = z_clamped == z_clamped;
-  const MV clamped = far & finite;
-  return {far ? (finite ? z_clamped : centre) : z_hit, far ? (finite ? share : zero) : one, clamped};
+  using PV = simd::Pair<S>;
+  using PM = simd::MaskPair<S>;
+  const PV one = simd::Splat2(S(1)), zero = simd::Splat2(S(0)), centre = simd::Splat2(tw2);
+  if (mode == LowPassDepth::kIntersection) return {z_hit, one, PM{}};
+  if (mode == LowPassDepth::kCentre) return {simd::Select(use_2d, centre, z_hit), simd::Select(use_2d, zero, one), PM{}};
+  const PM far = use_2d & (rho3 > radius * radius);
+  if (!simd::Any(far)) return {z_hit, one, PM{}};
+  const PV share = simd::Select(far, radius / simd::Sqrt(simd::Select(far, rho3, one)), one);
+  const PV z_clamped = tw2 + share * (z_hit - tw2);
+  const PM finite = z_clamped == z_clamped;
+  const PM clamped = far & finite;
+  return {simd::Select(far, simd::Select(finite, z_clamped, centre), z_hit),
+          simd::Select(far, simd::Select(finite, share, zero), one), clamped};
 }
 
 }  // namespace ATLASGS_RASTER_ISA

@@ -1,6 +1,7 @@
 // Forward of the tile rasterizer against the brute-force reference, and edge cases.
 #include "atlasgs/raster/kernels/rasterizer.h"
 
+#include "atlasgs/raster/kernels/support_blocks.h"
 #include "atlasgs/raster/kernels/tile_kernels.h"
 
 #include <gtest/gtest.h>
@@ -10,6 +11,9 @@
 #include <cstdlib>
 #include <iostream>
 #include <memory>
+#include <random>
+#include <set>
+#include <utility>
 
 #include "atlasgs/raster/raster_test_util.h"
 #include "atlasgs/raster/reference_rasterizer.h"
@@ -53,6 +57,54 @@ void ExpectMatchesReference(const SurfelSet& set, const Camera& camera, const Ke
   int mismatched_radii = 0;
   for (int64_t i = 0; i < set.count; ++i) mismatched_radii += tiled.radii[i] != ref.radii[i];
   EXPECT_LE(mismatched_radii, sizeof(S) == 4 ? 2 : 0);
+}
+
+// The affine form p = x a + y b + c of the homogeneous intersection k x l that the tile kernels
+// evaluate, against the cross product itself.
+TEST(SupportBlocks, SplatPlaneIsTheIntersectionOfThePixelsPlanes) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> value(-3, 3);
+  for (int trial = 0; trial < 100; ++trial) {
+    raster_kernels::Splat<double> g{};
+    for (int k = 0; k < 3; ++k) g.tu[k] = value(rng), g.tv[k] = value(rng), g.tw[k] = value(rng);
+    const raster_kernels::SplatPlane<double> plane(g);
+    const double x = 10 * value(rng), y = 10 * value(rng);
+    double k[3], l[3], p[3];
+    for (int c = 0; c < 3; ++c) k[c] = x * g.tw[c] - g.tu[c], l[c] = y * g.tw[c] - g.tv[c];
+    raster_kernels::Cross(k, l, p);
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(x * plane.a[c] + y * plane.b[c] + plane.c[c], p[c], 1e-12 * (1 + std::abs(p[c])));
+  }
+}
+
+// Every block of 8 pixels that meets a support rectangle inside a 16x16 tile is visited exactly
+// once, in row order, two at a time; an odd last block is paired with the pad.
+TEST(SupportBlocks, PairsCoverEachBlockOfTheSupportOnce) {
+  constexpr int kTile = raster_kernels::kTileSize, kPad = raster_kernels::kTilePixels;
+  for (int c0 = 0; c0 < kTile; ++c0)
+    for (int c1 = c0; c1 < kTile; ++c1)
+      for (int r0 : {0, 5, 15})
+        for (int r1 = r0; r1 < std::min(kTile, r0 + 4); ++r1) {
+          std::vector<std::pair<int, int>> expected;  // (row, first column) of each block, row order
+          for (int r = r0; r <= r1; ++r)
+            for (int h = c0 / 8; h <= c1 / 8; ++h) expected.push_back({r, 8 * h});
+          const raster_kernels::SupportBlocks blocks(c0, c1, r0, r1);
+          ASSERT_EQ(blocks.count, int(expected.size()));
+          std::vector<std::pair<int, int>> seen;
+          for (int b = 0; b < blocks.count; b += 2) {
+            const raster_kernels::BlockPair at = blocks.Pair(b, kTile, kPad);
+            seen.push_back({at.row_a, at.col_a});
+            EXPECT_EQ(at.pa, at.row_a * kTile + at.col_a);
+            if (b + 1 < blocks.count) {
+              seen.push_back({at.row_b, at.col_b});
+              EXPECT_EQ(at.pb, at.row_b * kTile + at.col_b);
+              EXPECT_NE(at.pa, at.pb);
+            } else {
+              EXPECT_EQ(at.pb, kPad);
+            }
+          }
+          EXPECT_EQ(seen, expected) << "columns " << c0 << "-" << c1 << ", rows " << r0 << "-" << r1;
+        }
 }
 
 TEST(TileRasterizer, MatchesReferenceDouble) {

@@ -1,5 +1,5 @@
 // 8-lane SIMD helpers on GCC/Clang vector extensions: the tile kernels process half a tile row (8
-// pixels) per operation. The compiler lowers them to whatever the target ISA has (2 x SSE2 for
+// pixels) per operation, two such blocks at a time (simd_pair.h). The compiler lowers them to whatever the target ISA has (2 x SSE2 for
 // float by default, 1 x AVX2 with -mavx2), so the same source serves every build; results depend
 // on the lowering only through FMA contraction (rounding level).
 #pragma once
@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+
+#include "atlasgs/raster/kernels/fast_math.h"
 
 #if defined(__AVX__)
 #include <immintrin.h>
@@ -113,22 +115,21 @@ inline V<float> Exp(V<float> x) {
   typedef V<float> VF;
   typedef M<float> VI;
   x = x < -87.0f ? Splat(-87.0f) : x;
-  const VF t = x * 1.44269504088896341f;
-  const VI n = __builtin_convertvector(t - 0.5f, VI);
-  const VF nf = __builtin_convertvector(n, VF);
+  const VF shifted = x * 1.44269504088896341f + kExpRoundMagic;
+  const VF nf = shifted - kExpRoundMagic;
   VF r = x - nf * 0.693359375f;
   r = r - nf * -2.12194440e-4f;
-  VF p = Splat(1.9875691500e-4f);
-  p = p * r + 1.3981999507e-3f;
-  p = p * r + 8.3334519073e-3f;
-  p = p * r + 4.1665795894e-2f;
-  p = p * r + 1.6666665459e-1f;
-  p = p * r + 5.0000001201e-1f;
-  p = p * r * r + r + 1.0f;
-  const VI bits = (n + 127) << 23;
+  const VF r2 = r * r, r4 = r2 * r2;
+  const VF lo = 5.0000001201e-1f + r * 1.6666665459e-1f;
+  const VF mid = 4.1665795894e-2f + r * 8.3334519073e-3f;
+  const VF hi = 1.3981999507e-3f + r * 1.9875691500e-4f;
+  const VF p = (lo + r2 * mid) + r4 * hi;
+  VI bits;
+  std::memcpy(&bits, &shifted, sizeof(bits));
+  bits = (bits + 127) << 23;
   VF scale;
   std::memcpy(&scale, &bits, sizeof(scale));
-  return p * scale;
+  return (p * r2 + (r + 1.0f)) * scale;
 }
 inline V<double> Exp(V<double> x) {
   for (int i = 0; i < kLanes; ++i) x[i] = std::exp(x[i]);

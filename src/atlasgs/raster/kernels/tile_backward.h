@@ -14,7 +14,8 @@
 
 #include "atlasgs/raster/kernels/fast_math.h"
 #include "atlasgs/raster/kernels/kernel_types.h"
-#include "atlasgs/raster/kernels/simd.h"
+#include "atlasgs/raster/kernels/simd_pair.h"
+#include "atlasgs/raster/kernels/support_blocks.h"
 #include "atlasgs/raster/kernels/tile_forward.h"
 
 namespace atlasgs::raster_kernels {
@@ -58,7 +59,7 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   S* dalpha[1] = {st.dalpha};
   S* dmedian[1] = {st.dmedian};
   S* ddist[1] = {st.ddist};
-  for (int p = 0; p < kTilePixels; ++p) {
+  for (int p = 0; p < kPlanePixels; ++p) {  // the pad too: SupportBlocks pairs an odd block with it
     const int r = p / kTileSize, c = p % kTileSize;
     const bool inside = r < th_px && c < tw_px;
     const int64_t pix = inside ? int64_t(oy + r) * cam.width + (ox + c) : 0;
@@ -104,15 +105,23 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   const bool sem_alpha = !opt.detach_semantics;
   using VV = simd::V<S>;
   using MV = simd::M<S>;
-  constexpr int kLanes = simd::kLanes;
+  using PV = simd::Pair<S>;
+  using PM = simd::MaskPair<S>;
   const VV lane_offset = simd::Iota<S>() + S(0.5);
   const MV lane_index = simd::IotaMask<S>();
-  const VV one = simd::Splat(S(1)), zero = simd::Splat(S(0)), alpha_maxv = simd::Splat(alpha_max);
+  const PV one = simd::Splat2(S(1)), zero = simd::Splat2(S(0)), alpha_maxv = simd::Splat2(alpha_max);
+  // Both blocks' lanes added into one accumulator (half the registers of a pair).
+  auto accumulate = [](VV& acc, const PV& v) { acc += v.a + v.b; };
   int64_t evals = 0;
   for (int idx = max_last - 1; idx >= 0; --idx) {
     const int32_t splat_index = list[idx];
     const Splat<S>& g = splats[splat_index];
-    if (idx >= 2) __builtin_prefetch(&splats[list[idx - 2]]);  // hides the gather latency
+    if (idx >= 2) {  // hides the gather latency; a splat spans two or three cache lines
+      const char* ahead = reinterpret_cast<const char*>(&splats[list[idx - 2]]);
+      __builtin_prefetch(ahead);
+      __builtin_prefetch(ahead + 64);
+      __builtin_prefetch(ahead + sizeof(Splat<S>) - 1);
+    }
     const int c0 = std::max(g.x0 - ox, 0), c1 = std::min(g.x1 - ox, tw_px - 1);
     const int r0 = std::max(g.y0 - oy, 0), r1 = std::min(g.y1 - oy, th_px - 1);
     S* dst = acc + int64_t(idx) * SplatGrad::kSize;
@@ -120,161 +129,182 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
       std::fill(dst, dst + SplatGrad::kSize, S(0));
       continue;
     }
-    const VV fidxv = simd::Splat(S(idx));
-    const S tu0 = g.tu[0], tu1 = g.tu[1], tu2 = g.tu[2];
+    const PV fidxv = simd::Splat2(S(idx));
+    const SplatPlane<S> plane(g);
+    const S tu0 = g.tu[0], tu1 = g.tu[1];
+    const S tv0 = g.tv[0], tv1 = g.tv[1];
     const S tw0 = g.tw[0], tw1 = g.tw[1], tw2 = g.tw[2];
     const S gcx = g.center[0], gcy = g.center[1], opacity = g.opacity;
-    const int origin_x = g.origin_x;
     const S col0 = g.color[0], col1 = g.color[1], col2 = g.color[2];
     const S n0 = g.normal[0], n1 = g.normal[1], n2 = g.normal[2];
     const S s0 = g.semantics[0], s1 = g.semantics[1], s2 = g.semantics[2], s3 = g.semantics[3];
-    VV a_tu0 = zero, a_tu1 = zero, a_tu2 = zero, a_tv0 = zero, a_tv1 = zero, a_tv2 = zero,
-       a_tw0 = zero, a_tw1 = zero, a_tw2 = zero, a_cx = zero, a_cy = zero, a_n0 = zero, a_n1 = zero,
-       a_n2 = zero, a_o = zero, a_c0 = zero, a_c1 = zero, a_c2 = zero, a_s0 = zero, a_s1 = zero,
-       a_s2 = zero, a_s3 = zero, a_gu = zero, a_gv = zero;
-    for (int r = r0; r <= r1; ++r) {
-      const S y = S(oy + r - g.origin_y) + S(0.5);  // relative to the splat origin
-      const S l0 = y * g.tw[0] - g.tv[0], l1 = y * g.tw[1] - g.tv[1], l2 = y * g.tw[2] - g.tv[2];
-      const S ax = tw1 * l2 - tw2 * l1, ay = tw2 * l0 - tw0 * l2, az = tw0 * l1 - tw1 * l0;
-      const S bx = tu1 * l2 - tu2 * l1, by = tu2 * l0 - tu0 * l2, bz = tu0 * l1 - tu1 * l0;
-      const S dy = gcy - y;
-      const S dy_sq = dy * dy;
-      for (int h = c0 / kLanes; h <= c1 / kLanes; ++h) {
-        const int cbase = h * kLanes;
-        const int p = r * kTileSize + cbase;
-        const MV cols = lane_index + cbase;
-        const MV in_range = (cols >= c0) & (cols <= c1) & (fidxv < simd::Load(st.last + p));
-        if (!simd::Any<S>(in_range)) continue;
-        const VV x = lane_offset + S(ox + cbase - origin_x);
-        const VV pxh = x * ax - bx, pyh = x * ay - by, pzh = x * az - bz;
-        const MV pz_ok = pzh != S(0);
-        const VV inv = S(1) / (pz_ok ? pzh : one);
-        const VV u = pxh * inv, v = pyh * inv;
-        const VV rho3 = u * u + v * v;
-        const VV dx = gcx - x;
-        const VV rho2 = S(kFilterInvSquare) * (dx * dx + dy_sq);
-        const MV use_2d = low_pass ? MV(rho2 < rho3) : MV{};
-        const VV rho = use_2d ? rho2 : rho3;
-        const VV z_hit = u * tw0 + v * tw1 + tw2;
-        const LowPassDepthLanes<S> depth = LowPassDepthOf<S>(depth_mode, use_2d, z_hit, rho3, tw2, depth_radius);
-        const VV z = depth.z;
-        const VV gauss = simd::Exp(S(-0.5) * rho);
-        const VV alpha_raw = opacity * gauss;
-        const MV clamped = alpha_raw > alpha_max;
-        const VV alpha = clamped ? alpha_maxv : alpha_raw;
-        const MV valid = in_range & pz_ok & (z >= near) & (alpha >= alpha_min);
-        if (!simd::Any<S>(valid)) continue;
-        const VV a = valid ? alpha : zero;
-        const VV one_minus_a = S(1) - a;
-        const VV t_now = simd::Load(st.t + p);
-        const VV inv_oma = S(1) / one_minus_a;
-        const VV t_i = t_now * inv_oma;  // T before this surfel
-        const VV w = a * t_i;
-        const VV zs = valid ? z : one;
-        const VV inv_z = S(1) / zs;
-        const VV m = m_scale * (S(1) - near * inv_z);
-        const VV final_a = simd::Load(st.final_a + p), m1 = simd::Load(st.m1 + p);
-        const VV dc0 = simd::Load(st.dcolor[0] + p), dc1 = simd::Load(st.dcolor[1] + p),
-                 dc2 = simd::Load(st.dcolor[2] + p);
-        const VV dn0 = simd::Load(st.dnormal[0] + p), dn1 = simd::Load(st.dnormal[1] + p),
-                 dn2 = simd::Load(st.dnormal[2] + p);
-        const VV ds0 = simd::Load(st.dsem[0] + p), ds1 = simd::Load(st.dsem[1] + p),
-                 ds2 = simd::Load(st.dsem[2] + p), ds3 = simd::Load(st.dsem[3] + p);
-        const VV ddep = simd::Load(st.ddepth + p), ddist = simd::Load(st.ddist + p);
-        VV bc0 = simd::Load(st.b_color[0] + p), bc1 = simd::Load(st.b_color[1] + p),
-           bc2 = simd::Load(st.b_color[2] + p);
-        VV bn0 = simd::Load(st.b_normal[0] + p), bn1 = simd::Load(st.b_normal[1] + p),
-           bn2 = simd::Load(st.b_normal[2] + p);
-        VV bdep = simd::Load(st.b_depth + p), balpha = simd::Load(st.b_alpha + p),
-           bdist = simd::Load(st.b_dist + p);
-        // dL/dalpha, before the factor T_i.
-        VV da = (col0 - bc0) * dc0 + (col1 - bc1) * dc1 + (col2 - bc2) * dc2;
-        da += (zs - bdep) * ddep;
-        da += (S(1) - balpha) * simd::Load(st.dalpha + p);
-        da += (n0 - bn0) * dn0 + (n1 - bn1) * dn1 + (n2 - bn2) * dn2;
-        VV bs0 = zero, bs1 = zero, bs2 = zero, bs3 = zero;
-        if (sem_alpha) {
-          bs0 = simd::Load(st.b_sem[0] + p), bs1 = simd::Load(st.b_sem[1] + p);
-          bs2 = simd::Load(st.b_sem[2] + p), bs3 = simd::Load(st.b_sem[3] + p);
-          da += (s0 - bs0) * ds0 + (s1 - bs1) * ds1 + (s2 - bs2) * ds2 + (s3 - bs3) * ds3;
-        }
-        const VV gw = (m * m * final_a + simd::Load(st.m2 + p) - S(2) * m * m1) * ddist;
-        da += gw - bdist;
-        da = da * t_i - simd::Load(st.final_t + p) * inv_oma * simd::Load(st.bg_dot + p);
-        // Depth of the intersection: expected depth, median, distortion.
-        VV dz = w * ddep + ((fidxv == simd::Load(st.median + p)) ? simd::Load(st.dmedian + p) : zero);
-        dz += S(2) * w * (m * final_a - m1) * ddist * dm_scale * (inv_z * inv_z);
-        const VV dgauss = clamped ? zero : opacity * da;
-        const VV d_opacity = clamped ? zero : gauss * da;
-        const VV dg_rho = -dgauss * gauss;
-        // z = tw2 + share (z_hit - tw2): dz/dz_hit = share; a clamped share = radius / |(u, v)| adds
-        // -share (z_hit - tw2) (u, v) / |(u, v)|^2 to dz/d(u, v).
-        const VV dz_uv = dz * depth.share;
-        VV dz_du = dz_uv * tw0, dz_dv = dz_uv * tw1;
-        if (simd::Any<S>(depth.clamped)) {  // the division only where some lane needs it
-          const VV kappa = depth.clamped ? (z_hit - tw2) / rho3 : zero;
-          dz_du = depth.clamped ? dz_uv * (tw0 - kappa * u) : dz_du;
-          dz_dv = depth.clamped ? dz_uv * (tw1 - kappa * v) : dz_dv;
-        }
-        const VV du = dz_du + (use_2d ? zero : dg_rho * u);
-        const VV dv = dz_dv + (use_2d ? zero : dg_rho * v);
-        const VV dcx = use_2d ? dg_rho * S(kFilterInvSquare) * dx : zero;
-        const VV dcy = use_2d ? dg_rho * (S(kFilterInvSquare) * dy) : zero;
-        const VV dpx = du * inv, dpy = dv * inv, dpz = -(u * du + v * dv) * inv;
-        const VV k0 = x * tw0 - tu0, k1 = x * tw1 - tu1, k2 = x * tw2 - tu2;
-        // dk = l x dp, dl = dp x k.
-        const VV dk0 = l1 * dpz - l2 * dpy, dk1 = l2 * dpx - l0 * dpz, dk2 = l0 * dpy - l1 * dpx;
-        const VV dl0 = dpy * k2 - dpz * k1, dl1 = dpz * k0 - dpx * k2, dl2 = dpx * k1 - dpy * k0;
-        a_tu0 -= valid ? dk0 : zero;
-        a_tu1 -= valid ? dk1 : zero;
-        a_tu2 -= valid ? dk2 : zero;
-        a_tv0 -= valid ? dl0 : zero;
-        a_tv1 -= valid ? dl1 : zero;
-        a_tv2 -= valid ? dl2 : zero;
-        a_tw0 += valid ? x * dk0 + y * dl0 + dz_uv * u : zero;
-        a_tw1 += valid ? x * dk1 + y * dl1 + dz_uv * v : zero;
-        a_tw2 += valid ? x * dk2 + y * dl2 + dz : zero;
-        a_cx += valid ? dcx : zero;
-        a_cy += valid ? dcy : zero;
-        a_gu -= (valid & ~use_2d) ? dk2 : zero;
-        a_gv -= (valid & ~use_2d) ? dl2 : zero;
-        a_o += valid ? d_opacity : zero;
-        a_c0 += w * dc0;
-        a_c1 += w * dc1;
-        a_c2 += w * dc2;
-        a_n0 += w * dn0;
-        a_n1 += w * dn1;
-        a_n2 += w * dn2;
-        a_s0 += w * ds0;
-        a_s1 += w * ds1;
-        a_s2 += w * ds2;
-        a_s3 += w * ds3;
-        // Move the "behind" accumulators in front of this surfel (a = 0 leaves them unchanged).
-        simd::Store(st.b_color[0] + p, a * col0 + one_minus_a * bc0);
-        simd::Store(st.b_color[1] + p, a * col1 + one_minus_a * bc1);
-        simd::Store(st.b_color[2] + p, a * col2 + one_minus_a * bc2);
-        simd::Store(st.b_normal[0] + p, a * n0 + one_minus_a * bn0);
-        simd::Store(st.b_normal[1] + p, a * n1 + one_minus_a * bn1);
-        simd::Store(st.b_normal[2] + p, a * n2 + one_minus_a * bn2);
-        if (sem_alpha) {
-          simd::Store(st.b_sem[0] + p, a * s0 + one_minus_a * bs0);
-          simd::Store(st.b_sem[1] + p, a * s1 + one_minus_a * bs1);
-          simd::Store(st.b_sem[2] + p, a * s2 + one_minus_a * bs2);
-          simd::Store(st.b_sem[3] + p, a * s3 + one_minus_a * bs3);
-        }
-        simd::Store(st.b_depth + p, a * zs + one_minus_a * bdep);
-        simd::Store(st.b_alpha + p, a + one_minus_a * balpha);
-        simd::Store(st.b_dist + p, (valid ? gw : zero) * a + one_minus_a * bdist);
-        simd::Store(st.t + p, valid ? t_i : t_now);
+    // dL/dp summed over the pixels, and weighted by x and by y: p = x a + y b + c (SplatPlane)
+    // turns them into dL/d(a, b, c) and those into dL/d(tu, tv, tw) once per splat, instead of
+    // two cross products per pixel.
+    const VV vzero = simd::Splat(S(0));
+    VV sum_dp[3] = {vzero, vzero, vzero}, sum_xdp[3] = {vzero, vzero, vzero}, sum_ydp[3] = {vzero, vzero, vzero};
+    VV a_zu = vzero, a_zv = vzero, a_z = vzero, a_cx = vzero, a_cy = vzero, a_n0 = vzero, a_n1 = vzero,
+       a_n2 = vzero, a_o = vzero, a_c0 = vzero, a_c1 = vzero, a_c2 = vzero, a_s0 = vzero, a_s1 = vzero,
+       a_s2 = vzero, a_s3 = vzero, a_gu = vzero, a_gv = vzero;
+    const SupportBlocks blocks(c0, c1, r0, r1);
+    for (int b = 0; b < blocks.count; b += 2) {
+      const BlockPair at = blocks.Pair(b, kTileSize, kTilePixels);
+      const int pa = at.pa, pb = at.pb;
+      auto load = [pa, pb](const S* plane_base) { return simd::Load2(plane_base + pa, plane_base + pb); };
+      auto store = [pa, pb](S* plane_base, const PV& v) { simd::Store2(plane_base + pa, plane_base + pb, v); };
+      const MV cols_a = lane_index + at.col_a, cols_b = lane_index + at.col_b;
+      const PM in_range =
+          PM{(cols_a >= c0) & (cols_a <= c1), (cols_b >= c0) & (cols_b <= c1)} & (fidxv < load(st.last));
+      if (!simd::Any(in_range)) continue;
+      const PV x{lane_offset + S(ox + at.col_a - g.origin_x), lane_offset + S(ox + at.col_b - g.origin_x)};
+      const PV y = simd::Splat2(S(oy + at.row_a - g.origin_y) + S(0.5), S(oy + at.row_b - g.origin_y) + S(0.5));
+      const PV pxh = x * plane.a[0] + (y * plane.b[0] + plane.c[0]);
+      const PV pyh = x * plane.a[1] + (y * plane.b[1] + plane.c[1]);
+      const PV pzh = x * plane.a[2] + (y * plane.b[2] + plane.c[2]);
+      const PM pz_ok = pzh != S(0);
+      const PV inv = S(1) / simd::Select(pz_ok, pzh, one);
+      const PV u = pxh * inv, v = pyh * inv;
+      const PV rho3 = u * u + v * v;
+      const PV dx = gcx - x, dy = gcy - y;
+      const PV rho2 = S(kFilterInvSquare) * (dx * dx + dy * dy);
+      const PM use_2d = low_pass ? (rho2 < rho3) : PM{};
+      const PV rho = simd::Select(use_2d, rho2, rho3);
+      const PV z_hit = u * tw0 + v * tw1 + tw2;
+      const LowPassDepthLanes<S> depth = LowPassDepthOf<S>(depth_mode, use_2d, z_hit, rho3, tw2, depth_radius);
+      const PV z = depth.z;
+      const PV gauss = simd::Exp(S(-0.5) * rho);
+      const PV alpha_raw = opacity * gauss;
+      const PM clamped = alpha_raw > alpha_max;
+      const PV alpha = simd::Select(clamped, alpha_maxv, alpha_raw);
+      const PM valid = in_range & pz_ok & (z >= near) & (alpha >= alpha_min);
+      if (!simd::Any(valid)) continue;
+      const PV a = simd::Select(valid, alpha, zero);
+      const PV one_minus_a = S(1) - a;
+      const PV t_now = load(st.t);
+      const PV inv_oma = S(1) / one_minus_a;
+      const PV t_i = t_now * inv_oma;  // T before this surfel
+      const PV w = a * t_i;
+      const PV zs = simd::Select(valid, z, one);
+      const PV inv_z = S(1) / zs;
+      const PV m = m_scale * (S(1) - near * inv_z);
+      const PV final_a = load(st.final_a), m1 = load(st.m1);
+      const PV dc0 = load(st.dcolor[0]), dc1 = load(st.dcolor[1]), dc2 = load(st.dcolor[2]);
+      const PV dn0 = load(st.dnormal[0]), dn1 = load(st.dnormal[1]), dn2 = load(st.dnormal[2]);
+      const PV ds0 = load(st.dsem[0]), ds1 = load(st.dsem[1]), ds2 = load(st.dsem[2]), ds3 = load(st.dsem[3]);
+      const PV ddep = load(st.ddepth), ddist = load(st.ddist);
+      const PV bc0 = load(st.b_color[0]), bc1 = load(st.b_color[1]), bc2 = load(st.b_color[2]);
+      const PV bn0 = load(st.b_normal[0]), bn1 = load(st.b_normal[1]), bn2 = load(st.b_normal[2]);
+      const PV bdep = load(st.b_depth), balpha = load(st.b_alpha), bdist = load(st.b_dist);
+      // dL/dalpha, before the factor T_i.
+      PV da = (col0 - bc0) * dc0 + (col1 - bc1) * dc1 + (col2 - bc2) * dc2;
+      da += (zs - bdep) * ddep;
+      da += (S(1) - balpha) * load(st.dalpha);
+      da += (n0 - bn0) * dn0 + (n1 - bn1) * dn1 + (n2 - bn2) * dn2;
+      PV bs0 = zero, bs1 = zero, bs2 = zero, bs3 = zero;
+      if (sem_alpha) {
+        bs0 = load(st.b_sem[0]), bs1 = load(st.b_sem[1]), bs2 = load(st.b_sem[2]), bs3 = load(st.b_sem[3]);
+        da += (s0 - bs0) * ds0 + (s1 - bs1) * ds1 + (s2 - bs2) * ds2 + (s3 - bs3) * ds3;
       }
+      const PV gw = (m * m * final_a + load(st.m2) - S(2) * m * m1) * ddist;
+      da += gw - bdist;
+      da = da * t_i - load(st.final_t) * inv_oma * load(st.bg_dot);
+      // Depth of the intersection: expected depth, median, distortion.
+      PV dz = w * ddep + simd::Select(fidxv == load(st.median), load(st.dmedian), zero);
+      dz += S(2) * w * (m * final_a - m1) * ddist * dm_scale * (inv_z * inv_z);
+      dz = simd::Select(valid, dz, zero);
+      const PV dgauss = simd::Select(clamped, zero, opacity * da);
+      const PV d_opacity = simd::Select(clamped, zero, gauss * da);
+      const PV dg_rho = -dgauss * gauss;
+      // z = tw2 + share (z_hit - tw2): dz/dz_hit = share; a clamped share = radius / |(u, v)| adds
+      // -share (z_hit - tw2) (u, v) / |(u, v)|^2 to dz/d(u, v).
+      const PV dz_uv = dz * depth.share;
+      PV dz_du = dz_uv * tw0, dz_dv = dz_uv * tw1;
+      if (simd::Any(depth.clamped)) {  // the division only where some lane needs it
+        const PV kappa = simd::Select(depth.clamped, (z_hit - tw2) / rho3, zero);
+        dz_du = simd::Select(depth.clamped, dz_uv * (tw0 - kappa * u), dz_du);
+        dz_dv = simd::Select(depth.clamped, dz_uv * (tw1 - kappa * v), dz_dv);
+      }
+      const PV du = dz_du + simd::Select(use_2d, zero, dg_rho * u);
+      const PV dv = dz_dv + simd::Select(use_2d, zero, dg_rho * v);
+      const PV dpx = simd::Select(valid, du * inv, zero), dpy = simd::Select(valid, dv * inv, zero);
+      const PV dpz = simd::Select(valid, -(u * du + v * dv) * inv, zero);
+      accumulate(sum_dp[0], dpx);
+      accumulate(sum_dp[1], dpy);
+      accumulate(sum_dp[2], dpz);
+      accumulate(sum_xdp[0], x * dpx);
+      accumulate(sum_xdp[1], x * dpy);
+      accumulate(sum_xdp[2], x * dpz);
+      accumulate(sum_ydp[0], y * dpx);
+      accumulate(sum_ydp[1], y * dpy);
+      accumulate(sum_ydp[2], y * dpz);
+      accumulate(a_zu, dz_uv * u);
+      accumulate(a_zv, dz_uv * v);
+      accumulate(a_z, dz);
+      // The densification statistic: -(dk_2, dl_2) of the 3D branch, with dk = l x dp, dl = dp x k.
+      const PV l0 = y * tw0 - tv0, l1 = y * tw1 - tv1, k0 = x * tw0 - tu0, k1 = x * tw1 - tu1;
+      accumulate(a_gu, simd::Select(use_2d, zero, l1 * dpx - l0 * dpy));
+      accumulate(a_gv, simd::Select(use_2d, zero, dpy * k0 - dpx * k1));
+      accumulate(a_cx, simd::Select(valid & use_2d, dg_rho * S(kFilterInvSquare) * dx, zero));
+      accumulate(a_cy, simd::Select(valid & use_2d, dg_rho * (S(kFilterInvSquare) * dy), zero));
+      accumulate(a_o, simd::Select(valid, d_opacity, zero));
+      accumulate(a_c0, w * dc0);
+      accumulate(a_c1, w * dc1);
+      accumulate(a_c2, w * dc2);
+      accumulate(a_n0, w * dn0);
+      accumulate(a_n1, w * dn1);
+      accumulate(a_n2, w * dn2);
+      accumulate(a_s0, w * ds0);
+      accumulate(a_s1, w * ds1);
+      accumulate(a_s2, w * ds2);
+      accumulate(a_s3, w * ds3);
+      // Move the "behind" accumulators in front of this surfel (a = 0 leaves them unchanged).
+      store(st.b_color[0], a * col0 + one_minus_a * bc0);
+      store(st.b_color[1], a * col1 + one_minus_a * bc1);
+      store(st.b_color[2], a * col2 + one_minus_a * bc2);
+      store(st.b_normal[0], a * n0 + one_minus_a * bn0);
+      store(st.b_normal[1], a * n1 + one_minus_a * bn1);
+      store(st.b_normal[2], a * n2 + one_minus_a * bn2);
+      if (sem_alpha) {
+        store(st.b_sem[0], a * s0 + one_minus_a * bs0);
+        store(st.b_sem[1], a * s1 + one_minus_a * bs1);
+        store(st.b_sem[2], a * s2 + one_minus_a * bs2);
+        store(st.b_sem[3], a * s3 + one_minus_a * bs3);
+      }
+      store(st.b_depth, a * zs + one_minus_a * bdep);
+      store(st.b_alpha, a + one_minus_a * balpha);
+      store(st.b_dist, simd::Select(valid, gw, zero) * a + one_minus_a * bdist);
+      store(st.t, simd::Select(valid, t_i, t_now));
     }
     evals += int64_t(c1 - c0 + 1) * (r1 - r0 + 1);
-    const VV* vecs[SplatGrad::kSize] = {&a_tu0, &a_tu1, &a_tu2, &a_tv0, &a_tv1, &a_tv2, &a_tw0, &a_tw1,
-                                        &a_tw2, &a_cx,  &a_cy,  &a_n0,  &a_n1,  &a_n2,  &a_o,   &a_c0,
-                                        &a_c1,  &a_c2,  &a_s0,  &a_s1,  &a_s2,  &a_s3,  &a_gu,  &a_gv};
-    S vals[SplatGrad::kSize];
-    for (int k = 0; k < SplatGrad::kSize; ++k) vals[k] = simd::Sum<S>(*vecs[k]);
-    for (int k = 0; k < SplatGrad::kSize; ++k) dst[k] = vals[k];
+    S dp[3], xdp[3], ydp[3];
+    for (int k = 0; k < 3; ++k) {
+      dp[k] = simd::Sum<S>(sum_dp[k]);
+      xdp[k] = simd::Sum<S>(sum_xdp[k]);
+      ydp[k] = simd::Sum<S>(sum_ydp[k]);
+    }
+    // a = tv x tw, b = tw x tu, c = tu x tv with dL/da = sum x dp, dL/db = sum y dp, dL/dc = sum dp;
+    // for q = e x f: dL/de = f x dL/dq, dL/df = dL/dq x e.
+    S d_tu[3], d_tv[3], d_tw[3], t0[3], t1[3];
+    Cross(ydp, g.tw, t0);
+    Cross(g.tv, dp, t1);
+    for (int k = 0; k < 3; ++k) d_tu[k] = t0[k] + t1[k];
+    Cross(g.tw, xdp, t0);
+    Cross(dp, g.tu, t1);
+    for (int k = 0; k < 3; ++k) d_tv[k] = t0[k] + t1[k];
+    Cross(xdp, g.tv, t0);
+    Cross(g.tu, ydp, t1);
+    const S dz_tw[3] = {simd::Sum<S>(a_zu), simd::Sum<S>(a_zv), simd::Sum<S>(a_z)};
+    for (int k = 0; k < 3; ++k) d_tw[k] = t0[k] + t1[k] + dz_tw[k];
+    for (int k = 0; k < 3; ++k) {
+      dst[SplatGrad::kTu + k] = d_tu[k];
+      dst[SplatGrad::kTv + k] = d_tv[k];
+      dst[SplatGrad::kTw + k] = d_tw[k];
+    }
+    const VV* rest[] = {&a_cx, &a_cy, &a_n0, &a_n1, &a_n2, &a_o, &a_c0, &a_c1,
+                        &a_c2, &a_s0, &a_s1, &a_s2, &a_s3, &a_gu, &a_gv};
+    static_assert(SplatGrad::kCenter == 9 && SplatGrad::kGrowth == 22 && SplatGrad::kSize == 24,
+                  "rest[] follows SplatGrad's layout from kCenter on");
+    for (int k = 0; k < int(sizeof(rest) / sizeof(rest[0])); ++k) dst[SplatGrad::kCenter + k] = simd::Sum<S>(*rest[k]);
   }
   return evals;
 }

@@ -1,7 +1,7 @@
 // Forward blending of one 16x16 tile (building-blocks A4), front to back over the tile's
-// depth-sorted list. The pixel loop runs over the columns of the splat's support inside the tile
-// and is written branch-free (masks and selects) so that it vectorises; every skip test of the
-// reference is kept, in the same order.
+// depth-sorted list. The pixel loop runs over the 8-pixel blocks of the splat's support inside the
+// tile, two blocks per step (simd_pair.h, support_blocks.h), and is written branch-free (masks and
+// selects) so that it vectorises; every skip test of the reference is kept, in the same order.
 #pragma once
 
 #include <algorithm>
@@ -9,7 +9,8 @@
 #include "atlasgs/raster/kernels/fast_math.h"
 #include "atlasgs/raster/kernels/kernel_types.h"
 #include "atlasgs/raster/kernels/low_pass_depth.h"
-#include "atlasgs/raster/kernels/simd.h"
+#include "atlasgs/raster/kernels/simd_pair.h"
+#include "atlasgs/raster/kernels/support_blocks.h"
 
 namespace atlasgs::raster_kernels {
 
@@ -46,7 +47,7 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
                     const PixelState<S>& state) {
   const int ox = tile_x * kTileSize, oy = tile_y * kTileSize;
   const int tw_px = std::min(kTileSize, cam.width - ox), th_px = std::min(kTileSize, cam.height - oy);
-  for (int p = 0; p < kTilePixels; ++p) {
+  for (int p = 0; p < kPlanePixels; ++p) {  // the pad too: SupportBlocks pairs an odd block with it
     const int r = p / kTileSize, c = p % kTileSize;
     st.t[p] = 1;
     st.done[p] = (r < th_px && c < tw_px) ? S(0) : S(1);
@@ -64,93 +65,109 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
   const S depth_radius = S(LowPassDepthRadius(opt.alpha_min));
   using VV = simd::V<S>;
   using MV = simd::M<S>;
+  using PV = simd::Pair<S>;
+  using PM = simd::MaskPair<S>;
   constexpr int kLanes = simd::kLanes;
+  static_assert(kLanes == kBlockPixels, "a SIMD vector holds one block of SupportBlocks");
   const VV lane_offset = simd::Iota<S>() + S(0.5);
   const MV lane_index = simd::IotaMask<S>();
-  const VV one = simd::Splat(S(1)), zero = simd::Splat(S(0)), alpha_maxv = simd::Splat(alpha_max);
+  const PV one = simd::Splat2(S(1)), zero = simd::Splat2(S(0)), alpha_maxv = simd::Splat2(alpha_max);
   int64_t evals = 0;
   for (int idx = 0; idx < count; ++idx) {
     const Splat<S>& g = splats[list[idx]];
-    if (idx + 2 < count) __builtin_prefetch(&splats[list[idx + 2]]);  // hides the gather latency
+    if (idx + 2 < count) {  // hides the gather latency; a splat spans two or three cache lines
+      const char* ahead = reinterpret_cast<const char*>(&splats[list[idx + 2]]);
+      __builtin_prefetch(ahead);
+      __builtin_prefetch(ahead + 64);
+      __builtin_prefetch(ahead + sizeof(Splat<S>) - 1);
+    }
     const int c0 = std::max(g.x0 - ox, 0), c1 = std::min(g.x1 - ox, tw_px - 1);
     const int r0 = std::max(g.y0 - oy, 0), r1 = std::min(g.y1 - oy, th_px - 1);
-    const VV fidxv = simd::Splat(S(idx));
-    const S tu0 = g.tu[0], tu1 = g.tu[1], tu2 = g.tu[2];
+    if (c0 > c1 || r0 > r1) continue;
+    const PV fidxv = simd::Splat2(S(idx));
+    const SplatPlane<S> plane(g);
     const S tw0 = g.tw[0], tw1 = g.tw[1], tw2 = g.tw[2];
     const S gcx = g.center[0], gcy = g.center[1], opacity = g.opacity;
-    const int origin_x = g.origin_x;
     const S col0 = g.color[0], col1 = g.color[1], col2 = g.color[2];
     const S n0 = g.normal[0], n1 = g.normal[1], n2 = g.normal[2];
     const S s0 = g.semantics[0], s1 = g.semantics[1], s2 = g.semantics[2], s3 = g.semantics[3];
-    for (int r = r0; r <= r1; ++r) {
-      const S y = S(oy + r - g.origin_y) + S(0.5);  // relative to the splat origin
-      // p = k x l with k = x tw - tu, l = y tw - tv is affine in x: p = x (tw x l) - (tu x l).
-      const S l[3] = {y * g.tw[0] - g.tv[0], y * g.tw[1] - g.tv[1], y * g.tw[2] - g.tv[2]};
-      const S ax = tw1 * l[2] - tw2 * l[1], ay = tw2 * l[0] - tw0 * l[2], az = tw0 * l[1] - tw1 * l[0];
-      const S bx = tu1 * l[2] - tu2 * l[1], by = tu2 * l[0] - tu0 * l[2], bz = tu0 * l[1] - tu1 * l[0];
-      const S dy = gcy - y;
-      const S dy_sq = dy * dy;
-      // Half rows (8 pixels) that intersect the support columns [c0, c1].
-      for (int h = c0 / kLanes; h <= c1 / kLanes; ++h) {
-        const int cbase = h * kLanes;
-        const int p = r * kTileSize + cbase;
-        const MV cols = lane_index + cbase;
-        const VV done = simd::Load(st.done + p);
-        const MV in_range = (cols >= c0) & (cols <= c1) & (done == S(0));
-        if (!simd::Any<S>(in_range)) continue;  // outside the support or finished
-        const VV x = lane_offset + S(ox + cbase - origin_x);
-        const VV pxh = x * ax - bx, pyh = x * ay - by, pzh = x * az - bz;
-        const MV pz_ok = pzh != S(0);
-        const VV inv = S(1) / (pz_ok ? pzh : one);
-        const VV u = pxh * inv, v = pyh * inv;
-        const VV rho3 = u * u + v * v;
-        const VV dx = gcx - x;
-        const VV rho2 = S(kFilterInvSquare) * (dx * dx + dy_sq);
-        const MV use_2d = low_pass ? MV(rho2 < rho3) : MV{};
-        const VV rho = use_2d ? rho2 : rho3;
-        const VV z_hit = u * tw0 + v * tw1 + tw2;
-        const VV z = LowPassDepthOf<S>(depth_mode, use_2d, z_hit, rho3, tw2, depth_radius).z;
-        const VV gauss = simd::Exp(S(-0.5) * rho);
-        VV alpha = opacity * gauss;
-        alpha = alpha > alpha_max ? alpha_maxv : alpha;
-        const VV t_cur = simd::Load(st.t + p);
-        const VV t_test = t_cur * (S(1) - alpha);
-        MV valid = in_range & pz_ok & (z >= near) & (alpha >= alpha_min);
-        const MV stop = valid & (t_test < t_min);
-        valid = valid & ~stop;
-        if (!simd::Any<S>(valid | stop)) continue;
-        simd::Store(st.done + p, stop ? one : done);
-        const VV w = valid ? alpha * t_cur : zero;
-        const VV zs = valid ? z : one;
-        const VV m = m_scale * (S(1) - near * (S(1) / zs));
-        const VV a_prev = S(1) - t_cur;
-        const VV m1 = simd::Load(st.m1 + p), m2 = simd::Load(st.m2 + p);
-        simd::Store(st.dist + p, simd::Load(st.dist + p) + w * (m * m * a_prev + m2 - S(2) * m * m1));
-        simd::Store(st.m1 + p, m1 + w * m);
-        simd::Store(st.m2 + p, m2 + w * m * m);
-        simd::Store(st.depth + p, simd::Load(st.depth + p) + w * zs);
-        simd::Store(st.color[0] + p, simd::Load(st.color[0] + p) + w * col0);
-        simd::Store(st.color[1] + p, simd::Load(st.color[1] + p) + w * col1);
-        simd::Store(st.color[2] + p, simd::Load(st.color[2] + p) + w * col2);
-        simd::Store(st.normal[0] + p, simd::Load(st.normal[0] + p) + w * n0);
-        simd::Store(st.normal[1] + p, simd::Load(st.normal[1] + p) + w * n1);
-        simd::Store(st.normal[2] + p, simd::Load(st.normal[2] + p) + w * n2);
-        simd::Store(st.sem[0] + p, simd::Load(st.sem[0] + p) + w * s0);
-        simd::Store(st.sem[1] + p, simd::Load(st.sem[1] + p) + w * s1);
-        simd::Store(st.sem[2] + p, simd::Load(st.sem[2] + p) + w * s2);
-        simd::Store(st.sem[3] + p, simd::Load(st.sem[3] + p) + w * s3);
-        const MV is_median = valid & (t_cur > S(0.5));
-        simd::Store(st.median_depth + p, is_median ? zs : simd::Load(st.median_depth + p));
-        simd::Store(st.median_index + p, is_median ? fidxv : simd::Load(st.median_index + p));
-        simd::Store(st.last + p, valid ? fidxv + S(1) : simd::Load(st.last + p));
-        simd::Store(st.t + p, valid ? t_test : t_cur);
-      }
+    // The support's blocks (8 pixels of a row) in row order, two at a time; an odd last block is
+    // paired with the scratch pad, whose pixels are done.
+    const SupportBlocks blocks(c0, c1, r0, r1);
+    for (int b = 0; b < blocks.count; b += 2) {
+      const BlockPair at = blocks.Pair(b, kTileSize, kTilePixels);
+      const MV cols_a = lane_index + at.col_a, cols_b = lane_index + at.col_b;
+      const PV done = simd::Load2(st.done + at.pa, st.done + at.pb);
+      const PM in_range = PM{(cols_a >= c0) & (cols_a <= c1), (cols_b >= c0) & (cols_b <= c1)} & (done == S(0));
+      if (!simd::Any(in_range)) continue;  // outside the support or finished
+      const PV x{lane_offset + S(ox + at.col_a - g.origin_x), lane_offset + S(ox + at.col_b - g.origin_x)};
+      const PV y = simd::Splat2(S(oy + at.row_a - g.origin_y) + S(0.5), S(oy + at.row_b - g.origin_y) + S(0.5));
+      const PV pxh = x * plane.a[0] + (y * plane.b[0] + plane.c[0]);
+      const PV pyh = x * plane.a[1] + (y * plane.b[1] + plane.c[1]);
+      const PV pzh = x * plane.a[2] + (y * plane.b[2] + plane.c[2]);
+      const PM pz_ok = pzh != S(0);
+      const PV inv = S(1) / simd::Select(pz_ok, pzh, one);
+      const PV u = pxh * inv, v = pyh * inv;
+      const PV rho3 = u * u + v * v;
+      const PV dx = gcx - x, dy = gcy - y;
+      const PV rho2 = S(kFilterInvSquare) * (dx * dx + dy * dy);
+      const PM use_2d = low_pass ? (rho2 < rho3) : PM{};
+      const PV rho = simd::Select(use_2d, rho2, rho3);
+      const PV z_hit = u * tw0 + v * tw1 + tw2;
+      const PV z = LowPassDepthOf<S>(depth_mode, use_2d, z_hit, rho3, tw2, depth_radius).z;
+      const PV gauss = simd::Exp(S(-0.5) * rho);
+      PV alpha = opacity * gauss;
+      alpha = simd::Select(alpha > alpha_max, alpha_maxv, alpha);
+      const PV t_cur = simd::Load2(st.t + at.pa, st.t + at.pb);
+      const PV t_test = t_cur * (S(1) - alpha);
+      PM valid = in_range & pz_ok & (z >= near) & (alpha >= alpha_min);
+      const PM stop = valid & (t_test < t_min);
+      valid = valid & ~stop;
+      if (!simd::Any(valid | stop)) continue;
+      const int pa = at.pa, pb = at.pb;
+      auto blend = [&](S* plane_base, const PV& add) {
+        simd::Store2(plane_base + pa, plane_base + pb, simd::Load2(plane_base + pa, plane_base + pb) + add);
+      };
+      simd::Store2(st.done + pa, st.done + pb, simd::Select(stop, one, done));
+      const PV w = simd::Select(valid, alpha * t_cur, zero);
+      const PV zs = simd::Select(valid, z, one);
+      const PV m = m_scale * (S(1) - near * (S(1) / zs));
+      const PV a_prev = S(1) - t_cur;
+      const PV m1 = simd::Load2(st.m1 + pa, st.m1 + pb), m2 = simd::Load2(st.m2 + pa, st.m2 + pb);
+      blend(st.dist, w * (m * m * a_prev + m2 - S(2) * m * m1));
+      simd::Store2(st.m1 + pa, st.m1 + pb, m1 + w * m);
+      simd::Store2(st.m2 + pa, st.m2 + pb, m2 + w * m * m);
+      blend(st.depth, w * zs);
+      blend(st.color[0], w * col0);
+      blend(st.color[1], w * col1);
+      blend(st.color[2], w * col2);
+      blend(st.normal[0], w * n0);
+      blend(st.normal[1], w * n1);
+      blend(st.normal[2], w * n2);
+      blend(st.sem[0], w * s0);
+      blend(st.sem[1], w * s1);
+      blend(st.sem[2], w * s2);
+      blend(st.sem[3], w * s3);
+      const PM is_median = valid & (t_cur > S(0.5));
+      auto keep_where = [&](S* plane_base, const PM& mask, const PV& value) {
+        simd::Store2(plane_base + pa, plane_base + pb,
+                     simd::Select(mask, value, simd::Load2(plane_base + pa, plane_base + pb)));
+      };
+      keep_where(st.median_depth, is_median, zs);
+      keep_where(st.median_index, is_median, fidxv);
+      keep_where(st.last, valid, fidxv + S(1));
+      simd::Store2(st.t + pa, st.t + pb, simd::Select(valid, t_test, t_cur));
     }
     evals += int64_t(std::max(0, c1 - c0 + 1)) * std::max(0, r1 - r0 + 1);
     if ((idx & 15) == 15) {
-      S done_sum = 0;
-      for (int p = 0; p < kTilePixels; ++p) done_sum += st.done[p];
-      if (done_sum == S(kTilePixels)) break;
+      // Lane-wise minimum over the tile's blocks (a scalar float sum would be a serial chain of
+      // 256 additions: the compiler may not reorder it).
+      VV all_done = simd::Load(st.done);
+      for (int p = kLanes; p < kTilePixels; p += kLanes) {
+        const VV d = simd::Load(st.done + p);
+        all_done = d < all_done ? d : all_done;
+      }
+      if (!simd::Any<S>(all_done == S(0))) break;
     }
   }
   for (int r = 0; r < th_px; ++r) {
