@@ -187,26 +187,44 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
       const PV zs = simd::Select(valid, z, one);
       const PV inv_z = S(1) / zs;
       const PV m = m_scale * (S(1) - near * inv_z);
-      const PV final_a = load(st.final_a), m1 = load(st.m1);
-      const PV dc0 = load(st.dcolor[0]), dc1 = load(st.dcolor[1]), dc2 = load(st.dcolor[2]);
-      const PV dn0 = load(st.dnormal[0]), dn1 = load(st.dnormal[1]), dn2 = load(st.dnormal[2]);
-      const PV ds0 = load(st.dsem[0]), ds1 = load(st.dsem[1]), ds2 = load(st.dsem[2]), ds3 = load(st.dsem[3]);
-      const PV ddep = load(st.ddepth), ddist = load(st.ddist);
-      const PV bc0 = load(st.b_color[0]), bc1 = load(st.b_color[1]), bc2 = load(st.b_color[2]);
-      const PV bn0 = load(st.b_normal[0]), bn1 = load(st.b_normal[1]), bn2 = load(st.b_normal[2]);
-      const PV bdep = load(st.b_depth), balpha = load(st.b_alpha), bdist = load(st.b_dist);
-      // dL/dalpha, before the factor T_i.
-      PV da = (col0 - bc0) * dc0 + (col1 - bc1) * dc1 + (col2 - bc2) * dc2;
-      da += (zs - bdep) * ddep;
-      da += (S(1) - balpha) * load(st.dalpha);
-      da += (n0 - bn0) * dn0 + (n1 - bn1) * dn1 + (n2 - bn2) * dn2;
-      PV bs0 = zero, bs1 = zero, bs2 = zero, bs3 = zero;
+      store(st.t, simd::Select(valid, t_i, t_now));
+      // dL/dalpha (before the factor T_i), channel by channel: each one's planes are loaded, its
+      // "behind" accumulator moved in front of this surfel (a = 0 leaves it unchanged) and its
+      // value's gradient summed right away, so that few values are live at once.
+      PV da = zero;
+      auto transport = [&](S* behind, const S* grad, S value, VV& sum) {
+        const PV bk = load(behind), dk = load(grad);
+        da += (value - bk) * dk;
+        store(behind, a * value + one_minus_a * bk);
+        accumulate(sum, w * dk);
+      };
+      transport(st.b_color[0], st.dcolor[0], col0, a_c0);
+      transport(st.b_color[1], st.dcolor[1], col1, a_c1);
+      transport(st.b_color[2], st.dcolor[2], col2, a_c2);
+      transport(st.b_normal[0], st.dnormal[0], n0, a_n0);
+      transport(st.b_normal[1], st.dnormal[1], n1, a_n1);
+      transport(st.b_normal[2], st.dnormal[2], n2, a_n2);
       if (sem_alpha) {
-        bs0 = load(st.b_sem[0]), bs1 = load(st.b_sem[1]), bs2 = load(st.b_sem[2]), bs3 = load(st.b_sem[3]);
-        da += (s0 - bs0) * ds0 + (s1 - bs1) * ds1 + (s2 - bs2) * ds2 + (s3 - bs3) * ds3;
+        transport(st.b_sem[0], st.dsem[0], s0, a_s0);
+        transport(st.b_sem[1], st.dsem[1], s1, a_s1);
+        transport(st.b_sem[2], st.dsem[2], s2, a_s2);
+        transport(st.b_sem[3], st.dsem[3], s3, a_s3);
+      } else {
+        accumulate(a_s0, w * load(st.dsem[0]));
+        accumulate(a_s1, w * load(st.dsem[1]));
+        accumulate(a_s2, w * load(st.dsem[2]));
+        accumulate(a_s3, w * load(st.dsem[3]));
       }
+      const PV ddep = load(st.ddepth), bdep = load(st.b_depth);
+      da += (zs - bdep) * ddep;
+      store(st.b_depth, a * zs + one_minus_a * bdep);
+      const PV balpha = load(st.b_alpha);
+      da += (S(1) - balpha) * load(st.dalpha);
+      store(st.b_alpha, a + one_minus_a * balpha);
+      const PV final_a = load(st.final_a), m1 = load(st.m1), ddist = load(st.ddist), bdist = load(st.b_dist);
       const PV gw = (m * m * final_a + load(st.m2) - S(2) * m * m1) * ddist;
       da += gw - bdist;
+      store(st.b_dist, simd::Select(valid, gw, zero) * a + one_minus_a * bdist);
       da = da * t_i - load(st.final_t) * inv_oma * load(st.bg_dot);
       // Depth of the intersection: expected depth, median, distortion.
       PV dz = w * ddep + simd::Select(fidxv == load(st.median), load(st.dmedian), zero);
@@ -247,33 +265,6 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
       accumulate(a_cx, simd::Select(valid & use_2d, dg_rho * S(kFilterInvSquare) * dx, zero));
       accumulate(a_cy, simd::Select(valid & use_2d, dg_rho * (S(kFilterInvSquare) * dy), zero));
       accumulate(a_o, simd::Select(valid, d_opacity, zero));
-      accumulate(a_c0, w * dc0);
-      accumulate(a_c1, w * dc1);
-      accumulate(a_c2, w * dc2);
-      accumulate(a_n0, w * dn0);
-      accumulate(a_n1, w * dn1);
-      accumulate(a_n2, w * dn2);
-      accumulate(a_s0, w * ds0);
-      accumulate(a_s1, w * ds1);
-      accumulate(a_s2, w * ds2);
-      accumulate(a_s3, w * ds3);
-      // Move the "behind" accumulators in front of this surfel (a = 0 leaves them unchanged).
-      store(st.b_color[0], a * col0 + one_minus_a * bc0);
-      store(st.b_color[1], a * col1 + one_minus_a * bc1);
-      store(st.b_color[2], a * col2 + one_minus_a * bc2);
-      store(st.b_normal[0], a * n0 + one_minus_a * bn0);
-      store(st.b_normal[1], a * n1 + one_minus_a * bn1);
-      store(st.b_normal[2], a * n2 + one_minus_a * bn2);
-      if (sem_alpha) {
-        store(st.b_sem[0], a * s0 + one_minus_a * bs0);
-        store(st.b_sem[1], a * s1 + one_minus_a * bs1);
-        store(st.b_sem[2], a * s2 + one_minus_a * bs2);
-        store(st.b_sem[3], a * s3 + one_minus_a * bs3);
-      }
-      store(st.b_depth, a * zs + one_minus_a * bdep);
-      store(st.b_alpha, a + one_minus_a * balpha);
-      store(st.b_dist, simd::Select(valid, gw, zero) * a + one_minus_a * bdist);
-      store(st.t, simd::Select(valid, t_i, t_now));
     }
     evals += int64_t(c1 - c0 + 1) * (r1 - r0 + 1);
     S dp[3], xdp[3], ydp[3];
