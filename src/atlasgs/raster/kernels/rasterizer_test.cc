@@ -77,31 +77,48 @@ TEST(SupportBlocks, SplatPlaneIsTheIntersectionOfThePixelsPlanes) {
   }
 }
 
-// Every block of 8 pixels that meets a support rectangle inside a 16x16 tile is visited exactly
-// once, in row order, two at a time; an odd last block is paired with the pad.
+// The scratch layout is a permutation of the tile's pixels (and the pad lies beyond them).
+TEST(SupportBlocks, PlaneIndexIsAPermutationOfTheTile) {
+  std::set<int> seen;
+  for (int r = 0; r < raster_kernels::kTileSize; ++r)
+    for (int c = 0; c < raster_kernels::kTileSize; ++c) {
+      const int p = raster_kernels::PlaneIndex(r, c);
+      ASSERT_GE(p, 0);
+      ASSERT_LT(p, raster_kernels::kTilePixels);
+      EXPECT_EQ(raster_kernels::PlaneRow(p), r);
+      EXPECT_EQ(raster_kernels::PlaneCol(p), c);
+      seen.insert(p);
+    }
+  EXPECT_EQ(int(seen.size()), raster_kernels::kTilePixels);
+  EXPECT_GE(raster_kernels::PlaneRow(raster_kernels::kTilePixels), raster_kernels::kTileSize);
+}
+
+// Every 4x2 block that meets a support rectangle inside a 16x16 tile is handed out exactly once,
+// in row-major order, two at a time; an odd last block is paired with the pad. Each block's 8
+// values are consecutive in the scratch layout.
 TEST(SupportBlocks, PairsCoverEachBlockOfTheSupportOnce) {
   constexpr int kTile = raster_kernels::kTileSize, kPad = raster_kernels::kTilePixels;
   for (int c0 = 0; c0 < kTile; ++c0)
     for (int c1 = c0; c1 < kTile; ++c1)
-      for (int r0 : {0, 5, 15})
-        for (int r1 = r0; r1 < std::min(kTile, r0 + 4); ++r1) {
-          std::vector<std::pair<int, int>> expected;  // (row, first column) of each block, row order
-          for (int r = r0; r <= r1; ++r)
-            for (int h = c0 / 8; h <= c1 / 8; ++h) expected.push_back({r, 8 * h});
-          const raster_kernels::SupportBlocks blocks(c0, c1, r0, r1);
-          ASSERT_EQ(blocks.count, int(expected.size()));
+      for (int r0 : {0, 5, 14, 15})
+        for (int r1 = r0; r1 < std::min(kTile, r0 + 5); ++r1) {
+          std::vector<std::pair<int, int>> expected;  // (first row, first column) of each block
+          for (int band = r0 / 2; band <= r1 / 2; ++band)
+            for (int q = c0 / 4; q <= c1 / 4; ++q) expected.push_back({2 * band, 4 * q});
+          raster_kernels::SupportBlocks blocks(c0, c1, r0, r1);
           std::vector<std::pair<int, int>> seen;
-          for (int b = 0; b < blocks.count; b += 2) {
-            const raster_kernels::BlockPair at = blocks.Pair(b, kTile, kPad);
+          while (!blocks.Done()) {
+            const raster_kernels::BlockPair at = blocks.NextPair();
             seen.push_back({at.row_a, at.col_a});
-            EXPECT_EQ(at.pa, at.row_a * kTile + at.col_a);
-            if (b + 1 < blocks.count) {
+            EXPECT_EQ(at.pa, raster_kernels::PlaneIndex(at.row_a, at.col_a));
+            for (int i = 0; i < 8; ++i)
+              EXPECT_EQ(raster_kernels::PlaneIndex(at.row_a + i / 4, at.col_a + i % 4), at.pa + i);
+            if (at.pb != kPad) {
               seen.push_back({at.row_b, at.col_b});
-              EXPECT_EQ(at.pb, at.row_b * kTile + at.col_b);
+              EXPECT_EQ(at.pb, raster_kernels::PlaneIndex(at.row_b, at.col_b));
               EXPECT_NE(at.pa, at.pb);
-            } else {
-              EXPECT_EQ(at.pb, kPad);
             }
+            ASSERT_LE(seen.size(), expected.size() + 1);
           }
           EXPECT_EQ(seen, expected) << "columns " << c0 << "-" << c1 << ", rows " << r0 << "-" << r1;
         }

@@ -1,13 +1,32 @@
 // How the tile kernels walk a splat's support: the ray-plane intersection as an affine function
-// of the pixel, and the support's 8-pixel blocks taken two at a time.
+// of the pixel, the tile scratch's layout in blocks of 4x2 pixels (one SIMD vector each), and the
+// support's blocks taken two at a time.
 #pragma once
 
 #include "atlasgs/raster/kernels/fast_math.h"
 #include "atlasgs/raster/kernels/kernel_types.h"
+#include "atlasgs/raster/kernels/simd_pair.h"
 
 namespace atlasgs::raster_kernels {
 
-inline constexpr int kBlockPixels = 8;  // a block: half a tile row, one SIMD vector
+// A block is 4 columns x 2 rows: a splat's support is mostly 5-15 pixels wide, and a 4x2 block
+// wastes fewer lanes at its edges than half a tile row (8x1) does (17 % fewer blocks per
+// forward on `bench raster`).
+inline constexpr int kBlockCols = 4, kBlockRows = 2, kBlockPixels = kBlockCols * kBlockRows;
+static_assert(kTileSize % kBlockCols == 0 && kTileSize % kBlockRows == 0, "blocks tile the tile");
+
+// Index of the tile pixel (row r, column c) in the scratch planes: blocks of 8 consecutive values
+// (two rows of 4), the blocks in row-major order.
+constexpr int PlaneIndex(int r, int c) {
+  return (r / kBlockRows) * (kBlockRows * kTileSize) + (c / kBlockCols) * kBlockPixels +
+         (r % kBlockRows) * kBlockCols + c % kBlockCols;
+}
+constexpr int PlaneRow(int p) {
+  return (p / (kBlockRows * kTileSize)) * kBlockRows + (p % kBlockPixels) / kBlockCols;
+}
+constexpr int PlaneCol(int p) {
+  return ((p % (kBlockRows * kTileSize)) / kBlockPixels) * kBlockCols + p % kBlockCols;
+}
 
 // p = k x l with k = x tw - tu, l = y tw - tv (the homogeneous intersection of the pixel's two
 // planes with the splat's) is affine in the pixel (the x y tw x tw term vanishes):
@@ -23,29 +42,75 @@ struct SplatPlane {
   }
 };
 
-// Two blocks of a splat's support: tile-local pixel index of each block's first pixel, column and
-// row.
+// Two blocks of a splat's support: each block's first value in the scratch planes, and its first
+// row and column in the tile.
 struct BlockPair {
   int pa, pb;
-  int col_a, col_b;
   int row_a, row_b;
+  int col_a, col_b;
 };
 
-// The blocks that meet the support columns [c0, c1] in rows [r0, r1] of a tile, numbered in row
-// order. A 16-pixel tile row has two blocks, so a row meets one or two; the numbering is then
-// row = r0 + (b >> shift), block column = first + (b & shift).
-struct SupportBlocks {
-  int first, shift, r0, count;
-  SupportBlocks(int c0, int c1, int r0_, int r1)
-      : first(c0 / kBlockPixels), shift(c1 / kBlockPixels - c0 / kBlockPixels), r0(r0_),
-        count((r1 - r0_ + 1) << shift) {}
-  // Blocks b and b + 1; without a block b + 1, the second is `pad` (a block of the scratch that
-  // the kernels never treat as in range).
-  BlockPair Pair(int b, int tile_size, int pad) const {
-    const int ra = r0 + (b >> shift), ca = (first + (b & shift)) * kBlockPixels;
-    const int rb = r0 + ((b + 1) >> shift), cb = (first + ((b + 1) & shift)) * kBlockPixels;
-    return {ra * tile_size + ca, b + 1 < count ? rb * tile_size + cb : pad, ca, cb, ra, rb};
+// The blocks that meet the support rectangle (columns [c0, c1], rows [r0, r1] of a tile), in
+// row-major order, handed out two at a time; without a second block, the second is the pad (the
+// kTilePixels values after the tile's, which the kernels never treat as in range).
+class SupportBlocks {
+ public:
+  SupportBlocks(int c0, int c1, int r0, int r1)
+      : first_(c0 / kBlockCols), end_(c1 / kBlockCols + 1), q_(first_), band_(r0 / kBlockRows),
+        left_((r1 / kBlockRows - r0 / kBlockRows + 1) * (end_ - first_)) {}
+  bool Done() const { return left_ <= 0; }
+  BlockPair NextPair() {
+    BlockPair at;
+    at.row_a = band_ * kBlockRows, at.col_a = q_ * kBlockCols;
+    at.pa = PlaneIndex(at.row_a, at.col_a);
+    Advance();
+    if (left_ > 0) {
+      at.row_b = band_ * kBlockRows, at.col_b = q_ * kBlockCols;
+      at.pb = PlaneIndex(at.row_b, at.col_b);
+      Advance();
+    } else {
+      at.row_b = at.row_a, at.col_b = at.col_a, at.pb = kTilePixels;
+    }
+    return at;
   }
+
+ private:
+  void Advance() {
+    --left_;
+    if (++q_ == end_) q_ = first_, ++band_;
+  }
+  int first_, end_;  // block columns of the support
+  int q_, band_;     // the next block's column and row band
+  int left_;         // blocks not yet handed out
 };
 
+inline namespace ATLASGS_RASTER_ISA {
+
+// Pixel centres of a block pair's lanes relative to the splat origin, and the lanes inside the
+// support rectangle (a block reaches up to 3 columns and a row beyond it).
+template <typename S>
+struct BlockLanes {
+  simd::Pair<S> x, y;
+  simd::MaskPair<S> in_support;
+};
+
+template <typename S>
+inline BlockLanes<S> LanesOf(const BlockPair& at, int ox, int oy, int origin_x, int origin_y, int c0, int c1,
+                             int r0, int r1) {
+  using MV = simd::M<S>;
+  using VV = simd::V<S>;
+  MV lane_col, lane_row;
+  for (int i = 0; i < kBlockPixels; ++i) lane_col[i] = i % kBlockCols, lane_row[i] = i / kBlockCols;
+  const VV col_f = __builtin_convertvector(lane_col, VV) + S(0.5);
+  const VV row_f = __builtin_convertvector(lane_row, VV) + S(0.5);
+  auto inside = [&](int row, int col) {
+    const MV c = lane_col + col, r = lane_row + row;
+    return (c >= c0) & (c <= c1) & (r >= r0) & (r <= r1);
+  };
+  return {{col_f + S(ox + at.col_a - origin_x), col_f + S(ox + at.col_b - origin_x)},
+          {row_f + S(oy + at.row_a - origin_y), row_f + S(oy + at.row_b - origin_y)},
+          {inside(at.row_a, at.col_a), inside(at.row_b, at.col_b)}};
+}
+
+}  // namespace ATLASGS_RASTER_ISA
 }  // namespace atlasgs::raster_kernels

@@ -59,8 +59,8 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   S* dalpha[1] = {st.dalpha};
   S* dmedian[1] = {st.dmedian};
   S* ddist[1] = {st.ddist};
-  for (int p = 0; p < kPlanePixels; ++p) {  // the pad too: SupportBlocks pairs an odd block with it
-    const int r = p / kTileSize, c = p % kTileSize;
+  for (int p = 0; p < kPlanePixels; ++p) {  // the pad too (its rows are >= 16: outside)
+    const int r = PlaneRow(p), c = PlaneCol(p);
     const bool inside = r < th_px && c < tw_px;
     const int64_t pix = inside ? int64_t(oy + r) * cam.width + (ox + c) : 0;
     if (inside) {
@@ -104,11 +104,8 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   const S depth_radius = S(LowPassDepthRadius(opt.alpha_min));
   const bool sem_alpha = !opt.detach_semantics;
   using VV = simd::V<S>;
-  using MV = simd::M<S>;
   using PV = simd::Pair<S>;
   using PM = simd::MaskPair<S>;
-  const VV lane_offset = simd::Iota<S>() + S(0.5);
-  const MV lane_index = simd::IotaMask<S>();
   const PV one = simd::Splat2(S(1)), zero = simd::Splat2(S(0)), alpha_maxv = simd::Splat2(alpha_max);
   // Both blocks' lanes added into one accumulator (half the registers of a pair).
   auto accumulate = [](VV& acc, const PV& v) { acc += v.a + v.b; };
@@ -146,18 +143,17 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
     VV a_zu = vzero, a_zv = vzero, a_z = vzero, a_cx = vzero, a_cy = vzero, a_n0 = vzero, a_n1 = vzero,
        a_n2 = vzero, a_o = vzero, a_c0 = vzero, a_c1 = vzero, a_c2 = vzero, a_s0 = vzero, a_s1 = vzero,
        a_s2 = vzero, a_s3 = vzero, a_gu = vzero, a_gv = vzero;
-    const SupportBlocks blocks(c0, c1, r0, r1);
-    for (int b = 0; b < blocks.count; b += 2) {
-      const BlockPair at = blocks.Pair(b, kTileSize, kTilePixels);
+    SupportBlocks blocks(c0, c1, r0, r1);
+    while (!blocks.Done()) {
+      const BlockPair at = blocks.NextPair();
+      const BlockLanes<S> lanes = LanesOf<S>(at, ox, oy, g.origin_x, g.origin_y, c0, c1, r0, r1);
+      const PV& x = lanes.x;
+      const PV& y = lanes.y;
       const int pa = at.pa, pb = at.pb;
       auto load = [pa, pb](const S* plane_base) { return simd::Load2(plane_base + pa, plane_base + pb); };
       auto store = [pa, pb](S* plane_base, const PV& v) { simd::Store2(plane_base + pa, plane_base + pb, v); };
-      const MV cols_a = lane_index + at.col_a, cols_b = lane_index + at.col_b;
-      const PM in_range =
-          PM{(cols_a >= c0) & (cols_a <= c1), (cols_b >= c0) & (cols_b <= c1)} & (fidxv < load(st.last));
+      const PM in_range = lanes.in_support & (fidxv < load(st.last));
       if (!simd::Any(in_range)) continue;
-      const PV x{lane_offset + S(ox + at.col_a - g.origin_x), lane_offset + S(ox + at.col_b - g.origin_x)};
-      const PV y = simd::Splat2(S(oy + at.row_a - g.origin_y) + S(0.5), S(oy + at.row_b - g.origin_y) + S(0.5));
       const PV pxh = x * plane.a[0] + (y * plane.b[0] + plane.c[0]);
       const PV pyh = x * plane.a[1] + (y * plane.b[1] + plane.c[1]);
       const PV pzh = x * plane.a[2] + (y * plane.b[2] + plane.c[2]);

@@ -47,8 +47,8 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
                     const PixelState<S>& state) {
   const int ox = tile_x * kTileSize, oy = tile_y * kTileSize;
   const int tw_px = std::min(kTileSize, cam.width - ox), th_px = std::min(kTileSize, cam.height - oy);
-  for (int p = 0; p < kPlanePixels; ++p) {  // the pad too: SupportBlocks pairs an odd block with it
-    const int r = p / kTileSize, c = p % kTileSize;
+  for (int p = 0; p < kPlanePixels; ++p) {  // the pad too (its rows are >= 16: outside)
+    const int r = PlaneRow(p), c = PlaneCol(p);
     st.t[p] = 1;
     st.done[p] = (r < th_px && c < tw_px) ? S(0) : S(1);
     for (int k = 0; k < 3; ++k) st.color[k][p] = st.normal[k][p] = 0;
@@ -64,13 +64,10 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
   const LowPassDepth depth_mode = opt.low_pass_depth;
   const S depth_radius = S(LowPassDepthRadius(opt.alpha_min));
   using VV = simd::V<S>;
-  using MV = simd::M<S>;
   using PV = simd::Pair<S>;
   using PM = simd::MaskPair<S>;
   constexpr int kLanes = simd::kLanes;
   static_assert(kLanes == kBlockPixels, "a SIMD vector holds one block of SupportBlocks");
-  const VV lane_offset = simd::Iota<S>() + S(0.5);
-  const MV lane_index = simd::IotaMask<S>();
   const PV one = simd::Splat2(S(1)), zero = simd::Splat2(S(0)), alpha_maxv = simd::Splat2(alpha_max);
   int64_t evals = 0;
   for (int idx = 0; idx < count; ++idx) {
@@ -93,15 +90,15 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
     const S s0 = g.semantics[0], s1 = g.semantics[1], s2 = g.semantics[2], s3 = g.semantics[3];
     // The support's blocks (8 pixels of a row) in row order, two at a time; an odd last block is
     // paired with the scratch pad, whose pixels are done.
-    const SupportBlocks blocks(c0, c1, r0, r1);
-    for (int b = 0; b < blocks.count; b += 2) {
-      const BlockPair at = blocks.Pair(b, kTileSize, kTilePixels);
-      const MV cols_a = lane_index + at.col_a, cols_b = lane_index + at.col_b;
+    SupportBlocks blocks(c0, c1, r0, r1);
+    while (!blocks.Done()) {
+      const BlockPair at = blocks.NextPair();
+      const BlockLanes<S> lanes = LanesOf<S>(at, ox, oy, g.origin_x, g.origin_y, c0, c1, r0, r1);
+      const PV& x = lanes.x;
+      const PV& y = lanes.y;
       const PV done = simd::Load2(st.done + at.pa, st.done + at.pb);
-      const PM in_range = PM{(cols_a >= c0) & (cols_a <= c1), (cols_b >= c0) & (cols_b <= c1)} & (done == S(0));
+      const PM in_range = lanes.in_support & (done == S(0));
       if (!simd::Any(in_range)) continue;  // outside the support or finished
-      const PV x{lane_offset + S(ox + at.col_a - g.origin_x), lane_offset + S(ox + at.col_b - g.origin_x)};
-      const PV y = simd::Splat2(S(oy + at.row_a - g.origin_y) + S(0.5), S(oy + at.row_b - g.origin_y) + S(0.5));
       const PV pxh = x * plane.a[0] + (y * plane.b[0] + plane.c[0]);
       const PV pyh = x * plane.a[1] + (y * plane.b[1] + plane.c[1]);
       const PV pzh = x * plane.a[2] + (y * plane.b[2] + plane.c[2]);
@@ -172,7 +169,7 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
   }
   for (int r = 0; r < th_px; ++r) {
     for (int c = 0; c < tw_px; ++c) {
-      const int p = r * kTileSize + c;
+      const int p = PlaneIndex(r, c);
       const int64_t pix = int64_t(oy + r) * cam.width + (ox + c);
       for (int k = 0; k < 3; ++k) {
         out.color[3 * pix + k] = st.color[k][p] + st.t[p] * cam.background[k];
