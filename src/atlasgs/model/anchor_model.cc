@@ -3,6 +3,7 @@
 #include <open3d/geometry/KDTreeFlann.h>
 #include <open3d/geometry/PointCloud.h>
 
+#include <algorithm>
 #include <cmath>
 #include <unordered_set>
 
@@ -130,10 +131,27 @@ torch::Tensor AnchorModel::Mlp(const std::string& name, const torch::Tensor& x) 
 
 torch::Tensor AnchorModel::VisibleAnchors(const Camera& camera, double near_plane) const {
   torch::NoGradGuard no_grad;
-  const torch::Tensor scaling = params_.Param("scaling");
-  const torch::Tensor reach =
-      (params_.Param("offset") * torch::exp(scaling.slice(1, 0, 3)).unsqueeze(1)).norm(2, -1).amax(1) +
-      3.0 * torch::exp(scaling.slice(1, 3, 5)).amax(1);
+  // Each anchor's reach: its farthest offset (scaled) plus 3 sigma of its largest surfel scale;
+  // one pass over the anchors (this runs for every training view).
+  const torch::Tensor scaling = params_.Param("scaling").contiguous();
+  const torch::Tensor offset = params_.Param("offset").contiguous();
+  const int64_t n = scaling.size(0), k = offset.size(1);
+  torch::Tensor reach = torch::empty({n}, torch::kFloat32);
+  const float* s = scaling.data_ptr<float>();
+  const float* o = offset.data_ptr<float>();
+  float* out = reach.data_ptr<float>();
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < n; ++i) {
+    const float* si = s + 5 * i;
+    const float e[3] = {std::exp(si[0]), std::exp(si[1]), std::exp(si[2])};
+    float farthest = 0;
+    for (int64_t j = 0; j < k; ++j) {
+      const float* oj = o + 3 * (i * k + j);
+      const float x = oj[0] * e[0], y = oj[1] * e[1], z = oj[2] * e[2];
+      farthest = std::max(farthest, std::sqrt(x * x + y * y + z * z));
+    }
+    out[i] = farthest + 3.0f * std::max(std::exp(si[3]), std::exp(si[4]));
+  }
   return SpheresInFrustum(anchors_, reach, camera, near_plane);
 }
 
