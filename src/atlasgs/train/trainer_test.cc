@@ -91,10 +91,12 @@ TEST(Trainer, TestPresetImprovesPsnrAndDepth) {
 TEST(Trainer, ExplicitSurfelBaselineTrains) {
   const Dataset ds = LoadDataset(SmallRoom());
   // Explicit surfels learn through slow per-surfel rates (2DGS's, not the MLPs'), so the baseline
-  // gets more iterations than the anchor model's 120 to show the same kind of progress.
+  // gets more iterations than the anchor model's 120 to show the same kind of progress. At 400 its
+  // depth error sat at its starting value (0.39-0.45 m from 0.405, PSNR 13-14 dB, moved by float
+  // summation order alone); at 600 it is 0.375-0.382 m and 23.5-24.4 dB for the same variants.
   TrainOptions o = PresetOptions("test");
   o.model = "2dgs";
-  o.iterations = 400;
+  o.iterations = 600;
   Trainer trainer(o, ds);
   trainer.Initialize();
   trainer.Step();
