@@ -16,26 +16,29 @@ namespace atlasgs::raster_kernels {
 // Written for latency, because the tile kernels wait on it (the exp is the longest chain of a
 // pixel's evaluation): n = round(x / ln2) by adding 1.5 2^23, which leaves n in the low mantissa
 // bits (no float-int-float conversions), and the polynomial by Estrin's scheme (depth 4 instead
-// of Horner's 7).
-inline constexpr float kExpRoundMagic = 12582912.0f;  // 1.5 * 2^23
-inline float KernelExp(float x) {
-  x = x < -87.0f ? -87.0f : x;
-  const float shifted = x * 1.44269504088896341f + kExpRoundMagic;
-  const float nf = shifted - kExpRoundMagic;
-  float r = x - nf * 0.693359375f;
+// of Horner's 7). One template for the scalar (F = float, I = int32_t) and the SIMD kernels (GCC vectors of both),
+// so that they agree bit for bit.
+template <typename F, typename I>
+inline F ExpOfNonPositive(F x) {
+  constexpr float kRoundMagic = 12582912.0f;  // 1.5 * 2^23
+  x = x < -87.0f ? F{} - 87.0f : x;
+  const F shifted = x * 1.44269504088896341f + kRoundMagic;
+  const F nf = shifted - kRoundMagic;
+  F r = x - nf * 0.693359375f;
   r = r - nf * -2.12194440e-4f;
-  const float r2 = r * r, r4 = r2 * r2;
-  const float lo = 5.0000001201e-1f + r * 1.6666665459e-1f;
-  const float mid = 4.1665795894e-2f + r * 8.3334519073e-3f;
-  const float hi = 1.3981999507e-3f + r * 1.9875691500e-4f;
-  const float p = (lo + r2 * mid) + r4 * hi;
-  int32_t bits;
+  const F r2 = r * r, r4 = r2 * r2;
+  const F lo = 5.0000001201e-1f + r * 1.6666665459e-1f;
+  const F mid = 4.1665795894e-2f + r * 8.3334519073e-3f;
+  const F hi = 1.3981999507e-3f + r * 1.9875691500e-4f;
+  const F p = (lo + r2 * mid) + r4 * hi;
+  I bits;
   std::memcpy(&bits, &shifted, sizeof(bits));
   bits = (bits + 127) << 23;  // the low bits hold n; the magic's own bits shift out
-  float scale;
+  F scale;
   std::memcpy(&scale, &bits, sizeof(scale));
   return (p * r2 + (r + 1.0f)) * scale;
 }
+inline float KernelExp(float x) { return ExpOfNonPositive<float, int32_t>(x); }
 inline double KernelExp(double x) { return std::exp(x); }
 
 template <typename S>

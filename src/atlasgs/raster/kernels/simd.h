@@ -109,28 +109,9 @@ inline V<double> Sqrt(V<double> x) {
   return x;
 }
 
-// exp(x) for x <= 0, lane-wise; the float version is the same algorithm as KernelExp(float), so
+// exp(x) for x <= 0, lane-wise; the float version is the same template as KernelExp(float), so
 // scalar and vector code agree bit for bit; double uses std::exp (tests only).
-inline V<float> Exp(V<float> x) {
-  typedef V<float> VF;
-  typedef M<float> VI;
-  x = x < -87.0f ? Splat(-87.0f) : x;
-  const VF shifted = x * 1.44269504088896341f + kExpRoundMagic;
-  const VF nf = shifted - kExpRoundMagic;
-  VF r = x - nf * 0.693359375f;
-  r = r - nf * -2.12194440e-4f;
-  const VF r2 = r * r, r4 = r2 * r2;
-  const VF lo = 5.0000001201e-1f + r * 1.6666665459e-1f;
-  const VF mid = 4.1665795894e-2f + r * 8.3334519073e-3f;
-  const VF hi = 1.3981999507e-3f + r * 1.9875691500e-4f;
-  const VF p = (lo + r2 * mid) + r4 * hi;
-  VI bits;
-  std::memcpy(&bits, &shifted, sizeof(bits));
-  bits = (bits + 127) << 23;
-  VF scale;
-  std::memcpy(&scale, &bits, sizeof(scale));
-  return (p * r2 + (r + 1.0f)) * scale;
-}
+inline V<float> Exp(V<float> x) { return ExpOfNonPositive<V<float>, M<float>>(x); }
 inline V<double> Exp(V<double> x) {
   for (int i = 0; i < kLanes; ++i) x[i] = std::exp(x[i]);
   return x;
