@@ -1,7 +1,8 @@
-// 8-lane SIMD helpers on GCC/Clang vector extensions: the tile kernels process half a tile row (8
-// pixels) per operation, two such blocks at a time (simd_pair.h). The compiler lowers them to whatever the target ISA has (2 x SSE2 for
-// float by default, 1 x AVX2 with -mavx2), so the same source serves every build; results depend
-// on the lowering only through FMA contraction (rounding level).
+// 8-lane SIMD helpers on GCC/Clang vector extensions: the tile kernels process a block of 4x2
+// pixels (support_blocks.h) per operation, two such blocks at a time (simd_pair.h). The compiler
+// lowers them to whatever the target ISA has (2 x SSE2 for float by default, 1 x AVX2 with
+// -mavx2), so the same source serves every build; results depend on the lowering only through
+// FMA contraction (rounding level).
 #pragma once
 
 #include <cmath>

@@ -1,6 +1,6 @@
 // Forward blending of one 16x16 tile (building-blocks A4), front to back over the tile's
-// depth-sorted list. The pixel loop runs over the 8-pixel blocks of the splat's support inside the
-// tile, two blocks per step (simd_pair.h, support_blocks.h), and is written branch-free (masks and
+// depth-sorted list. The pixel loop runs over the 4x2-pixel blocks of the splat's support inside
+// the tile, two blocks per step (simd_pair.h, support_blocks.h), and is written branch-free (masks and
 // selects) so that it vectorises; every skip test of the reference is kept, in the same order.
 #pragma once
 
@@ -88,8 +88,8 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
     const S col0 = g.color[0], col1 = g.color[1], col2 = g.color[2];
     const S n0 = g.normal[0], n1 = g.normal[1], n2 = g.normal[2];
     const S s0 = g.semantics[0], s1 = g.semantics[1], s2 = g.semantics[2], s3 = g.semantics[3];
-    // The support's blocks (8 pixels of a row) in row order, two at a time; an odd last block is
-    // paired with the scratch pad, whose pixels are done.
+    // The support's 4x2-pixel blocks, two at a time; an odd last block is paired with the scratch
+    // pad, whose pixels are done.
     SupportBlocks blocks(c0, c1, r0, r1);
     while (!blocks.Done()) {
       const BlockPair at = blocks.NextPair();
