@@ -135,14 +135,14 @@ torch::Tensor AnchorModel::VisibleAnchors(const Camera& camera, double near_plan
   // one pass over the anchors (this runs for every training view).
   const torch::Tensor scaling = params_.Param("scaling").contiguous();
   const torch::Tensor offset = params_.Param("offset").contiguous();
-  const int64_t n = scaling.size(0), k = offset.size(1);
+  const int64_t n = scaling.size(0), k = offset.size(1), width = scaling.size(1);
   torch::Tensor reach = torch::empty({n}, torch::kFloat32);
   const float* s = scaling.data_ptr<float>();
   const float* o = offset.data_ptr<float>();
   float* out = reach.data_ptr<float>();
 #pragma omp parallel for schedule(static)
   for (int64_t i = 0; i < n; ++i) {
-    const float* si = s + 5 * i;
+    const float* si = s + width * i;  // log scales: 3 for the offsets, 2 for the surfels
     const float e[3] = {std::exp(si[0]), std::exp(si[1]), std::exp(si[2])};
     float farthest = 0;
     for (int64_t j = 0; j < k; ++j) {

@@ -1,7 +1,5 @@
 #include "atlasgs/model/frustum.h"
 
-#include <omp.h>
-
 #include <cmath>
 #include <vector>
 

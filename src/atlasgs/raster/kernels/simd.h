@@ -60,18 +60,6 @@ inline V<S> Splat(S x) {
   return V<S>{} + x;
 }
 template <typename S>
-inline V<S> Iota() {
-  V<S> v;
-  for (int i = 0; i < kLanes; ++i) v[i] = S(i);
-  return v;
-}
-template <typename S>
-inline M<S> IotaMask() {
-  M<S> v;
-  for (int i = 0; i < kLanes; ++i) v[i] = i;
-  return v;
-}
-template <typename S>
 inline S Sum(const V<S>& v) {
   S s = 0;
   for (int i = 0; i < kLanes; ++i) s += v[i];

@@ -36,20 +36,12 @@ inline Pair<S> Splat2(S x) {
   return {Splat(x), Splat(x)};
 }
 template <typename S>
-inline Pair<S> Splat2(S xa, S xb) {
-  return {Splat(xa), Splat(xb)};
-}
-template <typename S>
 inline Pair<S> Select(const MaskPair<S>& m, const Pair<S>& x, const Pair<S>& y) {
   return {m.a ? x.a : y.a, m.b ? x.b : y.b};
 }
 template <typename S>
 inline bool Any(const MaskPair<S>& m) {
   return Any<S>(m.a | m.b);
-}
-template <typename S>
-inline V<S> SumHalves(const Pair<S>& v) {
-  return v.a + v.b;
 }
 inline Pair<float> Exp(const Pair<float>& x) { return {Exp(x.a), Exp(x.b)}; }
 inline Pair<double> Exp(const Pair<double>& x) { return {Exp(x.a), Exp(x.b)}; }
