@@ -112,5 +112,43 @@ inline BlockLanes<S> LanesOf(const BlockPair& at, int ox, int oy, int origin_x, 
           {inside(at.row_a, at.col_a), inside(at.row_b, at.col_b)}};
 }
 
+// The pixels' rays against the splat's plane: the part of the evaluation the forward and the
+// backward share (each goes on to the depth and the alpha it needs). Inlined by force: as a call,
+// its results would go through memory.
+template <typename S>
+struct PlaneHit {
+  simd::MaskPair<S> pz_ok;   // p_z != 0
+  simd::Pair<S> inv;         // 1 / p_z (1 where p_z = 0)
+  simd::Pair<S> u, v, rho3;  // the intersection in the splat's tangent frame, u^2 + v^2
+  simd::Pair<S> dx, dy;      // centre - pixel
+  simd::MaskPair<S> use_2d;  // the low-pass filter wins
+  simd::Pair<S> rho;         // the Gaussian's exponent: the low-pass's or the surfel's
+  simd::Pair<S> z_hit;       // view z of the intersection
+};
+
+template <typename S>
+__attribute__((always_inline)) inline PlaneHit<S> HitPlane(const Splat<S>& g, const SplatPlane<S>& plane,
+                                                          const BlockLanes<S>& lanes, bool low_pass) {
+  using PV = simd::Pair<S>;
+  const PV& x = lanes.x;
+  const PV& y = lanes.y;
+  PlaneHit<S> h;
+  const PV pxh = x * plane.a[0] + (y * plane.b[0] + plane.c[0]);
+  const PV pyh = x * plane.a[1] + (y * plane.b[1] + plane.c[1]);
+  const PV pzh = x * plane.a[2] + (y * plane.b[2] + plane.c[2]);
+  h.pz_ok = pzh != S(0);
+  h.inv = S(1) / simd::Select(h.pz_ok, pzh, simd::Splat2(S(1)));
+  h.u = pxh * h.inv;
+  h.v = pyh * h.inv;
+  h.rho3 = h.u * h.u + h.v * h.v;
+  h.dx = g.center[0] - x;
+  h.dy = g.center[1] - y;
+  const PV rho2 = S(kFilterInvSquare) * (h.dx * h.dx + h.dy * h.dy);
+  h.use_2d = low_pass ? (rho2 < h.rho3) : simd::MaskPair<S>{};
+  h.rho = simd::Select(h.use_2d, rho2, h.rho3);
+  h.z_hit = h.u * g.tw[0] + h.v * g.tw[1] + g.tw[2];
+  return h;
+}
+
 }  // namespace ATLASGS_RASTER_ISA
 }  // namespace atlasgs::raster_kernels

@@ -83,8 +83,7 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
     if (c0 > c1 || r0 > r1) continue;
     const PV fidxv = simd::Splat2(S(idx));
     const SplatPlane<S> plane(g);
-    const S tw0 = g.tw[0], tw1 = g.tw[1], tw2 = g.tw[2];
-    const S gcx = g.center[0], gcy = g.center[1], opacity = g.opacity;
+    const S tw2 = g.tw[2], opacity = g.opacity;
     const S col0 = g.color[0], col1 = g.color[1], col2 = g.color[2];
     const S n0 = g.normal[0], n1 = g.normal[1], n2 = g.normal[2];
     const S s0 = g.semantics[0], s1 = g.semantics[1], s2 = g.semantics[2], s3 = g.semantics[3];
@@ -94,23 +93,12 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
     while (!blocks.Done()) {
       const BlockPair at = blocks.NextPair();
       const BlockLanes<S> lanes = LanesOf<S>(at, ox, oy, g.origin_x, g.origin_y, c0, c1, r0, r1);
-      const PV& x = lanes.x;
-      const PV& y = lanes.y;
       const PV done = simd::Load2(st.done + at.pa, st.done + at.pb);
       const PM in_range = lanes.in_support & (done == S(0));
       if (!simd::Any(in_range)) continue;  // outside the support or finished
-      const PV pxh = x * plane.a[0] + (y * plane.b[0] + plane.c[0]);
-      const PV pyh = x * plane.a[1] + (y * plane.b[1] + plane.c[1]);
-      const PV pzh = x * plane.a[2] + (y * plane.b[2] + plane.c[2]);
-      const PM pz_ok = pzh != S(0);
-      const PV inv = S(1) / simd::Select(pz_ok, pzh, one);
-      const PV u = pxh * inv, v = pyh * inv;
-      const PV rho3 = u * u + v * v;
-      const PV dx = gcx - x, dy = gcy - y;
-      const PV rho2 = S(kFilterInvSquare) * (dx * dx + dy * dy);
-      const PM use_2d = low_pass ? (rho2 < rho3) : PM{};
-      const PV rho = simd::Select(use_2d, rho2, rho3);
-      const PV z_hit = u * tw0 + v * tw1 + tw2;
+      const PlaneHit<S> hit = HitPlane<S>(g, plane, lanes, low_pass);
+      const PV &rho3 = hit.rho3, &rho = hit.rho, &z_hit = hit.z_hit;
+      const PM &pz_ok = hit.pz_ok, &use_2d = hit.use_2d;
       const PV z = LowPassDepthOf<S>(depth_mode, use_2d, z_hit, rho3, tw2, depth_radius).z;
       const PV gauss = simd::Exp(S(-0.5) * rho);
       PV alpha = opacity * gauss;
