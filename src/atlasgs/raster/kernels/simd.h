@@ -59,11 +59,21 @@ template <typename S>
 inline V<S> Splat(S x) {
   return V<S>{} + x;
 }
+// Lane i: a[2i] + a[2i+1] for i < 2, b[...] for 2 <= i < 4, the same for the upper four lanes
+// (the order of x86's horizontal add, which GCC emits for it with AVX).
 template <typename S>
-inline S Sum(const V<S>& v) {
-  S s = 0;
-  for (int i = 0; i < kLanes; ++i) s += v[i];
-  return s;
+inline V<S> PairwiseAdd(const V<S>& a, const V<S>& b) {
+  return __builtin_shufflevector(a, b, 0, 2, 8, 10, 4, 6, 12, 14) +
+         __builtin_shufflevector(a, b, 1, 3, 9, 11, 5, 7, 13, 15);
+}
+// Lane i: the sum of v[i]'s lanes, for eight vectors at once: a transposing add tree of 10
+// operations instead of eight serial chains of seven adds (and their lane extracts).
+template <typename S>
+inline V<S> SumEach(const V<S>* const v[kLanes]) {
+  const V<S> low = PairwiseAdd<S>(PairwiseAdd<S>(*v[0], *v[1]), PairwiseAdd<S>(*v[2], *v[3]));
+  const V<S> high = PairwiseAdd<S>(PairwiseAdd<S>(*v[4], *v[5]), PairwiseAdd<S>(*v[6], *v[7]));
+  return __builtin_shufflevector(low, high, 0, 1, 2, 3, 8, 9, 10, 11) +
+         __builtin_shufflevector(low, high, 4, 5, 6, 7, 12, 13, 14, 15);
 }
 // Masks are all-ones or all-zeros per lane, so the sign bits decide. With AVX one movemask
 // instead of the eight lane extracts GCC makes of a loop over the lanes.

@@ -255,12 +255,20 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
       accumulate(a_o, simd::Select(valid, d_opacity, zero));
     }
     evals += int64_t(c1 - c0 + 1) * (r1 - r0 + 1);
-    S dp[3], xdp[3], ydp[3];
-    for (int k = 0; k < 3; ++k) {
-      dp[k] = simd::Sum<S>(sum_dp[k]);
-      xdp[k] = simd::Sum<S>(sum_xdp[k]);
-      ydp[k] = simd::Sum<S>(sum_ydp[k]);
-    }
+    // All lane sums at once, eight accumulators per add tree; rest follows SplatGrad's layout
+    // from kCenter on.
+    const VV* const sums_of[32] = {&sum_dp[0], &sum_dp[1], &sum_dp[2], &sum_xdp[0], &sum_xdp[1], &sum_xdp[2],
+                                   &sum_ydp[0], &sum_ydp[1], &sum_ydp[2], &a_zu, &a_zv, &a_z,
+                                   &a_cx, &a_cy, &a_n0, &a_n1, &a_n2, &a_o, &a_c0, &a_c1,
+                                   &a_c2, &a_s0, &a_s1, &a_s2, &a_s3, &a_gu, &a_gv,
+                                   &vzero, &vzero, &vzero, &vzero, &vzero};
+    alignas(64) S total[32];
+    for (int k = 0; k < 32; k += simd::kLanes) simd::Store(total + k, simd::SumEach<S>(sums_of + k));
+    const S* const dp = total;
+    const S* const xdp = total + 3;
+    const S* const ydp = total + 6;
+    const S* const dz_tw = total + 9;
+    const S* const rest = total + 12;
     // a = tv x tw, b = tw x tu, c = tu x tv with dL/da = sum x dp, dL/db = sum y dp, dL/dc = sum dp;
     // for q = e x f: dL/de = f x dL/dq, dL/df = dL/dq x e.
     S d_tu[3], d_tv[3], d_tw[3], t0[3], t1[3];
@@ -272,18 +280,15 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
     for (int k = 0; k < 3; ++k) d_tv[k] = t0[k] + t1[k];
     Cross(xdp, g.tv, t0);
     Cross(g.tu, ydp, t1);
-    const S dz_tw[3] = {simd::Sum<S>(a_zu), simd::Sum<S>(a_zv), simd::Sum<S>(a_z)};
     for (int k = 0; k < 3; ++k) d_tw[k] = t0[k] + t1[k] + dz_tw[k];
     for (int k = 0; k < 3; ++k) {
       dst[SplatGrad::kTu + k] = d_tu[k];
       dst[SplatGrad::kTv + k] = d_tv[k];
       dst[SplatGrad::kTw + k] = d_tw[k];
     }
-    const VV* rest[] = {&a_cx, &a_cy, &a_n0, &a_n1, &a_n2, &a_o, &a_c0, &a_c1,
-                        &a_c2, &a_s0, &a_s1, &a_s2, &a_s3, &a_gu, &a_gv};
     static_assert(SplatGrad::kCenter == 9 && SplatGrad::kGrowth == 22 && SplatGrad::kSize == 24,
-                  "rest[] follows SplatGrad's layout from kCenter on");
-    for (int k = 0; k < int(sizeof(rest) / sizeof(rest[0])); ++k) dst[SplatGrad::kCenter + k] = simd::Sum<S>(*rest[k]);
+                  "rest follows SplatGrad's layout from kCenter on");
+    std::copy(rest, rest + (SplatGrad::kSize - SplatGrad::kCenter), dst + SplatGrad::kCenter);
   }
   return evals;
 }
