@@ -2,7 +2,8 @@
 // composition (one node and one full-size temporary per op) dominated the losses' time: SSIM (ten
 // grouped convolutions and ~25 elementwise ops), the semantic cross-entropy (seven ops), the
 // normals of the rendered depth (~15 ops) and the cosine distances to the normal prior (eight ops
-// each). They match those compositions to float rounding (losses_test keeps them as references).
+// each), and the per-pixel normalisations of the rendered normal and semantics (five and four ops,
+// twice as many in the backward). They match those compositions to float rounding (losses_test keeps them as references).
 //
 // SSIM: with M = G * u the zero-padded separable Gaussian filter of a map u (symmetric taps), the
 // transpose of u -> M is the same filter, so dL/du = G * dL/dM. SSIM per pixel is a function of the
@@ -422,7 +423,94 @@ class MeanCosineDistanceFunction : public torch::autograd::Function<MeanCosineDi
   }
 };
 
+// Rows of [..., k] divided by their norm: kNormal y = x / (|x|_2 + 1e-5), kSemantic
+// y = x / max(|x|_1, 1e-8), as the torch compositions of losses.h. Backward, with D the divisor
+// and g the incoming gradient of a row: kNormal dx = g / D - x (g.x) / (D^2 |x|) (the second term
+// 0 at |x| = 0, as torch's norm backward); kSemantic dx = g / D - sgn(x) (g.x) / D^2 where
+// |x|_1 >= 1e-8 (clamp_min passes the gradient there), g / D elsewhere.
+enum class RowNorm { kNormal, kSemantic };
+
+template <typename S>
+S RowDivisor(RowNorm kind, const S* x, int64_t k, S* norm) {
+  S sum = 0;
+  if (kind == RowNorm::kNormal) {
+    for (int64_t j = 0; j < k; ++j) sum += x[j] * x[j];
+    *norm = std::sqrt(sum);
+    return *norm + S(1e-5);
+  }
+  for (int64_t j = 0; j < k; ++j) sum += std::abs(x[j]);
+  *norm = sum;
+  return std::max(sum, S(1e-8));
+}
+
+template <typename S>
+void NormalizeRows(RowNorm kind, const S* xp, int64_t rows, int64_t k, S* yp) {
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < rows; ++i) {
+    S norm;
+    const S inv = 1 / RowDivisor(kind, xp + i * k, k, &norm);
+    for (int64_t j = 0; j < k; ++j) yp[i * k + j] = xp[i * k + j] * inv;
+  }
+}
+
+template <typename S>
+void NormalizeRowsBackward(RowNorm kind, const S* xp, const S* gp, int64_t rows, int64_t k, S* dp) {
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < rows; ++i) {
+    const S* xi = xp + i * k;
+    const S* gi = gp + i * k;
+    S norm;
+    const S inv = 1 / RowDivisor(kind, xi, k, &norm);
+    S dot = 0;
+    for (int64_t j = 0; j < k; ++j) dot += gi[j] * xi[j];
+    const bool through_norm = kind == RowNorm::kNormal ? norm > 0 : norm >= S(1e-8);
+    const S c = through_norm ? dot * inv * inv * (kind == RowNorm::kNormal ? 1 / norm : S(1)) : S(0);
+    for (int64_t j = 0; j < k; ++j) {
+      const S along = kind == RowNorm::kNormal ? xi[j] : S((xi[j] > 0) - (xi[j] < 0));
+      dp[i * k + j] = gi[j] * inv - c * along;
+    }
+  }
+}
+
+class NormalizeRowsFunction : public torch::autograd::Function<NormalizeRowsFunction> {
+ public:
+  static torch::Tensor forward(AutogradContext* ctx, torch::Tensor input, int64_t kind_index) {
+    const torch::Tensor x = input.contiguous();
+    const RowNorm kind = static_cast<RowNorm>(kind_index);
+    const int64_t k = x.size(-1), rows = k ? x.numel() / k : 0;
+    torch::Tensor y = torch::empty_like(x);
+    AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "NormalizeRows", [&] {
+      NormalizeRows<scalar_t>(kind, x.data_ptr<scalar_t>(), rows, k, y.data_ptr<scalar_t>());
+    });
+    ctx->save_for_backward({x});
+    ctx->saved_data["kind"] = kind_index;
+    return y;
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const torch::Tensor x = ctx->get_saved_variables()[0], g = grads[0].contiguous();
+    const RowNorm kind = static_cast<RowNorm>(ctx->saved_data["kind"].toInt());
+    const int64_t k = x.size(-1), rows = k ? x.numel() / k : 0;
+    torch::Tensor dx = torch::empty_like(x);
+    AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "NormalizeRowsBackward", [&] {
+      NormalizeRowsBackward<scalar_t>(kind, x.data_ptr<scalar_t>(), g.data_ptr<scalar_t>(), rows, k,
+                                      dx.data_ptr<scalar_t>());
+    });
+    return {dx, torch::Tensor()};
+  }
+};
+
 }  // namespace
+
+torch::Tensor NormalizeRenderedNormal(const torch::Tensor& normal_sum) {
+  ATLASGS_CHECK(normal_sum.dim() >= 1 && normal_sum.size(-1) == 3, "NormalizeRenderedNormal: normals must be [..., 3]");
+  return NormalizeRowsFunction::apply(normal_sum, static_cast<int64_t>(RowNorm::kNormal));
+}
+
+torch::Tensor NormalizeRenderedSemantics(const torch::Tensor& semantic_sum) {
+  ATLASGS_CHECK(semantic_sum.dim() >= 1, "NormalizeRenderedSemantics: semantics must be [..., K]");
+  return NormalizeRowsFunction::apply(semantic_sum, static_cast<int64_t>(RowNorm::kSemantic));
+}
 
 torch::Tensor Ssim(const torch::Tensor& image, const torch::Tensor& target) {
   ATLASGS_CHECK(image.dim() == 3 && image.sizes() == target.sizes(), "Ssim: image and target must be [H,W,C] of one size");

@@ -45,10 +45,6 @@ torch::Tensor DepthToCameraPoints(const torch::Tensor& depth, const Intrinsics& 
   return torch::stack({depth * xs.unsqueeze(0), depth * ys.unsqueeze(1), depth}, -1);
 }
 
-torch::Tensor NormalizeRenderedNormal(const torch::Tensor& normal_sum) {
-  return normal_sum / (normal_sum.norm(2, -1, true) + 1e-5);
-}
-
 torch::Tensor NormalPriorLoss(const torch::Tensor& prior, const torch::Tensor& rendered_unit,
                               const torch::Tensor& surface, double surface_weight) {
   torch::Tensor loss = MeanCosineDistance(prior, rendered_unit);
@@ -63,10 +59,6 @@ torch::Tensor NormalConsistencyLoss(const torch::Tensor& rendered_unit, const to
 torch::Tensor PerSurfelNormalConsistencyLoss(const torch::Tensor& normal_sum, const torch::Tensor& surface,
                                              const torch::Tensor& alpha) {
   return NormalConsistencyLoss(normal_sum, surface * alpha.detach().unsqueeze(-1));
-}
-
-torch::Tensor NormalizeRenderedSemantics(const torch::Tensor& semantic_sum) {
-  return semantic_sum / semantic_sum.abs().sum(-1, true).clamp_min(1e-8);
 }
 
 double Psnr(const torch::Tensor& image, const torch::Tensor& target) {

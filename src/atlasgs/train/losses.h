@@ -32,7 +32,8 @@ torch::Tensor DepthToCameraPoints(const torch::Tensor& depth, const Intrinsics& 
 // One autograd node (fused_losses.cc).
 torch::Tensor DepthToNormal(const torch::Tensor& depth, const Intrinsics& intrinsics);
 
-// Rendered normal (sum w n) normalised per pixel as the reference does: n / (|n| + 1e-5).
+// Rendered normal (sum w n) normalised per pixel as the reference does: n / (|n| + 1e-5). One
+// autograd node (fused_losses.cc).
 torch::Tensor NormalizeRenderedNormal(const torch::Tensor& normal_sum);
 
 // mean(1 - cos(a, b)) over the rows of [..., 3] tensors, with PyTorch's F.cosine_similarity along
@@ -51,6 +52,7 @@ torch::Tensor PerSurfelNormalConsistencyLoss(const torch::Tensor& normal_sum, co
                                              const torch::Tensor& alpha);
 
 // Rendered semantics (sum w p) L1-normalised per pixel (eps 1e-8), as the reference's rend_semantic.
+// One autograd node (fused_losses.cc).
 torch::Tensor NormalizeRenderedSemantics(const torch::Tensor& semantic_sum);
 // mean over pixels of conf * CE_soft(log clamp(S, 1e-6, 1 - 1e-6), p_gt), with PyTorch's
 // cross_entropy semantics (log_softmax of the given log-probabilities). One autograd node

@@ -182,6 +182,39 @@ TEST(Losses, MeanCosineDistanceMatchesTheTorchCompositionInValueAndGradients) {
     }
 }
 
+// The torch compositions the fused normalisations replaced, kept as references.
+torch::Tensor NormalizeRenderedNormalTorchReference(const torch::Tensor& n) { return n / (n.norm(2, -1, true) + 1e-5); }
+torch::Tensor NormalizeRenderedSemanticsTorchReference(const torch::Tensor& s) {
+  return s / s.abs().sum(-1, true).clamp_min(1e-8);
+}
+
+TEST(Losses, RenderedNormalisationsMatchTheTorchCompositionsInValueAndGradients) {
+  torch::manual_seed(5);
+  for (const auto dtype : {torch::kFloat32, torch::kFloat64}) {
+    const auto opts = torch::TensorOptions().dtype(dtype);
+    for (const int64_t k : {int64_t{3}, int64_t{4}}) {
+      // Rows of mixed signs, a zero row (background) and a row below the L1 clamp.
+      torch::Tensor x = torch::randn({9, 7, k}, opts);
+      x[0][0] = torch::zeros({k}, opts);
+      x[1][2] = torch::full({k}, 1e-10, opts);
+      const torch::Tensor weights = torch::randn({9, 7, k}, opts);
+      auto fused = k == 3 ? NormalizeRenderedNormal : NormalizeRenderedSemantics;
+      auto reference = k == 3 ? NormalizeRenderedNormalTorchReference : NormalizeRenderedSemanticsTorchReference;
+      const torch::Tensor a = x.clone().requires_grad_(true), b = x.clone().requires_grad_(true);
+      const torch::Tensor ya = fused(a), yb = reference(b);
+      const double tol = dtype == torch::kFloat32 ? 1e-6 : 1e-14;
+      EXPECT_LT(RelativeError(ya.detach(), yb.detach()), tol) << "k " << k;
+      (ya * weights).sum().backward();
+      (yb * weights).sum().backward();
+      EXPECT_LT(RelativeError(a.grad(), b.grad()), 10 * tol) << "k " << k;
+      if (dtype == torch::kFloat64)
+        EXPECT_LT(GradientError([&](const torch::Tensor& t) { return (fused(t) * weights.slice(0, 1, 4).slice(1, 3, 7)).sum(); },
+                                x.slice(0, 1, 4).slice(1, 3, 7).clone(), 1e-6), 1e-6)
+            << "k " << k;
+    }
+  }
+}
+
 TEST(Losses, ScaleShiftDepthIsInvariantAndMatchesClosedForm) {
   torch::manual_seed(1);
   const int h = 12, w = 10;
