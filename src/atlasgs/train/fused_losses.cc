@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "atlasgs/train/losses.h"
+#include "atlasgs/util/cpu_dispatch.h"
 #include "atlasgs/util/error.h"
 
 namespace atlasgs {
@@ -51,43 +52,72 @@ std::array<double, kTaps> GaussianTaps() {
   return g;
 }
 
+// One row of the separable filter: horizontally from a zero-padded row (a tap steps c values), or
+// vertically from the kTaps rows around the output row.
+// (The taps and row pointers are copied to locals and dst is restrict: otherwise the compiler must
+// assume a store to dst changes them, and the loop stays scalar.)
+template <typename S>
+ATLASGS_CPU_CLONES void FilterRowHorizontal(const S* taps, const S* __restrict padded, int64_t row, int64_t c,
+                                            S* __restrict dst) {
+  S t[kTaps];
+  for (int k = 0; k < kTaps; ++k) t[k] = taps[k];
+  for (int64_t i = 0; i < row; ++i) {
+    S sum = 0;
+    for (int k = 0; k < kTaps; ++k) sum += t[k] * padded[i + k * c];
+    dst[i] = sum;
+  }
+}
+template <typename S>
+ATLASGS_CPU_CLONES void FilterRowVertical(const S* taps, const S* const* rows, int64_t row, S* __restrict dst) {
+  S t[kTaps];
+  const S* __restrict r[kTaps];
+  for (int k = 0; k < kTaps; ++k) t[k] = taps[k], r[k] = rows[k];
+  for (int64_t i = 0; i < row; ++i) {
+    S sum = 0;
+    for (int k = 0; k < kTaps; ++k) sum += t[k] * r[k][i];
+    dst[i] = sum;
+  }
+}
+
 // Filters `count` planes of [h][w*c] (channels interleaved: a tap steps c values) into `out`, zero
 // padding at every border. Plane m's input is read a row at a time through load(m, row, buf), which
-// writes w*c values to buf, so products like x*y need no stored plane and `out` may be the input.
+// writes w*c values to buf, so products like x*y need no stored plane; `out` must not be an input.
+// Each (plane, band of rows) is one work item that keeps its last kTaps horizontally filtered rows in
+// a ring, so the intermediate stays in the cache; a band recomputes the kRadius rows on either side.
+// Every output is sum_k tap_k x_k in tap order, as a plain two-pass filter computes it.
 template <typename S, typename Load>
 void Filter(int count, int64_t h, int64_t w, int64_t c, Load load, S* const* out) {
   static const std::array<double, kTaps> taps_d = GaussianTaps();
   S taps[kTaps];
   for (int k = 0; k < kTaps; ++k) taps[k] = S(taps_d[k]);
-  const int64_t row = w * c, pad = kRadius * c, n = h * row;
-  std::vector<S> horizontal(size_t(count) * n);
+  const int64_t row = w * c, pad = kRadius * c;
+  const int bands = std::max(1, omp_get_max_threads());  // count x bands items share the threads evenly
+  const int64_t band_rows = (h + bands - 1) / bands;
 #pragma omp parallel
   {
     std::vector<S> buf(row + 2 * pad, S(0));  // the padding stays zero
+    std::vector<S> ring(size_t(kTaps) * row);
 #pragma omp for collapse(2) schedule(static)
     for (int m = 0; m < count; ++m)
-      for (int64_t y = 0; y < h; ++y) {
-        load(m, y, buf.data() + pad);
-        S* dst = horizontal.data() + size_t(m) * n + y * row;
-        std::fill(dst, dst + row, S(0));
-        for (int k = 0; k < kTaps; ++k) {
-          const S t = taps[k];
-          const S* src = buf.data() + k * c;
-          for (int64_t i = 0; i < row; ++i) dst[i] += t * src[i];
-        }
-      }
-    // The implicit barrier: every horizontal row is done before any output row is written.
-#pragma omp for collapse(2) schedule(static)
-    for (int m = 0; m < count; ++m)
-      for (int64_t y = 0; y < h; ++y) {
-        const S* plane = horizontal.data() + size_t(m) * n;
-        S* dst = out[m] + y * row;
-        std::fill(dst, dst + row, S(0));
-        const int64_t k0 = std::max<int64_t>(0, kRadius - y), k1 = std::min<int64_t>(kTaps - 1, h - 1 - y + kRadius);
-        for (int64_t k = k0; k <= k1; ++k) {
-          const S t = taps[k];
-          const S* src = plane + (y + k - kRadius) * row;
-          for (int64_t i = 0; i < row; ++i) dst[i] += t * src[i];
+      for (int b = 0; b < bands; ++b) {
+        const int64_t y0 = b * band_rows, y1 = std::min(h, y0 + band_rows);
+        if (y0 >= y1) continue;
+        // Horizontally filtered row r (zero outside the image) into its ring slot.
+        auto horizontal = [&](int64_t r) {
+          S* dst = ring.data() + ((r + kTaps) % kTaps) * row;
+          if (r < 0 || r >= h) {
+            std::fill(dst, dst + row, S(0));
+            return;
+          }
+          load(m, r, buf.data() + pad);
+          FilterRowHorizontal<S>(taps, buf.data(), row, c, dst);
+        };
+        for (int64_t r = y0 - kRadius; r < y0 + kRadius; ++r) horizontal(r);
+        for (int64_t y = y0; y < y1; ++y) {
+          horizontal(y + kRadius);
+          const S* rows[kTaps];
+          for (int k = 0; k < kTaps; ++k) rows[k] = ring.data() + ((y - kRadius + k + kTaps) % kTaps) * row;
+          FilterRowVertical<S>(taps, rows, row, out[m] + y * row);
         }
       }
   }
@@ -97,6 +127,27 @@ enum Moment { kMuX, kMuY, kXX, kYY, kXY, kNumMoments };
 // Partial derivatives of SSIM saved for the backward: w.r.t. mu_x, E[x^2] (the same as w.r.t.
 // E[y^2]), E[xy], and mu_y when the target needs a gradient too.
 enum Partial { kDMuX, kDSq, kDXY, kDMuY, kNumPartials };
+
+// SSIM per pixel i in [begin, end) into ssim[i - begin] from the five moments, and its partials
+// where `partials` is given (that of mu_y only with grad_y).
+template <typename S>
+ATLASGS_CPU_CLONES void SsimRange(const S* const* planes, int64_t begin, int64_t end, S* const* partials,
+                                  bool grad_y, S* ssim) {
+  for (int64_t i = begin; i < end; ++i) {
+    const S mx = planes[kMuX][i], my = planes[kMuY][i];
+    const S a1 = 2 * mx * my + S(kC1), a2 = 2 * (planes[kXY][i] - mx * my) + S(kC2);
+    const S b1 = mx * mx + my * my + S(kC1), b2 = planes[kXX][i] - mx * mx + planes[kYY][i] - my * my + S(kC2);
+    const S inv = 1 / (b1 * b2), value = a1 * a2 * inv;
+    ssim[i - begin] = value;
+    if (partials) {
+      partials[kDXY][i] = 2 * a1 * inv;
+      partials[kDSq][i] = -value / b2;
+      const S diff = 2 * (a2 - a1) * inv, ratio = 2 * value * (1 / b2 - 1 / b1);
+      partials[kDMuX][i] = my * diff + mx * ratio;
+      if (grad_y) partials[kDMuY][i] = mx * diff + my * ratio;
+    }
+  }
+}
 
 template <typename S>
 double Forward(const S* x, const S* y, int64_t h, int64_t w, int64_t c, bool grad_x, bool grad_y, S* const* partials) {
@@ -118,30 +169,38 @@ double Forward(const S* x, const S* y, int64_t h, int64_t w, int64_t c, bool gra
         }
       },
       planes);
-  // SSIM and its partials at pixel i.
-  auto pixel = [&](int64_t i) {
-    const S mx = planes[kMuX][i], my = planes[kMuY][i];
-    const S a1 = 2 * mx * my + S(kC1), a2 = 2 * (planes[kXY][i] - mx * my) + S(kC2);
-    const S b1 = mx * mx + my * my + S(kC1), b2 = planes[kXX][i] - mx * mx + planes[kYY][i] - my * my + S(kC2);
-    const S inv = 1 / (b1 * b2), s = a1 * a2 * inv;
-    if (grad_x || grad_y) {
-      partials[kDXY][i] = 2 * a1 * inv;
-      partials[kDSq][i] = -s / b2;
-      const S diff = 2 * (a2 - a1) * inv, ratio = 2 * s * (1 / b2 - 1 / b1);
-      partials[kDMuX][i] = my * diff + mx * ratio;
-      if (grad_y) partials[kDMuY][i] = mx * diff + my * ratio;
-    }
-    return s;
-  };
-  return OrderedSum(n, pixel) / n;
+  // SSIM and its partials per pixel, a chunk at a time (a loop the compiler vectorises), the
+  // chunks' sums added in order: the value does not depend on the thread count.
+  constexpr int64_t kChunk = 4096;
+  std::vector<double> sums((n + kChunk - 1) / kChunk, 0.0);
+  const bool partial = grad_x || grad_y;
+#pragma omp parallel for schedule(static)
+  for (int64_t chunk = 0; chunk < int64_t(sums.size()); ++chunk) {
+    S ssim[kChunk];
+    const int64_t begin = chunk * kChunk, end = std::min(n, begin + kChunk);
+    SsimRange<S>(planes, begin, end, partial ? partials : nullptr, grad_y, ssim);
+    double sum = 0;
+    for (int64_t i = 0; i < end - begin; ++i) sum += ssim[i];
+    sums[chunk] = sum;
+  }
+  double total = 0;
+  for (double v : sums) total += v;
+  return total / n;
 }
 
 // dL/du for u = x (own = x, other = y) or u = y (own = y, other = x):
 // scale * (G*dmu_u + 2 u G*dE[u^2] + other G*dE[xy]), with the partials filtered.
 template <typename S>
+ATLASGS_CPU_CLONES void ChainRange(const S* own, const S* other, const S* f_mu, const S* f_sq, const S* f_xy,
+                                   S scale, int64_t begin, int64_t end, S* out) {
+  for (int64_t i = begin; i < end; ++i) out[i] = scale * (f_mu[i] + 2 * own[i] * f_sq[i] + other[i] * f_xy[i]);
+}
+template <typename S>
 void Chain(const S* own, const S* other, const S* f_mu, const S* f_sq, const S* f_xy, S scale, int64_t n, S* out) {
+  constexpr int64_t kChunk = 4096;
 #pragma omp parallel for schedule(static)
-  for (int64_t i = 0; i < n; ++i) out[i] = scale * (f_mu[i] + 2 * own[i] * f_sq[i] + other[i] * f_xy[i]);
+  for (int64_t begin = 0; begin < n; begin += kChunk)
+    ChainRange<S>(own, other, f_mu, f_sq, f_xy, scale, begin, std::min(n, begin + kChunk), out);
 }
 
 using torch::autograd::AutogradContext;
