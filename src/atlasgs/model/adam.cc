@@ -1,11 +1,43 @@
 #include "atlasgs/model/adam.h"
 
+#include <algorithm>
 #include <cmath>
 
+#include "atlasgs/util/cpu_dispatch.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/serialize.h"
 
 namespace atlasgs {
+namespace {
+
+struct AdamStepConstants {
+  double beta1, beta2, step_size, sqrt_bc2, eps;  // step_size = lr / bc1; no parameter update where it is 0
+};
+
+// One pass over elements [begin, end) of a parameter instead of torch's eight (and two temporaries):
+// the moments, then, with a step size, p -= step_size m / (sqrt(v) / sqrt(bc2) + eps), in
+// torch.optim.Adam's order of operations.
+template <typename S>
+ATLASGS_CPU_CLONES void AdamRange(S* __restrict p, S* __restrict m, S* __restrict v, const S* __restrict g,
+                                  int64_t begin, int64_t end, AdamStepConstants c) {
+  const S b1 = S(c.beta1), b2 = S(c.beta2), one_b1 = S(1 - c.beta1), one_b2 = S(1 - c.beta2);
+  for (int64_t i = begin; i < end; ++i) {
+    m[i] = m[i] * b1 + g[i] * one_b1;
+    v[i] = v[i] * b2 + g[i] * g[i] * one_b2;
+  }
+  if (c.step_size == 0) return;
+  const S step = S(c.step_size), sqrt_bc2 = S(c.sqrt_bc2), eps = S(c.eps);
+  for (int64_t i = begin; i < end; ++i) p[i] -= step * m[i] / (std::sqrt(v[i]) / sqrt_bc2 + eps);
+}
+
+template <typename S>
+void AdamUpdate(S* p, S* m, S* v, const S* g, int64_t n, const AdamStepConstants& c) {
+  constexpr int64_t kChunk = 1 << 14;
+#pragma omp parallel for schedule(static) if (n > kChunk)
+  for (int64_t begin = 0; begin < n; begin += kChunk) AdamRange<S>(p, m, v, g, begin, std::min(n, begin + kChunk), c);
+}
+
+}  // namespace
 
 void Adam::Add(const std::string& name, torch::Tensor param, double lr) {
   ATLASGS_CHECK(!slots_.count(name), "Adam: parameter '", name, "' registered twice");
@@ -48,13 +80,16 @@ void Adam::Step() {
     // PyTorch increments the step and updates the moments even when lr == 0; keep that so that
     // a parameter whose lr schedule starts later (the structure vector) sees the same state.
     ++s.step;
-    s.exp_avg.mul_(options_.beta1).add_(g, 1 - options_.beta1);
-    s.exp_avg_sq.mul_(options_.beta2).addcmul_(g, g, 1 - options_.beta2);
-    if (s.lr == 0) continue;
     const double bc1 = 1 - std::pow(options_.beta1, static_cast<double>(s.step));
     const double bc2 = 1 - std::pow(options_.beta2, static_cast<double>(s.step));
-    const torch::Tensor denom = (s.exp_avg_sq.sqrt() / std::sqrt(bc2)).add_(options_.eps);
-    s.param.addcdiv_(s.exp_avg, denom, -s.lr / bc1);
+    const AdamStepConstants c{options_.beta1, options_.beta2, s.lr / bc1, std::sqrt(bc2), options_.eps};
+    ATLASGS_CHECK(s.param.is_contiguous() && s.exp_avg.is_contiguous() && s.exp_avg_sq.is_contiguous(),
+                  "Adam: parameter '", name, "' or its moments are not contiguous");
+    const torch::Tensor grad = g.to(s.param.scalar_type()).contiguous();
+    AT_DISPATCH_FLOATING_TYPES(s.param.scalar_type(), "AdamStep", [&] {
+      AdamUpdate<scalar_t>(s.param.data_ptr<scalar_t>(), s.exp_avg.data_ptr<scalar_t>(),
+                           s.exp_avg_sq.data_ptr<scalar_t>(), grad.data_ptr<scalar_t>(), s.param.numel(), c);
+    });
   }
 }
 

@@ -25,6 +25,30 @@ TEST(Adam, MatchesTorchAdamStepForStep) {
   EXPECT_LT((ours.Param("x") - theirs).abs().max().item<double>(), 1e-12);
 }
 
+// float32, several of the update's chunks, a parameter whose lr is 0 for a while (moments only).
+TEST(Adam, MatchesTorchAdamInFloatAcrossChunks) {
+  torch::manual_seed(4);
+  const torch::Tensor init = torch::randn({40000, 3}), target = torch::randn({40000, 3});
+  Adam ours;
+  ours.Add("x", init.clone(), 0.0);
+  torch::Tensor theirs = init.clone().requires_grad_(true);
+  torch::optim::Adam ref({theirs}, torch::optim::AdamOptions(0.0).eps(1e-15));
+  for (int it = 0; it < 12; ++it) {
+    const double lr = it < 3 ? 0.0 : 0.01;
+    ours.SetLr("x", lr);
+    static_cast<torch::optim::AdamOptions&>(ref.param_groups()[0].options()).lr(lr);
+    auto loss_fn = [&](const torch::Tensor& x) { return ((x - target).pow(2) * (1 + x.abs())).sum(); };
+    ours.ZeroGrad();
+    loss_fn(ours.Param("x")).backward();
+    ours.Step();
+    ref.zero_grad();
+    loss_fn(theirs).backward();
+    ref.step();
+  }
+  EXPECT_GT((ours.Param("x") - init).abs().max().item<double>(), 0.05);
+  EXPECT_LT((ours.Param("x") - theirs).abs().max().item<double>(), 1e-5);
+}
+
 TEST(Adam, RowSurgeryKeepsMomentsAligned) {
   Adam a;
   a.Add("p", torch::arange(8, torch::kFloat64).reshape({4, 2}), 0.1);
