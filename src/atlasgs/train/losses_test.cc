@@ -207,10 +207,13 @@ TEST(Losses, RenderedNormalisationsMatchTheTorchCompositionsInValueAndGradients)
       (ya * weights).sum().backward();
       (yb * weights).sum().backward();
       EXPECT_LT(RelativeError(a.grad(), b.grad()), 10 * tol) << "k " << k;
-      if (dtype == torch::kFloat64)
-        EXPECT_LT(GradientError([&](const torch::Tensor& t) { return (fused(t) * weights.slice(0, 1, 4).slice(1, 3, 7)).sum(); },
-                                x.slice(0, 1, 4).slice(1, 3, 7).clone(), 1e-6), 1e-6)
+      if (dtype == torch::kFloat64) {  // finite differences away from the zero and the clamped rows
+        const torch::Tensor w = weights.slice(0, 1, 4).slice(1, 3, 7);
+        EXPECT_LT(GradientError([&](const torch::Tensor& t) { return (fused(t) * w).sum(); },
+                                x.slice(0, 1, 4).slice(1, 3, 7).clone(), 1e-6),
+                  1e-6)
             << "k " << k;
+      }
     }
   }
 }
