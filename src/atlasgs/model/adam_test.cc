@@ -2,19 +2,24 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+
 namespace atlasgs {
 namespace {
 
-TEST(Adam, MatchesTorchAdamStepForStep) {
-  torch::manual_seed(3);
-  const torch::Tensor init = torch::randn({5, 3}, torch::kFloat64);
-  const torch::Tensor target = torch::randn({5, 3}, torch::kFloat64);
+// Max |ours - torch.optim.Adam| after `iterations` steps on the same loss from `init`, with the
+// learning rate lr_at(step) (0 updates only the moments); `moved` gets max |ours - init|.
+double DifferenceFromTorchAdam(const torch::Tensor& init, int iterations, const std::function<double(int)>& lr_at,
+                               double* moved = nullptr) {
+  const torch::Tensor target = torch::randn_like(init);
   Adam ours;
-  ours.Add("x", init.clone(), 0.05);
+  ours.Add("x", init.clone(), lr_at(0));
   torch::Tensor theirs = init.clone().requires_grad_(true);
-  torch::optim::Adam ref({theirs}, torch::optim::AdamOptions(0.05).eps(1e-15));
-  for (int it = 0; it < 20; ++it) {
-    auto loss_fn = [&](const torch::Tensor& x) { return ((x - target).pow(2) * (1 + x.abs())).sum(); };
+  torch::optim::Adam ref({theirs}, torch::optim::AdamOptions(lr_at(0)).eps(1e-15));
+  auto loss_fn = [&](const torch::Tensor& x) { return ((x - target).pow(2) * (1 + x.abs())).sum(); };
+  for (int it = 0; it < iterations; ++it) {
+    ours.SetLr("x", lr_at(it));
+    static_cast<torch::optim::AdamOptions&>(ref.param_groups()[0].options()).lr(lr_at(it));
     ours.ZeroGrad();
     loss_fn(ours.Param("x")).backward();
     ours.Step();
@@ -22,31 +27,22 @@ TEST(Adam, MatchesTorchAdamStepForStep) {
     loss_fn(theirs).backward();
     ref.step();
   }
-  EXPECT_LT((ours.Param("x") - theirs).abs().max().item<double>(), 1e-12);
+  if (moved) *moved = (ours.Param("x") - init).abs().max().item<double>();
+  return (ours.Param("x") - theirs).abs().max().item<double>();
+}
+
+TEST(Adam, MatchesTorchAdamStepForStep) {
+  torch::manual_seed(3);
+  EXPECT_LT(DifferenceFromTorchAdam(torch::randn({5, 3}, torch::kFloat64), 20, [](int) { return 0.05; }), 1e-12);
 }
 
 // float32, several of the update's chunks, a parameter whose lr is 0 for a while (moments only).
 TEST(Adam, MatchesTorchAdamInFloatAcrossChunks) {
   torch::manual_seed(4);
-  const torch::Tensor init = torch::randn({40000, 3}), target = torch::randn({40000, 3});
-  Adam ours;
-  ours.Add("x", init.clone(), 0.0);
-  torch::Tensor theirs = init.clone().requires_grad_(true);
-  torch::optim::Adam ref({theirs}, torch::optim::AdamOptions(0.0).eps(1e-15));
-  for (int it = 0; it < 12; ++it) {
-    const double lr = it < 3 ? 0.0 : 0.01;
-    ours.SetLr("x", lr);
-    static_cast<torch::optim::AdamOptions&>(ref.param_groups()[0].options()).lr(lr);
-    auto loss_fn = [&](const torch::Tensor& x) { return ((x - target).pow(2) * (1 + x.abs())).sum(); };
-    ours.ZeroGrad();
-    loss_fn(ours.Param("x")).backward();
-    ours.Step();
-    ref.zero_grad();
-    loss_fn(theirs).backward();
-    ref.step();
-  }
-  EXPECT_GT((ours.Param("x") - init).abs().max().item<double>(), 0.05);
-  EXPECT_LT((ours.Param("x") - theirs).abs().max().item<double>(), 1e-5);
+  double moved = 0;
+  EXPECT_LT(DifferenceFromTorchAdam(torch::randn({40000, 3}), 12, [](int it) { return it < 3 ? 0.0 : 0.01; }, &moved),
+            1e-5);
+  EXPECT_GT(moved, 0.05);
 }
 
 TEST(Adam, RowSurgeryKeepsMomentsAligned) {
