@@ -125,8 +125,10 @@ void AnchorModel::SetLearningRates(const AnchorLearningRates& lr) {
 }
 
 torch::Tensor AnchorModel::Mlp(const std::string& name, const torch::Tensor& x) const {
-  const torch::Tensor h = torch::relu(torch::linear(x, params_.Param(name + ".w1"), params_.Param(name + ".b1")));
-  return torch::linear(h, params_.Param(name + ".w2"), params_.Param(name + ".b2"));
+  const torch::Tensor &w1 = params_.Param(name + ".w1"), &b1 = params_.Param(name + ".b1");
+  const torch::Tensor &w2 = params_.Param(name + ".w2"), &b2 = params_.Param(name + ".b2");
+  if (options_.fused_decode) return TwoLayerMlp(x, w1, b1, w2, b2);
+  return torch::linear(torch::relu(torch::linear(x, w1, b1)), w2, b2);
 }
 
 torch::Tensor AnchorModel::VisibleAnchors(const Camera& camera, double near_plane) const {

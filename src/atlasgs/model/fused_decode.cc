@@ -2,7 +2,12 @@
 
 #include <omp.h>
 
+#include <ATen/Parallel.h>
+
+#include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "atlasgs/util/error.h"
 
@@ -198,7 +203,80 @@ class FusedDecodeFunction : public torch::autograd::Function<FusedDecodeFunction
   }
 };
 
+// Row ranges of V rows, one per thread (at least kMinRows rows each).
+std::vector<std::pair<int64_t, int64_t>> RowChunks(int64_t v) {
+  constexpr int64_t kMinRows = 1024;
+  const int64_t chunks = std::max<int64_t>(1, std::min<int64_t>(at::get_num_threads(), v / kMinRows));
+  std::vector<std::pair<int64_t, int64_t>> r;
+  for (int64_t c = 0; c < chunks; ++c) r.push_back({v * c / chunks, v * (c + 1) / chunks});
+  return r;
+}
+
+// body(begin, end, chunk index) for every chunk, in parallel on torch's pool (the ops inside run
+// single-threaded), without autograd: grad mode is per thread, and the pool's threads have it on.
+template <typename Body>
+void ForEachChunk(const std::vector<std::pair<int64_t, int64_t>>& chunks, Body body) {
+  at::parallel_for(0, int64_t(chunks.size()), 1, [&](int64_t first, int64_t last) {
+    torch::NoGradGuard no_grad;
+    for (int64_t c = first; c < last; ++c) body(chunks[c].first, chunks[c].second, c);
+  });
+}
+
+class TwoLayerMlpFunction : public torch::autograd::Function<TwoLayerMlpFunction> {
+ public:
+  static torch::Tensor forward(AutogradContext* ctx, torch::Tensor x_in, torch::Tensor w1, torch::Tensor b1,
+                               torch::Tensor w2, torch::Tensor b2) {
+    const torch::Tensor x = x_in.contiguous();
+    const int64_t v = x.size(0);
+    torch::Tensor hidden = torch::empty({v, w1.size(0)}, x.options());
+    torch::Tensor y = torch::empty({v, w2.size(0)}, x.options());
+    const torch::Tensor w1t = w1.t(), w2t = w2.t();
+    ForEachChunk(RowChunks(v), [&](int64_t begin, int64_t end, int64_t) {
+      torch::Tensor h = hidden.slice(0, begin, end), out = y.slice(0, begin, end);
+      torch::addmm_out(h, b1, x.slice(0, begin, end), w1t);
+      h.clamp_min_(0);
+      torch::addmm_out(out, b2, h, w2t);
+    });
+    ctx->save_for_backward({x, w1, w2, hidden});
+    return y;
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const variable_list saved = ctx->get_saved_variables();
+    const torch::Tensor &x = saved[0], &w1 = saved[1], &w2 = saved[2], &hidden = saved[3];
+    const torch::Tensor gy = grads[0].contiguous();
+    const int64_t v = x.size(0);
+    const auto chunks = RowChunks(v);
+    const int64_t n = int64_t(chunks.size());
+    torch::Tensor gx = torch::empty_like(x);
+    // Per chunk: the partial weight and bias gradients, summed below in chunk order.
+    torch::Tensor gw1 = torch::empty({n, w1.size(0), w1.size(1)}, x.options());
+    torch::Tensor gw2 = torch::empty({n, w2.size(0), w2.size(1)}, x.options());
+    torch::Tensor gb1 = torch::empty({n, w1.size(0)}, x.options()), gb2 = torch::empty({n, w2.size(0)}, x.options());
+    ForEachChunk(chunks, [&](int64_t begin, int64_t end, int64_t c) {
+      const torch::Tensor h = hidden.slice(0, begin, end), g = gy.slice(0, begin, end);
+      torch::Tensor gh = torch::mm(g, w2);
+      gh.masked_fill_(h <= 0, 0);  // relu: no gradient where the unit was off
+      torch::Tensor gx_rows = gx.slice(0, begin, end), gw1_c = gw1[c], gw2_c = gw2[c], gb1_c = gb1[c], gb2_c = gb2[c];
+      torch::mm_out(gx_rows, gh, w1);
+      torch::mm_out(gw2_c, g.t(), h);
+      torch::mm_out(gw1_c, gh.t(), x.slice(0, begin, end));
+      torch::sum_out(gb2_c, g, {0});
+      torch::sum_out(gb1_c, gh, {0});
+    });
+    return {gx, gw1.sum(0), gb1.sum(0), gw2.sum(0), gb2.sum(0)};
+  }
+};
+
 }  // namespace
+
+torch::Tensor TwoLayerMlp(const torch::Tensor& x, const torch::Tensor& w1, const torch::Tensor& b1,
+                          const torch::Tensor& w2, const torch::Tensor& b2) {
+  ATLASGS_CHECK(x.dim() == 2 && w1.dim() == 2 && w2.dim() == 2 && x.size(1) == w1.size(1) &&
+                    w2.size(1) == w1.size(0) && b1.numel() == w1.size(0) && b2.numel() == w2.size(0),
+                "TwoLayerMlp: shapes x [V, in], w1 [h, in], b1 [h], w2 [out, h], b2 [out] do not fit");
+  return TwoLayerMlpFunction::apply(x, w1, b1, w2, b2);
+}
 
 DecodedSurfels FusedDecode(const FusedDecodeInputs& in, double min_scale) {
   const int64_t v = in.scaling.size(0);

@@ -30,4 +30,11 @@ struct FusedDecodeInputs {
 // contiguous), on the CPU. Gradients flow to scaling, offset and the four raw outputs.
 DecodedSurfels FusedDecode(const FusedDecodeInputs& in, double min_scale);
 
+// relu(x w1^T + b1) w2^T + b2 for x [V, in] as one autograd node whose forward and backward split
+// the rows among the threads, each running its own single-threaded BLAS calls (OpenBLAS is held at
+// one thread, util/threads.h, so torch's linear ran every matrix product of the decoder on one
+// core). The weight gradients are the sum of the threads' partial products, in thread order.
+torch::Tensor TwoLayerMlp(const torch::Tensor& x, const torch::Tensor& w1, const torch::Tensor& b1,
+                          const torch::Tensor& w2, const torch::Tensor& b2);
+
 }  // namespace atlasgs

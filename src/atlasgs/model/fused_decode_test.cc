@@ -2,9 +2,11 @@
 // AnchorModel::Decode) and against central finite differences in double.
 #include "atlasgs/model/fused_decode.h"
 
+#include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 
 #include "atlasgs/model/anchor_model.h"
+#include "atlasgs/util/gradient_check.h"
 
 namespace atlasgs {
 namespace {
@@ -130,4 +132,39 @@ TEST(FusedDecode, ANonFiniteOpacityDropsItsSlotAndNothingElse) {
 }
 
 }  // namespace
+// With 3000 rows and two threads the rows are split in two chunks: the weight gradients are sums
+// of two partial products. Against the torch composition it replaced, in float and double, and
+// against finite differences on a few rows in double.
+TEST(TwoLayerMlp, MatchesTheTorchCompositionAcrossRowChunks) {
+  at::set_num_threads(2);
+  torch::manual_seed(8);
+  for (const auto dtype : {torch::kFloat32, torch::kFloat64}) {
+    const auto o = torch::TensorOptions().dtype(dtype);
+    std::vector<torch::Tensor> ours = {torch::randn({3000, 35}, o), torch::randn({32, 35}, o) * 0.3,
+                                       torch::randn({32}, o) * 0.1, torch::randn({30, 32}, o) * 0.3,
+                                       torch::randn({30}, o) * 0.1};
+    std::vector<torch::Tensor> theirs;
+    for (torch::Tensor& t : ours) {
+      theirs.push_back(t.clone().requires_grad_(true));
+      t.requires_grad_(true);
+    }
+    const torch::Tensor y = TwoLayerMlp(ours[0], ours[1], ours[2], ours[3], ours[4]);
+    const torch::Tensor r =
+        torch::linear(torch::relu(torch::linear(theirs[0], theirs[1], theirs[2])), theirs[3], theirs[4]);
+    const double tol = dtype == torch::kFloat32 ? 1e-5 : 1e-12;
+    EXPECT_LT(RelativeError(y.detach(), r.detach()), tol);
+    const torch::Tensor w = torch::randn_like(r);
+    (y * w).sum().backward();
+    (r * w).sum().backward();
+    for (size_t j = 0; j < ours.size(); ++j) EXPECT_LT(RelativeError(ours[j].grad(), theirs[j].grad()), tol) << j;
+  }
+  const auto d = torch::TensorOptions().dtype(torch::kFloat64);
+  const torch::Tensor x0 = torch::randn({5, 4}, d), w1 = torch::randn({6, 4}, d), b1 = torch::randn({6}, d),
+                      w2 = torch::randn({3, 6}, d), b2 = torch::randn({3}, d), weights = torch::randn({5, 3}, d);
+  EXPECT_LT(GradientError([&](const torch::Tensor& x) { return (TwoLayerMlp(x, w1, b1, w2, b2) * weights).sum(); }, x0),
+            1e-6);
+  EXPECT_LT(GradientError([&](const torch::Tensor& w) { return (TwoLayerMlp(x0, w, b1, w2, b2) * weights).sum(); }, w1),
+            1e-6);
+}
+
 }  // namespace atlasgs
