@@ -3,7 +3,8 @@
 // grouped convolutions and ~25 elementwise ops), the semantic cross-entropy (seven ops), the
 // normals of the rendered depth (~15 ops) and the cosine distances to the normal prior (eight ops
 // each), and the per-pixel normalisations of the rendered normal and semantics (five and four ops,
-// twice as many in the backward). They match those compositions to float rounding (losses_test keeps them as references).
+// twice as many in the backward). They match those compositions to float rounding (losses_test
+// keeps them as references).
 //
 // SSIM: with M = G * u the zero-padded separable Gaussian filter of a map u (symmetric taps), the
 // transpose of u -> M is the same filter, so dL/du = G * dL/dM. SSIM per pixel is a function of the
@@ -27,21 +28,27 @@ constexpr int kRadius = 5, kTaps = 2 * kRadius + 1;
 constexpr double kC1 = 0.01 * 0.01, kC2 = 0.03 * 0.03;
 constexpr double kCosineEps = 1e-8;  // F.cosine_similarity's
 
-// sum_i term(i) for i < n, in parallel, added in fixed chunks in order: the value does not depend
-// on the thread count (an OpenMP reduction would).
-template <typename Term>
-double OrderedSum(int64_t n, Term term) {
-  constexpr int64_t kChunk = 4096;
-  std::vector<double> sums((n + kChunk - 1) / kChunk, 0.0);
+// The sum of chunk_sum(begin, end) over fixed chunks [begin, end) of [0, n), in parallel, added in
+// chunk order: the value does not depend on the thread count (an OpenMP reduction would).
+constexpr int64_t kSumChunk = 4096;
+template <typename ChunkSum>
+double OrderedChunkSum(int64_t n, ChunkSum chunk_sum) {
+  std::vector<double> sums((n + kSumChunk - 1) / kSumChunk, 0.0);
 #pragma omp parallel for schedule(static)
-  for (int64_t c = 0; c < int64_t(sums.size()); ++c) {
-    double sum = 0;
-    for (int64_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i) sum += term(i);
-    sums[c] = sum;
-  }
+  for (int64_t c = 0; c < int64_t(sums.size()); ++c) sums[c] = chunk_sum(c * kSumChunk, std::min(n, (c + 1) * kSumChunk));
   double total = 0;
   for (double v : sums) total += v;
   return total;
+}
+
+// sum_i term(i) for i < n, as above.
+template <typename Term>
+double OrderedSum(int64_t n, Term term) {
+  return OrderedChunkSum(n, [&](int64_t begin, int64_t end) {
+    double sum = 0;
+    for (int64_t i = begin; i < end; ++i) sum += term(i);
+    return sum;
+  });
 }
 
 std::array<double, kTaps> GaussianTaps() {
@@ -169,23 +176,16 @@ double Forward(const S* x, const S* y, int64_t h, int64_t w, int64_t c, bool gra
         }
       },
       planes);
-  // SSIM and its partials per pixel, a chunk at a time (a loop the compiler vectorises), the
-  // chunks' sums added in order: the value does not depend on the thread count.
-  constexpr int64_t kChunk = 4096;
-  std::vector<double> sums((n + kChunk - 1) / kChunk, 0.0);
-  const bool partial = grad_x || grad_y;
-#pragma omp parallel for schedule(static)
-  for (int64_t chunk = 0; chunk < int64_t(sums.size()); ++chunk) {
-    S ssim[kChunk];
-    const int64_t begin = chunk * kChunk, end = std::min(n, begin + kChunk);
-    SsimRange<S>(planes, begin, end, partial ? partials : nullptr, grad_y, ssim);
-    double sum = 0;
-    for (int64_t i = 0; i < end - begin; ++i) sum += ssim[i];
-    sums[chunk] = sum;
-  }
-  double total = 0;
-  for (double v : sums) total += v;
-  return total / n;
+  // SSIM and its partials per pixel, a chunk at a time (a loop the compiler vectorises).
+  S* const* wanted = grad_x || grad_y ? partials : nullptr;
+  return OrderedChunkSum(n, [&](int64_t begin, int64_t end) {
+           S ssim[kSumChunk];
+           SsimRange<S>(planes, begin, end, wanted, grad_y, ssim);
+           double sum = 0;
+           for (int64_t i = 0; i < end - begin; ++i) sum += ssim[i];
+           return sum;
+         }) /
+         n;
 }
 
 // dL/du for u = x (own = x, other = y) or u = y (own = y, other = x):
