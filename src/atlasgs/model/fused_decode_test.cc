@@ -131,7 +131,6 @@ TEST(FusedDecode, ANonFiniteOpacityDropsItsSlotAndNothingElse) {
   EXPECT_TRUE(torch::isfinite(o.opacities).all().item<bool>());
 }
 
-}  // namespace
 // With 3000 rows and two threads the rows are split in two chunks: the weight gradients are sums
 // of two partial products. Against the torch composition it replaced, in float and double, and
 // against finite differences on a few rows in double.
@@ -167,4 +166,5 @@ TEST(TwoLayerMlp, MatchesTheTorchCompositionAcrossRowChunks) {
             1e-6);
 }
 
+}  // namespace
 }  // namespace atlasgs

@@ -16,8 +16,8 @@ namespace atlasgs::raster_kernels {
 // Written for latency, because the tile kernels wait on it (the exp is the longest chain of a
 // pixel's evaluation): n = round(x / ln2) by adding 1.5 2^23, which leaves n in the low mantissa
 // bits (no float-int-float conversions), and the polynomial by Estrin's scheme (depth 4 instead
-// of Horner's 7). One template for the scalar (F = float, I = int32_t) and the SIMD kernels (GCC vectors of both),
-// so that they agree bit for bit.
+// of Horner's 7). One template for the scalar (F = float, I = int32_t) and the SIMD kernels (GCC
+// vectors of both), so that they agree bit for bit.
 template <typename F, typename I>
 inline F ExpOfNonPositive(F x) {
   constexpr float kRoundMagic = 12582912.0f;  // 1.5 * 2^23
