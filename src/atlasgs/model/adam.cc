@@ -74,7 +74,11 @@ double Adam::Lr(const std::string& name) const { return Get(name).lr; }
 
 void Adam::Step() {
   torch::NoGradGuard no_grad;
-  for (auto& [name, s] : slots_) {
+  for (auto& entry : slots_) {
+    // Named references, not a structured binding: C++17 lets no lambda (the dispatch below)
+    // capture a structured binding, and clang rejects it.
+    const std::string& name = entry.first;
+    Slot& s = entry.second;
     const torch::Tensor& g = s.param.grad();
     if (!g.defined()) continue;
     // PyTorch increments the step and updates the moments even when lr == 0; keep that so that
