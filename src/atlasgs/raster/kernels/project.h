@@ -58,6 +58,8 @@ struct SurfelGeometry {
   S sign;       // +-1: normal flip so that it faces the camera
   S c2;         // cutoff^2
   bool c2_active;  // c2 = 9 + 2 ln o (not clamped, tight bbox): depends on the opacity
+  int32_t origin[2];  // the splat's integer pixel origin
+  S opacity;
   S d;          // c2 (tw0^2 + tw1^2) - tw2^2
   S scale[2];   // (s_u, s_v)
   S tu[3], tv[3], tw[3], center[2];  // the splat's H rows and AABB centre, before rounding to S
@@ -175,6 +177,9 @@ bool ProjectSurfel(const SurfelInputs<T>& in, int64_t i, const CameraParams<doub
     geo->sign = sign;
     geo->c2 = c2;
     geo->c2_active = c2_active;
+    geo->origin[0] = s.origin_x;
+    geo->origin[1] = s.origin_y;
+    geo->opacity = opacity;
     geo->d = d;
     geo->scale[0] = su;
     geo->scale[1] = sv;
@@ -182,8 +187,10 @@ bool ProjectSurfel(const SurfelInputs<T>& in, int64_t i, const CameraParams<doub
   return true;
 }
 
-// Backward of ProjectSurfel for one visible surfel: g is the SplatGrad-layout gradient
-// accumulated over pixels. Writes the gradients of surfel s.source into `out`.
+// Backward of ProjectSurfel for visible surfel i, from what ProjectSurfel kept in `geo` (not the
+// splat: the splats are in depth order, and the backward visits the surfels in input order): g is
+// the SplatGrad-layout gradient accumulated over pixels. Writes the gradients of surfel i into
+// `out`.
 //
 // grad2d (densification statistic) is the reference's "hack" (backward.cu preprocessCUDA):
 // (dL/dTu.z * Tw.z * W/2, dL/dTv.z * Tw.z * H/2) where dL/dTu.z, dL/dTv.z are accumulated only
@@ -191,12 +198,11 @@ bool ProjectSurfel(const SurfelInputs<T>& in, int64_t i, const CameraParams<doub
 // centre is Tu.z / Tw.z, this is the gradient w.r.t. the projected centre in NDC units
 // (pixels * W/2), i.e. the scale that AtlasGS' 2e-4 growth threshold was tuned to.
 template <typename T>
-void ProjectSurfelBackward(const CameraParams<double>& cam, const Splat<T>& splat,
-                           const SurfelGeometry& geo, const T* g_in, const SurfelGrads<T>& out) {
+void ProjectSurfelBackward(const CameraParams<double>& cam, int64_t i, const SurfelGeometry& geo, const T* g_in,
+                           const SurfelGrads<T>& out) {
   using S = double;
   S g[SplatGrad::kSize];
   for (int k = 0; k < SplatGrad::kSize; ++k) g[k] = S(g_in[k]);
-  const int64_t i = splat.source;
   const SurfelGeometry& s = geo;  // double H rows and centre
   S dtu[3], dtv[3], dtw[3];
   for (int k = 0; k < 3; ++k) {
@@ -225,12 +231,12 @@ void ProjectSurfelBackward(const CameraParams<double>& cam, const Splat<T>& spla
       const S dd_dc2 = s.tw[0] * s.tw[0] + s.tw[1] * s.tw[1];
       const S dpx_dc2 = (s.tu[0] * s.tw[0] + s.tu[1] * s.tw[1] - px * dd_dc2) * inv_d;
       const S dpy_dc2 = (s.tv[0] * s.tw[0] + s.tv[1] * s.tw[1] - py * dd_dc2) * inv_d;
-      dopacity += (gx * dpx_dc2 + gy * dpy_dc2) * 2 / S(splat.opacity);
+      dopacity += (gx * dpx_dc2 + gy * dpy_dc2) * 2 / geo.opacity;
     }
   }
   // H = K' [a | b | c] with K' the intrinsics relative to the splat's origin:
   // dL/d(column j) = K'^T dL/dH[:, j].
-  const S cx = cam.cx - S(splat.origin_x), cy = cam.cy - S(splat.origin_y);
+  const S cx = cam.cx - S(geo.origin[0]), cy = cam.cy - S(geo.origin[1]);
   const S da[3] = {cam.fx * dtu[0], cam.fy * dtv[0], cx * dtu[0] + cy * dtv[0] + dtw[0]};
   const S db[3] = {cam.fx * dtu[1], cam.fy * dtv[1], cx * dtu[1] + cy * dtv[1] + dtw[1]};
   const S dc[3] = {cam.fx * dtu[2], cam.fy * dtv[2], cx * dtu[2] + cy * dtv[2] + dtw[2]};

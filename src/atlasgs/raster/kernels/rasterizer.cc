@@ -1,6 +1,7 @@
 #include "atlasgs/raster/kernels/rasterizer.h"
 
 #include "atlasgs/raster/kernels/tile_kernels.h"
+#include "atlasgs/util/cpu_dispatch.h"
 
 #include <omp.h>
 
@@ -33,6 +34,63 @@ void RadixSortByKey(std::vector<uint32_t>& keys, std::vector<int32_t>& ids,
   }
 }
 
+// Projects surfels [begin, end) and writes the sort key of each visible one; returns how many are
+// visible. Compiled for x86-64-v3 too, with ProjectSurfel inlined (flatten): its double-precision
+// chain is latency-bound, and FMA, roundsd and an inlined sqrt shorten it (3.6 instead of 4.6 ms
+// for 100k surfels with 2 threads).
+template <typename S>
+ATLASGS_CPU_CLONES __attribute__((flatten)) int64_t ProjectRange(const SurfelInputs<S>& in, int64_t begin,
+                                                               int64_t end, const CameraParams<double>& cam,
+                                                               const KernelOptions& opt, Splat<S>* splats,
+                                                               SurfelGeometry* geo, uint8_t* visible,
+                                                               uint32_t* keys, int32_t* radii) {
+  int64_t count = 0;
+  for (int64_t i = begin; i < end; ++i) {
+    visible[i] = ProjectSurfel(in, i, cam, opt, &splats[i], &geo[i]) ? 1 : 0;
+    if (radii) radii[i] = visible[i] ? splats[i].radius : 0;
+    if (!visible[i]) continue;
+    const float key = SortKey(splats[i].depth);
+    std::memcpy(&keys[i], &key, 4);
+    ++count;
+  }
+  return count;
+}
+
+// The backward of the projection for surfels [begin, end) in input order; culled surfels
+// (compact_index -1) get zero gradients. It reads each surfel's geometry (input order, streamed)
+// and its reduced gradient (depth order, prefetched), not its splat: a gather of the splats'
+// second cache lines stalled this pass (5.0 instead of 1.7 ms for 100k surfels with 2 threads).
+template <typename S>
+ATLASGS_CPU_CLONES __attribute__((flatten)) void FinishRange(const CameraParams<double>& cam, int64_t begin,
+                                                           int64_t end, const int32_t* compact_index,
+                                                           const SurfelGeometry* geo, const S* reduced,
+                                                           const SurfelGrads<S>& out) {
+  for (int64_t i = begin; i < end; ++i) {
+    const int64_t k = compact_index[i];
+    if (i + 16 < end) {  // the reduced gradients are in depth order: hide the gather latency
+      const int64_t ahead = compact_index[i + 16];
+      if (ahead >= 0) {
+        __builtin_prefetch(reduced + ahead * SplatGrad::kSize);
+        __builtin_prefetch(reduced + ahead * SplatGrad::kSize + 16);
+      }
+    }
+    if (k < 0) {
+      auto zero = [i](S* p, int channels) {
+        if (p) std::fill(p + i * channels, p + (i + 1) * channels, S(0));
+      };
+      zero(out.means, 3);
+      zero(out.scales, 2);
+      zero(out.quats, 4);
+      zero(out.opacities, 1);
+      zero(out.colors, 3);
+      zero(out.semantics, kNumSemantics);
+      zero(out.grad2d, 2);
+      continue;
+    }
+    ProjectSurfelBackward(cam, i, geo[i], reduced + k * SplatGrad::kSize, out);
+  }
+}
+
 }  // namespace
 
 template <typename S>
@@ -62,30 +120,47 @@ void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>
   tiles_y_ = (cam.height + kTileSize - 1) / kTileSize;
   const int num_tiles = tiles_x_ * tiles_y_;
 
-  // 1. Project every surfel (parallel), then keep the visible ones in depth order.
+  // 1. Project every surfel, then keep the visible ones in depth order. Parallel: each thread
+  // projects a contiguous range, then writes its visible surfels after those of the threads before
+  // it, so that the order is the input order for any thread count.
   all_splats_.resize(n);
   all_geometry_.resize(n);
   visible_.resize(n);
-#pragma omp parallel for schedule(static) num_threads(threads)
-  for (int64_t i = 0; i < n; ++i) {
-    visible_[i] = ProjectSurfel(in, i, cam_double_, opt, &all_splats_[i], &all_geometry_[i]) ? 1 : 0;
-    if (radii) radii[i] = visible_[i] ? all_splats_[i].radius : 0;
-  }
-  keys_.clear();
-  order_.clear();
-  for (int64_t i = 0; i < n; ++i) {
-    if (!visible_[i]) continue;
-    const float key = SortKey(all_splats_[i].depth);
-    uint32_t bits;
-    std::memcpy(&bits, &key, 4);
-    keys_.push_back(bits);
-    order_.push_back(static_cast<int32_t>(i));
+  all_keys_.resize(n);
+  range_offsets_.assign(threads + 1, 0);
+#pragma omp parallel num_threads(threads)
+  {
+    const int64_t nt = omp_get_num_threads(), t = omp_get_thread_num();
+    const int64_t begin = n * t / nt, end = n * (t + 1) / nt;
+    range_offsets_[t + 1] = ProjectRange(in, begin, end, cam_double_, opt, all_splats_.data(), all_geometry_.data(),
+                                         visible_.data(), all_keys_.data(), radii);
+#pragma omp barrier
+#pragma omp single
+    {
+      for (int64_t u = 0; u < nt; ++u) range_offsets_[u + 1] += range_offsets_[u];
+      keys_.resize(range_offsets_[nt]);
+      order_.resize(range_offsets_[nt]);
+    }
+    int64_t o = range_offsets_[t];
+    for (int64_t i = begin; i < end; ++i) {
+      if (!visible_[i]) continue;
+      keys_[o] = all_keys_[i];
+      order_[o++] = static_cast<int32_t>(i);
+    }
   }
   RadixSortByKey(keys_, order_, keys_tmp_, order_tmp_);
   const int64_t num_visible = int64_t(order_.size());
   splats_.resize(num_visible);
 #pragma omp parallel for schedule(static) num_threads(threads)
-  for (int64_t k = 0; k < num_visible; ++k) splats_[k] = all_splats_[order_[k]];
+  for (int64_t k = 0; k < num_visible; ++k) {
+    if (k + 8 < num_visible) {  // a gather in depth order; a splat spans two or three cache lines
+      const char* ahead = reinterpret_cast<const char*>(&all_splats_[order_[k + 8]]);
+      __builtin_prefetch(ahead);
+      __builtin_prefetch(ahead + 64);
+      __builtin_prefetch(ahead + sizeof(Splat<S>) - 1);
+    }
+    splats_[k] = all_splats_[order_[k]];
+  }
   compact_index_.assign(n, -1);
   for (int64_t k = 0; k < num_visible; ++k) compact_index_[order_[k]] = int32_t(k);
 
@@ -201,32 +276,11 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
   }
   // Finish each surfel in input order (sequential access to its geometry and to the outputs);
   // culled surfels get zero gradients.
-#pragma omp parallel for schedule(static) num_threads(threads)
-  for (int64_t i = 0; i < n; ++i) {
-    const int64_t k = compact_index_[i];
-    if (i + 16 < n) {  // the splats and their reduced gradients are in depth order: hide the gather latency
-      const int64_t ahead = compact_index_[i + 16];
-      if (ahead >= 0) {
-        __builtin_prefetch(&splats_[ahead]);
-        __builtin_prefetch(reduced_.data() + ahead * SplatGrad::kSize);
-        __builtin_prefetch(reduced_.data() + ahead * SplatGrad::kSize + 16);
-      }
-    }
-    if (k < 0) {
-      auto zero = [i](S* p, int channels) {
-        if (p) std::fill(p + i * channels, p + (i + 1) * channels, S(0));
-      };
-      zero(out.means, 3);
-      zero(out.scales, 2);
-      zero(out.quats, 4);
-      zero(out.opacities, 1);
-      zero(out.colors, 3);
-      zero(out.semantics, kNumSemantics);
-      zero(out.grad2d, 2);
-      continue;
-    }
-    ProjectSurfelBackward(cam_double_, splats_[k], all_geometry_[i],
-                          reduced_.data() + k * SplatGrad::kSize, out);
+#pragma omp parallel num_threads(threads)
+  {
+    const int64_t nt = omp_get_num_threads(), t = omp_get_thread_num();
+    FinishRange(cam_double_, n * t / nt, n * (t + 1) / nt, compact_index_.data(), all_geometry_.data(),
+                reduced_.data(), out);
   }
   backward_stats_ = {num_visible, int64_t(tile_lists_.size()), evals};
 }
