@@ -38,7 +38,9 @@ int64_t KeptRows(const torch::Tensor& opacity_raw, torch::Tensor& rows) {
   int64_t m = 0;
   AT_DISPATCH_FLOATING_TYPES(opacity_raw.scalar_type(), "KeptRows", [&] {
     const scalar_t* o = opacity_raw.data_ptr<scalar_t>();
-    for (int64_t s = 0; s < n; ++s) r[s] = std::tanh(o[s]) > 0 ? m++ : -1;  // NaN compares false
+    // tanh(x) > 0 exactly where x > 0 (tanh is odd, increasing, and keeps the sign of a tiny x), so
+    // no tanh here; NaN compares false in both.
+    for (int64_t s = 0; s < n; ++s) r[s] = o[s] > 0 ? m++ : -1;
   });
   return m;
 }
@@ -84,13 +86,15 @@ struct Grads {
 };
 
 template <typename S>
-void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const Grads& g, variable_list& d) {
+void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torch::Tensor& opacities, const Grads& g,
+              variable_list& d) {
   const int64_t v = in.scaling.size(0), k = in.opacity_raw.size(1);
   const int64_t* row = rows.data_ptr<int64_t>();
-  const S *sc = Ptr<S>(in.scaling), *off = Ptr<S>(in.offset), *opr = Ptr<S>(in.opacity_raw), *cov = Ptr<S>(in.cov_raw),
+  const S *sc = Ptr<S>(in.scaling), *off = Ptr<S>(in.offset), *cov = Ptr<S>(in.cov_raw),
           *col = Ptr<S>(in.color_raw), *sem = Ptr<S>(in.sem_raw);
   const S *gm = Ptr<S>(g.means), *gs = Ptr<S>(g.scales), *gq = Ptr<S>(g.quats), *go = Ptr<S>(g.opacities),
           *gc = Ptr<S>(g.colors), *gp = Ptr<S>(g.semantics);
+  const S* opac = Ptr<S>(opacities);  // the forward's tanh(opacity_raw), per kept slot
   S *d_sc = Ptr<S>(d[0]), *d_off = Ptr<S>(d[1]), *d_opr = Ptr<S>(d[2]), *d_cov = Ptr<S>(d[3]), *d_col = Ptr<S>(d[4]),
     *d_sem = Ptr<S>(d[5]);
 #pragma omp parallel for schedule(static)
@@ -102,8 +106,7 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const Grad
       const int64_t s = i * k + j, m = row[s];
       if (m < 0) continue;  // a dropped slot has no output and gets no gradient
       if (go) {
-        const S o = std::tanh(opr[s]);
-        d_opr[s] = go[m] * (S(1) - o * o);
+        d_opr[s] = go[m] * (S(1) - opac[m] * opac[m]);
       }
       if (gm)
         for (int c = 0; c < 3; ++c) {
@@ -175,7 +178,8 @@ class FusedDecodeFunction : public torch::autograd::Function<FusedDecodeFunction
       Forward<float>(in, rows, min_scale, out);
     else
       Forward<double>(in, rows, min_scale, out);
-    ctx->save_for_backward({in.scaling, in.offset, in.opacity_raw, in.cov_raw, in.color_raw, in.sem_raw, rows});
+    ctx->save_for_backward(
+        {in.scaling, in.offset, in.opacity_raw, in.cov_raw, in.color_raw, in.sem_raw, rows, out.opacities});
     ctx->mark_non_differentiable({out.anchor_ids, out.slot_ids});
     return {out.means, out.scales, out.quats, out.opacities, out.colors, out.semantics, out.anchor_ids, out.slot_ids};
   }
@@ -190,15 +194,16 @@ class FusedDecodeFunction : public torch::autograd::Function<FusedDecodeFunction
     in.color_raw = saved[4];
     in.sem_raw = saved[5];
     const torch::Tensor& rows = saved[6];
+    const torch::Tensor& opacities = saved[7];
     auto grad = [&](int i) { return grads[i].defined() ? grads[i].contiguous() : torch::Tensor(); };
     const Grads g{grad(0), grad(1), grad(2), grad(3), grad(4), grad(5)};
     // Zeros where a slot is dropped or an output has no gradient; the kernel writes the rest.
     variable_list d = {torch::zeros_like(in.scaling),   torch::zeros_like(in.offset),  torch::zeros_like(in.opacity_raw),
                        torch::zeros_like(in.cov_raw),   torch::zeros_like(in.color_raw), torch::zeros_like(in.sem_raw)};
     if (in.scaling.scalar_type() == torch::kFloat32)
-      Backward<float>(in, rows, g, d);
+      Backward<float>(in, rows, opacities, g, d);
     else
-      Backward<double>(in, rows, g, d);
+      Backward<double>(in, rows, opacities, g, d);
     return {d[0], d[1], d[2], d[3], d[4], d[5], torch::Tensor(), torch::Tensor(), torch::Tensor()};
   }
 };
