@@ -73,9 +73,10 @@ GrowthReport GrowAndPruneAnchors(AnchorModel& model, AnchorGrowthStats& stats, c
   const torch::Tensor positions =
       (model.anchors().unsqueeze(1) + p.Param("offset").detach() * torch::exp(scaling.slice(1, 0, 3)).unsqueeze(1))
           .reshape({n0 * k, 3});
-  const torch::Tensor feat = p.Param("anchor_feat").detach().unsqueeze(1).expand({n0, k, -1}).reshape({n0 * k, -1});
-  const torch::Tensor sem_feat =
-      p.Param("anchor_sem_feat").detach().unsqueeze(1).expand({n0, k, -1}).reshape({n0 * k, -1});
+  // The parent features are gathered per candidate below (slot s belongs to anchor s / k), not
+  // repeated for every slot: that copy was [n0 k, 32] per feature, 55 ms at 34k anchors.
+  const torch::Tensor feat = p.Param("anchor_feat").detach();
+  const torch::Tensor sem_feat = p.Param("anchor_sem_feat").detach();
 
   // Seeded uniform draws, reproducible for checkpoint/resume (torch's global RNG is not used here).
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
@@ -112,10 +113,11 @@ GrowthReport GrowAndPruneAnchors(AnchorModel& model, AnchorGrowthStats& stats, c
       if (added > 0) {
         // Features of a new anchor: element-wise max over the candidates in its cell (scatter_max).
         const int64_t u = unique_cells.size(0);
+        const torch::Tensor parents = torch::div(cand, k, "floor");
         auto scatter_max = [&](const torch::Tensor& f) {
           torch::Tensor out = torch::full({u, f.size(1)}, -std::numeric_limits<float>::infinity());
           const torch::Tensor idx = inverse.unsqueeze(1).expand({-1, f.size(1)});
-          return out.scatter_reduce(0, idx, f.index_select(0, cand), "amax", /*include_self=*/true)
+          return out.scatter_reduce(0, idx, f.index_select(0, parents), "amax", /*include_self=*/true)
               .index_select(0, keep);
         };
         const torch::Tensor new_pos = unique_cells.index_select(0, keep).to(torch::kFloat32) * cell;

@@ -82,6 +82,56 @@ std::vector<float> NewAnchorsY(const AnchorModel& model) {
   return y;
 }
 
+// A candidate slot inherits the features of the anchor it belongs to (slot s of anchor s / k),
+// the element-wise maximum where two candidates share a cell.
+TEST(AnchorGrowth, NewAnchorsInheritTheirParentsFeatures) {
+  AnchorModel model = TwoAnchors();
+  const int k = model.options().num_offsets;
+  {
+    torch::NoGradGuard g;
+    auto off = model.params().Param("offset");
+    off[1][3] = torch::tensor({0.0, 0.5, 0.0});   // anchor 1's slot 3 -> (1, 0.48): a free cell
+    off[0][7] = torch::tensor({1.0, 0.52, 0.0});  // anchor 0's slot 7 -> the same cell
+    off[1][4] = torch::tensor({0.0, -0.5, 0.0});  // anchor 1's slot 4 -> (1, -0.48) alone
+    auto feat = model.params().Param("anchor_feat");
+    feat[0].fill_(-1.0);
+    feat[0][0] = 5.0;  // anchor 0 wins this channel in the shared cell
+    feat[1].fill_(3.0);
+    model.params().Param("anchor_sem_feat")[1].fill_(4.0);
+  }
+  AnchorGrowthStats stats;
+  stats.Reset(2, k);
+  for (const int64_t slot : {int64_t(k + 3), int64_t(7), int64_t(k + 4)}) {
+    stats.offset_grad_accum.index_put_({slot}, 30 * 1e-3);
+    stats.offset_visits.index_put_({slot}, 30);
+  }
+  AnchorGrowthOptions opt;
+  opt.update_depth = 1;
+  // A seed whose draws keep all three candidates (each is kept with P = 0.5).
+  uint64_t seed = 0;
+  for (;; ++seed) {
+    std::mt19937_64 probe(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<double> draws(2 * k);
+    for (auto& d : draws) d = u(probe);
+    if (draws[k + 3] > 0.5 && draws[7] > 0.5 && draws[k + 4] > 0.5) break;
+  }
+  std::mt19937_64 rng(seed);
+  const GrowthReport r = GrowAndPruneAnchors(model, stats, opt, rng);
+  ASSERT_EQ(r.added, 2);
+  // New anchors in cell order: (1, -0.48) first, then (1, 0.48).
+  const torch::Tensor feat = model.params().Param("anchor_feat");
+  const torch::Tensor sem = model.params().Param("anchor_sem_feat");
+  EXPECT_NEAR(model.anchors()[2][1].item<float>(), -0.48f, 1e-6);
+  EXPECT_EQ(feat[2].min().item<float>(), 3.f);  // anchor 1's alone
+  EXPECT_EQ(feat[2].max().item<float>(), 3.f);
+  EXPECT_EQ(sem[2].min().item<float>(), 4.f);
+  EXPECT_NEAR(model.anchors()[3][1].item<float>(), 0.48f, 1e-6);
+  EXPECT_EQ(feat[3][0].item<float>(), 5.f);  // max(5, 3) from anchor 0
+  EXPECT_EQ(feat[3][1].item<float>(), 3.f);  // max(-1, 3) from anchor 1
+  EXPECT_EQ(sem[3].min().item<float>(), 4.f);
+}
+
 TEST(AnchorGrowth, BudgetKeepsTheCellsWithTheLargestGradient) {
   AnchorGrowthOptions opt;
   opt.update_depth = 1;
