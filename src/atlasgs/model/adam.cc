@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "atlasgs/util/cpu_dispatch.h"
 #include "atlasgs/util/error.h"
@@ -35,6 +36,26 @@ void AdamUpdate(S* p, S* m, S* v, const S* g, int64_t n, const AdamStepConstants
   constexpr int64_t kChunk = 1 << 14;
 #pragma omp parallel for schedule(static) if (n > kChunk)
   for (int64_t begin = 0; begin < n; begin += kChunk) AdamRange<S>(p, m, v, g, begin, std::min(n, begin + kChunk), c);
+}
+
+// Whether g[begin, end) has a NaN or an infinity: |x| <= max is false for both. An OR of the
+// comparisons vectorises, where a sum of the values (NaN and inf propagate) would stay a serial
+// float chain, and could overflow on finite values.
+template <typename S>
+ATLASGS_CPU_CLONES bool RangeHasNonFinite(const S* __restrict g, int64_t begin, int64_t end) {
+  constexpr S kMax = std::numeric_limits<S>::max();
+  int bad = 0;
+  for (int64_t i = begin; i < end; ++i) bad |= !(std::abs(g[i]) <= kMax);
+  return bad != 0;
+}
+
+template <typename S>
+bool HasNonFinite(const S* g, int64_t n) {
+  constexpr int64_t kChunk = 1 << 15;
+  bool bad = false;
+#pragma omp parallel for schedule(static) if (n > kChunk) reduction(|| : bad)
+  for (int64_t begin = 0; begin < n; begin += kChunk) bad = bad || RangeHasNonFinite<S>(g, begin, std::min(n, begin + kChunk));
+  return bad;
 }
 
 }  // namespace
@@ -95,6 +116,19 @@ void Adam::Step() {
                            s.exp_avg_sq.data_ptr<scalar_t>(), grad.data_ptr<scalar_t>(), s.param.numel(), c);
     });
   }
+}
+
+std::string Adam::FirstNonFiniteGradient() const {
+  for (const auto& entry : slots_) {
+    const torch::Tensor& g = entry.second.param.grad();
+    if (!g.defined()) continue;
+    const torch::Tensor c = g.contiguous();
+    bool bad = false;
+    AT_DISPATCH_FLOATING_TYPES(c.scalar_type(), "FirstNonFiniteGradient",
+                               [&] { bad = HasNonFinite<scalar_t>(c.data_ptr<scalar_t>(), c.numel()); });
+    if (bad) return entry.first;
+  }
+  return "";
 }
 
 void Adam::ZeroGrad() {

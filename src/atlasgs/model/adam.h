@@ -36,6 +36,9 @@ class Adam {
   // One update of every parameter that has a gradient; lr 0 skips the parameter entirely.
   void Step();
   void ZeroGrad();
+  // The name of the first parameter (in name order) whose gradient holds a NaN or an infinity; ""
+  // if there is none.
+  std::string FirstNonFiniteGradient() const;
 
   // Row surgery along dim 0 (parameters and moments alike).
   void KeepRows(const std::string& name, const torch::Tensor& keep_mask);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <limits>
 
 namespace atlasgs {
 namespace {
@@ -86,6 +87,33 @@ TEST(Adam, SaveLoadRoundTrip) {
   b.Load(in);
   EXPECT_TRUE(b.Param("p").equal(a.Param("p")));
   EXPECT_DOUBLE_EQ(b.Lr("p"), 0.01);
+}
+
+// Each non-finite value is found wherever it lies (several parallel chunks of 2^15 elements), in
+// float and double; the largest finite values are not flagged.
+TEST(Adam, FirstNonFiniteGradientFindsNanAndInfinityAnywhere) {
+  const int64_t n = 3 * (int64_t{1} << 15) + 123;
+  Adam adam;
+  adam.Add("a_float", torch::zeros({n}), 1e-3);
+  adam.Add("b_double", torch::zeros({n}, torch::kFloat64), 1e-3);
+  adam.Add("c_no_grad", torch::zeros({4}), 1e-3);
+  adam.Param("a_float").mutable_grad() = torch::full({n}, std::numeric_limits<float>::max());
+  adam.Param("b_double").mutable_grad() = torch::full({n}, -std::numeric_limits<double>::max(), torch::kFloat64);
+  EXPECT_EQ(adam.FirstNonFiniteGradient(), "");
+  const double bad_values[] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                               -std::numeric_limits<double>::infinity()};
+  for (const char* name : {"a_float", "b_double"}) {
+    for (const int64_t at : {int64_t(0), int64_t(1) << 15, n - 1}) {
+      for (const double bad : bad_values) {
+        torch::Tensor g = adam.Param(name).grad();
+        const torch::Tensor before = g[at].clone();
+        g[at] = bad;
+        EXPECT_EQ(adam.FirstNonFiniteGradient(), name) << name << " at " << at << ": " << bad;
+        g[at] = before;
+      }
+    }
+  }
+  EXPECT_EQ(adam.FirstNonFiniteGradient(), "");
 }
 
 }  // namespace

@@ -449,13 +449,9 @@ StepReport Trainer::Step() {
 }
 
 std::string Trainer::NonFiniteGradient() {
-  torch::NoGradGuard no_grad;
   for (const Adam* params : {&driver_->params(), &structure_->params(), &exposure_.params(), &sky_.params()}) {
-    for (const std::string& name : params->Names()) {
-      const torch::Tensor& g = params->Param(name).grad();
-      // One pass, no temporary: a double sum of floats cannot overflow, and NaN/inf propagate.
-      if (g.defined() && !std::isfinite(g.sum(torch::kDouble).item<double>())) return "gradient of " + name;
-    }
+    const std::string name = params->FirstNonFiniteGradient();
+    if (!name.empty()) return "gradient of " + name;
   }
   return "";
 }
