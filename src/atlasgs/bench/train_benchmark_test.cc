@@ -48,7 +48,9 @@ TEST(TrainBenchmark, PhasesCoverTheIterationAndTheRasterizerIsTimedBothWays) {
   for (const PhaseTiming& p : r.phases) {
     EXPECT_LE(p.p10, p.median) << p.name;
     EXPECT_LE(p.median, p.p90) << p.name;
-    if (p.name != "other") EXPECT_GE(p.p10, 0) << p.name;
+    if (p.name != "other") {
+      EXPECT_GE(p.p10, 0) << p.name;
+    }
   }
   // The phases account for the step: what none of them covers is a small remainder.
   EXPECT_LT(r.Phase("other").mean, 0.2 * r.Phase("iteration").mean);

@@ -1,8 +1,13 @@
 #include "atlasgs/scene/dataset.h"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
+#include <vector>
+
+#include <ATen/Parallel.h>
 
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/file_io.h"
@@ -87,18 +92,38 @@ torch::Tensor StoreNormal(const torch::Tensor& n) {
   const torch::Tensor code = Quantise(torch::stack({x, y}, -1), -1, 1, kOctScale, torch::kInt16);
   return torch::where(valid, code, torch::full_like(code, kZeroCode)).contiguous();
 }
-torch::Tensor LoadNormal(const torch::Tensor& code) {
-  if (!code.defined()) return {};
-  const torch::Tensor zero = code.select(-1, 0) == kZeroCode;
-  const torch::Tensor p = Dequantise(code, float(kOctScale));
-  torch::Tensor x = p.select(-1, 0), y = p.select(-1, 1);
-  const torch::Tensor z = 1 - x.abs() - y.abs();
-  const torch::Tensor t = (-z).clamp_min(0);  // folded corner: move x and y back towards the axes
-  x = x - torch::where(x >= 0, t, -t);
-  y = y - torch::where(y >= 0, t, -t);
-  torch::Tensor n = torch::stack({x, y, z}, -1);
-  n = n / n.norm(2, -1, true).clamp_min(1e-12);
-  return torch::where(zero.unsqueeze(-1), torch::zeros_like(n), n);
+// One code (x, y) back to the unit vector: unfold the corner (z < 0) towards the axes, normalise.
+inline void DecodeNormal(const int16_t* code, float* n) {
+  if (code[0] == kZeroCode) {
+    n[0] = n[1] = n[2] = 0;
+    return;
+  }
+  float x = float(code[0]) / float(kOctScale), y = float(code[1]) / float(kOctScale);
+  const float z = 1 - std::abs(x) - std::abs(y);
+  const float t = std::max(-z, 0.0f);  // folded corner: move x and y back towards the axes
+  x -= x >= 0 ? t : -t;
+  y -= y >= 0 ? t : -t;
+  const float norm = std::max(std::sqrt(x * x + y * y + z * z), 1e-12f);
+  n[0] = x / norm;
+  n[1] = y / norm;
+  n[2] = z / norm;
+}
+// One parallel pass (the training loop decodes the view's prior every step; as torch ops it took
+// 15 passes over the image, 1.2 ms at 384x288).
+torch::Tensor LoadNormal(const torch::Tensor& code_in) {
+  if (!code_in.defined()) return {};
+  const torch::Tensor code = code_in.contiguous();
+  ATLASGS_CHECK(code.scalar_type() == torch::kInt16 && code.dim() >= 1 && code.size(-1) == 2,
+                "frame normal: the stored code is not an int16 [..., 2] tensor");
+  std::vector<int64_t> sizes = code.sizes().vec();
+  sizes.back() = 3;
+  torch::Tensor n = torch::empty(sizes, torch::kFloat32);
+  const int16_t* in = code.data_ptr<int16_t>();
+  float* out = n.data_ptr<float>();
+  at::parallel_for(0, code.numel() / 2, 1 << 14, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) DecodeNormal(in + 2 * i, out + 3 * i);
+  });
+  return n;
 }
 int64_t Bytes(const torch::Tensor& t) { return t.defined() ? t.numel() * int64_t(t.element_size()) : 0; }
 }  // namespace

@@ -464,8 +464,9 @@ TEST(Trainer, PlanesFromRenderFollowTheRenderedCeiling) {
   EXPECT_EQ(updates, (std::vector<int>{240, 270, 300}));
   const AtlantaStructure s = t.structure().Current();
   EXPECT_NEAR(s.ceiling_offset, gt.ceiling_offset, 0.03);
-  if (std::abs(s.floor_offset - wrong.floor_offset) > 1e-6)
+  if (std::abs(s.floor_offset - wrong.floor_offset) > 1e-6) {
     EXPECT_LT(std::abs(s.floor_offset - gt.floor_offset), std::abs(wrong.floor_offset - gt.floor_offset) - 0.03);
+  }
   EXPECT_LT((s.gravity_normal - wrong.gravity_normal.normalized()).norm(), 1e-6);
 }
 
