@@ -7,6 +7,8 @@
 #include <map>
 #include <set>
 
+#include <ATen/Parallel.h>
+
 #include "atlasgs/util/interrupt.h"
 #include "atlasgs/util/error.h"
 #include "atlasgs/util/log.h"
@@ -350,8 +352,12 @@ torch::Tensor FrameDepthAnchor::Target(const Frame& frame) const {
   const float* p = prior.data_ptr<float>();
   float* t = target.data_ptr<float>();
   const int h = static_cast<int>(prior.size(0)), w = static_cast<int>(prior.size(1));
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) *t++ = TargetAt(x, y, *p++);
+  // By rows in parallel: the training loop builds the step's target every step (1.5 ms serial at
+  // 384x288 with a smooth map).
+  at::parallel_for(0, h, 16, [&](int64_t y0, int64_t y1) {
+    for (int64_t y = y0; y < y1; ++y)
+      for (int x = 0; x < w; ++x) t[y * w + x] = TargetAt(x, static_cast<int>(y), p[y * w + x]);
+  });
   return target;
 }
 
