@@ -2,9 +2,9 @@
 // composition (one node and one full-size temporary per op) dominated the losses' time: SSIM (ten
 // grouped convolutions and ~25 elementwise ops), the semantic cross-entropy (seven ops), the
 // normals of the rendered depth (~15 ops) and the cosine distances to the normal prior (eight ops
-// each), and the per-pixel normalisations of the rendered normal and semantics (five and four ops,
-// twice as many in the backward). They match those compositions to float rounding (losses_test
-// keeps them as references).
+// each), the per-pixel normalisations of the rendered normal and semantics (five and four ops,
+// twice as many in the backward), and the scale-and-shift invariant depth loss (~40 ops). They
+// match those compositions to float rounding (losses_test keeps them as references).
 //
 // SSIM: with M = G * u the zero-padded separable Gaussian filter of a map u (symmetric taps), the
 // transpose of u -> M is the same filter, so dL/du = G * dL/dM. SSIM per pixel is a function of the
@@ -559,6 +559,126 @@ class NormalizeRowsFunction : public torch::autograd::Function<NormalizeRowsFunc
   }
 };
 
+// The sums of row_sums(y) over rows y < h, computed in parallel and added in row order (the value
+// does not depend on the thread count).
+template <int N, typename RowSum>
+std::array<double, N> OrderedRowSums(int64_t h, RowSum row_sums) {
+  std::vector<std::array<double, N>> rows(h);
+#pragma omp parallel for schedule(static)
+  for (int64_t y = 0; y < h; ++y) rows[y] = row_sums(y);
+  std::array<double, N> total{};
+  for (const auto& r : rows)
+    for (int k = 0; k < N; ++k) total[k] += r[k];
+  return total;
+}
+
+// torch's abs backward (0 at 0); branch-free, since residual signs are random.
+inline double Sign(double v) { return double(v > 0) - double(v < 0); }
+
+constexpr int kMaxDepthLossScales = 30, kDepthMoments = 5 + kMaxDepthLossScales;
+
+// The scale-and-shift invariant depth loss (losses.h) in a few passes over the image, its gradient
+// computed in the forward and scaled in the backward (as torch ops: ~40 nodes and full-size
+// temporaries). With r = M (s D + t - D_p) and G = dL/dr (the data term's r / sum M plus the
+// gradient term's signs), the closed-form (s, t) is differentiated through the normal equations'
+// sums: dL/dD_i = M_i (s G_i + 2 A00 D_i + A01 + B0 D_p,i), where A00, A01, B0 are dL/da00,
+// dL/da01, dL/db0 through s (a11 and b1 do not depend on D, and dL/dt = 0).
+class DepthLossFunction : public torch::autograd::Function<DepthLossFunction> {
+ public:
+  static torch::Tensor forward(AutogradContext* ctx, torch::Tensor depth, torch::Tensor target, torch::Tensor mask,
+                               double alpha, int64_t scales) {
+    const torch::Tensor d = depth.contiguous(), p = target.contiguous().to(d.scalar_type()),
+                        m = mask.to(torch::kBool).contiguous();
+    const int64_t h = d.size(0), w = d.size(1);
+    torch::Tensor grad = torch::zeros_like(d);
+    double value = 0;
+    AT_DISPATCH_FLOATING_TYPES(d.scalar_type(), "DepthLoss", [&] {
+      value = Evaluate<scalar_t>(d.data_ptr<scalar_t>(), p.data_ptr<scalar_t>(), m.data_ptr<bool>(), h, w, alpha,
+                                 int(scales), grad.data_ptr<scalar_t>());
+    });
+    ctx->save_for_backward({grad});
+    return torch::full({}, value, d.options());
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    return {ctx->get_saved_variables()[0] * grads[0], torch::Tensor(), torch::Tensor(), torch::Tensor(),
+            torch::Tensor()};
+  }
+
+ private:
+  // The loss; writes dL/dD into `grad` (left zero where the loss is degenerate).
+  template <typename S>
+  static double Evaluate(const S* dp, const S* tp, const bool* mp, int64_t h, int64_t w, double alpha, int scales,
+                         S* grad) {
+    // Branch-free where the mask decides (it is random at its edges): a masked-out term adds 0.
+    const auto moments = OrderedRowSums<kDepthMoments>(h, [&](int64_t y) {
+      std::array<double, kDepthMoments> a{};  // a00, a01, a11, b0, b1, then each scale's valid grid pixels
+      for (int64_t x = 0; x < w; ++x) {
+        const int64_t i = y * w + x;
+        const double mv = mp[i], dv = dp[i], tv = tp[i];
+        a[0] += mv * dv * dv, a[1] += mv * dv, a[2] += mv, a[3] += mv * dv * tv, a[4] += mv * tv;
+        for (int k = 0; k < scales; ++k) a[5 + k] += ((y | x) & ((int64_t{1} << k) - 1)) == 0 ? mv : 0.0;
+      }
+      return a;
+    });
+    const double a00 = moments[0], a01 = moments[1], a11 = moments[2], b0 = moments[3], b1 = moments[4];
+    const double det = a00 * a11 - a01 * a01;
+    if (a11 < 2 || std::abs(det) < 1e-12) return 0;
+    const double s = (a11 * b0 - a01 * b1) / det, t = (-a01 * b0 + a00 * b1) / det;
+    std::vector<double> r(h * w), g(h * w);
+    const double data = OrderedRowSums<1>(h, [&](int64_t y) {
+      double sum = 0;
+      for (int64_t i = y * w; i < (y + 1) * w; ++i) {
+        const double e = s * dp[i] + t - tp[i];
+        r[i] = mp[i] ? e : 0.0;
+        g[i] = r[i] / a11;
+        sum += r[i] * r[i];
+      }
+      return std::array<double, 1>{sum};
+    })[0] / (2 * a11);
+    // The gradient term per scale, on the grid of pixels `step` apart: each valid pixel adds its
+    // pairs with its right and lower neighbours to the sum, and gathers dL/dr_i of its four pairs
+    // into G (each pixel writes only its own G: no two threads write one value).
+    double gradient_term = 0;
+    for (int k = 0; k < scales; ++k) {
+      const double count = moments[5 + k];
+      if (count == 0) continue;
+      const int64_t step = int64_t{1} << k;
+      const double c = alpha / count;
+      gradient_term += OrderedRowSums<1>((h + step - 1) / step, [&](int64_t gy) {
+        double sum = 0;
+        const int64_t y = gy * step;
+        for (int64_t x = 0; x < w; x += step) {
+          const int64_t i = y * w + x;
+          if (!mp[i]) continue;
+          const bool left = x >= step && mp[i - step], right = x + step < w && mp[i + step];
+          const bool up = y >= step && mp[i - step * w], down = y + step < h && mp[i + step * w];
+          const double dl = r[i] - (left ? r[i - step] : 0.0), dr = (right ? r[i + step] : 0.0) - r[i];
+          const double du = r[i] - (up ? r[i - step * w] : 0.0), dd = (down ? r[i + step * w] : 0.0) - r[i];
+          sum += double(right) * std::abs(dr) + double(down) * std::abs(dd);
+          g[i] += c * (double(left) * Sign(dl) - double(right) * Sign(dr) + double(up) * Sign(du) -
+                       double(down) * Sign(dd));
+        }
+        return std::array<double, 1>{sum};
+      })[0] / count;
+    }
+    // dL/ds = sum G M D. (dL/dt = sum G M is 0: t shifts every valid r alike, the gradient term sees
+    // only differences, and the data term is at its minimum in t.)
+    const double gs = OrderedRowSums<1>(h, [&](int64_t y) {
+      double sum = 0;
+      for (int64_t i = y * w; i < (y + 1) * w; ++i) sum += g[i] * dp[i];
+      return std::array<double, 1>{sum};
+    })[0];
+    const double da00 = gs * (-s * a11 / det), da01 = gs * ((2 * a01 * s - b1) / det), db0 = gs * (a11 / det);
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < h * w; ++i) {
+      const S v = S(s * g[i] + 2 * da00 * dp[i] + da01 + db0 * tp[i]);
+      grad[i] = mp[i] ? v : S(0);
+    }
+    return data + alpha * gradient_term;
+  }
+};
+
 }  // namespace
 
 torch::Tensor NormalizeRenderedNormal(const torch::Tensor& normal_sum) {
@@ -585,6 +705,17 @@ torch::Tensor SemanticLoss(const torch::Tensor& semantics, const torch::Tensor& 
   ATLASGS_CHECK(!target_prob.requires_grad() && !confidence.requires_grad(),
                 "SemanticLoss: the target and the confidence are constants (no gradient)");
   return SemanticLossFunction::apply(semantics, target_prob, confidence);
+}
+
+torch::Tensor ScaleShiftInvariantDepthLoss(const torch::Tensor& depth, const torch::Tensor& target,
+                                           const torch::Tensor& mask, double alpha, int scales) {
+  ATLASGS_CHECK(depth.dim() == 2 && depth.sizes() == target.sizes() && depth.sizes() == mask.sizes(),
+                "ScaleShiftInvariantDepthLoss: depth, target and mask must be [H,W] of one size");
+  ATLASGS_CHECK(!target.requires_grad() && !mask.requires_grad(),
+                "ScaleShiftInvariantDepthLoss: the target and the mask are constants (no gradient)");
+  ATLASGS_CHECK(scales >= 1 && scales <= kMaxDepthLossScales, "ScaleShiftInvariantDepthLoss: scales must be in [1, ",
+                kMaxDepthLossScales, "], got ", scales);
+  return DepthLossFunction::apply(depth, target, mask, alpha, int64_t(scales));
 }
 
 torch::Tensor DepthToNormal(const torch::Tensor& depth, const Intrinsics& k) {

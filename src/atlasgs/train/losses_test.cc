@@ -218,6 +218,56 @@ TEST(Losses, RenderedNormalisationsMatchTheTorchCompositionsInValueAndGradients)
   }
 }
 
+// The torch composition ScaleShiftInvariantDepthLoss replaced, kept as the reference.
+torch::Tensor DepthLossTorchReference(const torch::Tensor& depth, const torch::Tensor& target, const torch::Tensor& mask_in,
+                                      double alpha = 0.5, int scales = 4) {
+  const torch::Tensor m = mask_in.to(depth.scalar_type());
+  // 2x2 normal equations: [a00 a01; a01 a11] [s; t] = [b0; b1].
+  const torch::Tensor a00 = (m * depth * depth).sum(), a01 = (m * depth).sum(), a11 = m.sum();
+  const torch::Tensor b0 = (m * depth * target).sum(), b1 = (m * target).sum();
+  const torch::Tensor det = a00 * a11 - a01 * a01;
+  if (a11.item<double>() < 2 || std::abs(det.item<double>()) < 1e-12) return (depth * 0).sum();
+  const torch::Tensor s = (a11 * b0 - a01 * b1) / det;
+  const torch::Tensor t = (-a01 * b0 + a00 * b1) / det;
+  const torch::Tensor r = m * (s * depth + t - target);
+  const torch::Tensor data = (r * r).sum() / (2 * a11);
+  torch::Tensor grad = torch::zeros({}, depth.options());
+  for (int k = 0; k < scales; ++k) {
+    const int64_t step = int64_t{1} << k;
+    const torch::Tensor rs = r.slice(0, 0, r.size(0), step).slice(1, 0, r.size(1), step);
+    const torch::Tensor ms = m.slice(0, 0, m.size(0), step).slice(1, 0, m.size(1), step);
+    const torch::Tensor n = ms.sum();
+    if (n.item<double>() == 0) continue;
+    const torch::Tensor gx = (rs.slice(1, 1) - rs.slice(1, 0, -1)).abs() * (ms.slice(1, 1) * ms.slice(1, 0, -1));
+    const torch::Tensor gy = (rs.slice(0, 1) - rs.slice(0, 0, -1)).abs() * (ms.slice(0, 1) * ms.slice(0, 0, -1));
+    grad = grad + (gx.sum() + gy.sum()) / n;
+  }
+  return data + alpha * grad;
+}
+
+// The fused depth loss against the torch composition at a training-like size: value and gradient,
+// in double and in float, with a masked-out block and scattered invalid pixels.
+TEST(Losses, DepthLossMatchesTheTorchComposition) {
+  torch::manual_seed(4);
+  const int h = 90, w = 75;
+  for (const auto dtype : {torch::kFloat64, torch::kFloat32}) {
+    const auto opts = torch::TensorOptions().dtype(dtype);
+    const torch::Tensor target = 1 + 3 * torch::rand({h, w}, opts);
+    const torch::Tensor depth0 = 0.4 * target + 0.7 + 0.05 * torch::randn({h, w}, opts);
+    torch::Tensor mask = torch::rand({h, w}) > 0.15;
+    mask.slice(0, 20, 40).slice(1, 10, 30).fill_(false);
+    torch::Tensor a = depth0.clone().requires_grad_(true), b = depth0.clone().requires_grad_(true);
+    const torch::Tensor fused = ScaleShiftInvariantDepthLoss(a, target, mask);
+    const torch::Tensor ref = DepthLossTorchReference(b, target, mask);
+    (3 * fused).backward();
+    (3 * ref).backward();
+    const double tol = dtype == torch::kFloat64 ? 1e-9 : 1e-4;
+    EXPECT_NEAR(fused.item<double>(), ref.item<double>(), tol * std::abs(ref.item<double>())) << dtype;
+    EXPECT_LT(RelativeError(a.grad(), b.grad()), tol) << dtype;
+    EXPECT_EQ(a.grad().masked_select(~mask).abs().max().item<double>(), 0.0) << dtype;
+  }
+}
+
 TEST(Losses, ScaleShiftDepthIsInvariantAndMatchesClosedForm) {
   torch::manual_seed(1);
   const int h = 12, w = 10;
