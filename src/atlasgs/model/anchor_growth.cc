@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <ATen/Parallel.h>
+
 #include "atlasgs/util/error.h"
 
 namespace atlasgs {
@@ -26,11 +28,31 @@ void AnchorGrowthStats::Accumulate(const DecodedSurfels& s, const torch::Tensor&
   torch::NoGradGuard no_grad;
   anchor_visits += 1;
   if (s.size() == 0 || !g2d.defined()) return;
-  const torch::Tensor vis = (radii > 0).nonzero().squeeze(1);
-  const torch::Tensor slots = s.slot_ids.index_select(0, vis);
-  const torch::Tensor norms = g2d.index_select(0, vis).slice(1, 0, 2).norm(2, 1).to(torch::kFloat64);
-  offset_grad_accum.index_add_(0, slots, norms);
-  offset_visits.index_add_(0, slots, torch::ones_like(norms));
+  const torch::Tensor r = radii.to(torch::kInt32).contiguous(), g = g2d.to(torch::kFloat32).contiguous();
+  const torch::Tensor slots = s.slot_ids.contiguous();
+  const int64_t n = s.size(), cols = g.size(1);
+  ATLASGS_CHECK(r.numel() == n && g.dim() == 2 && g.size(0) == n && cols >= 2 && slots.scalar_type() == torch::kInt64,
+                "growth statistics: radii, means2d gradient and slot ids do not match the ", n, " surfels");
+  ATLASGS_CHECK(offset_grad_accum.is_contiguous() && offset_visits.is_contiguous() &&
+                    offset_grad_accum.scalar_type() == torch::kFloat64 && offset_visits.scalar_type() == torch::kFloat64,
+                "growth statistics: the accumulators must be contiguous float64");
+  const int32_t* rp = r.data_ptr<int32_t>();
+  const float* gp = g.data_ptr<float>();
+  const int64_t* sp = slots.data_ptr<int64_t>();
+  double *accum = offset_grad_accum.data_ptr<double>(), *visits = offset_visits.data_ptr<double>();
+  const int64_t num_slots = offset_visits.numel();
+  // One pass; a slot holds at most one surfel, so no two iterations add to one statistic. (As torch
+  // ops, the gathers, the norm and two index_add_ took 1 ms a step.)
+  at::parallel_for(0, n, 1 << 12, [&](int64_t begin, int64_t end) {
+    for (int64_t m = begin; m < end; ++m) {
+      if (rp[m] <= 0) continue;
+      const int64_t slot = sp[m];
+      ATLASGS_CHECK(slot >= 0 && slot < num_slots, "growth statistics: slot id ", slot, " out of range");
+      const float gx = gp[m * cols], gy = gp[m * cols + 1];
+      accum[slot] += double(std::sqrt(gx * gx + gy * gy));
+      visits[slot] += 1;
+    }
+  });
 }
 
 namespace {

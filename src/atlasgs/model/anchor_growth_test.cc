@@ -82,6 +82,26 @@ std::vector<float> NewAnchorsY(const AnchorModel& model) {
   return y;
 }
 
+// Each surfel with a positive radius adds the norm of its screen-space gradient's first two
+// components, and one visit, to its own slot; every anchor counts the view.
+TEST(AnchorGrowth, AccumulateAddsEachVisibleSurfelsGradientNormToItsSlot) {
+  AnchorGrowthStats stats;
+  stats.Reset(3, 4);
+  DecodedSurfels s;
+  s.means = torch::zeros({4, 3});
+  s.slot_ids = torch::tensor({5, 0, 11, 7}, torch::kInt64);
+  const torch::Tensor radii = torch::tensor({2, 0, 1, 3}, torch::kInt32);
+  const torch::Tensor g2d = torch::tensor({3.f, 4.f, 9.f, 1.f, 1.f, 1.f, 0.f, -2.f, 5.f, 6.f, 8.f, 0.f}).view({4, 3});
+  stats.Accumulate(s, radii, g2d);
+  stats.Accumulate(s, radii, g2d);
+  std::vector<double> accum(12, 0.0), visits(12, 0.0);
+  accum[5] = 10, accum[11] = 4, accum[7] = 20;  // 2 x (5, 2, 10); slot 0's surfel has radius 0
+  visits[5] = visits[11] = visits[7] = 2;
+  EXPECT_TRUE(stats.offset_grad_accum.equal(torch::tensor(accum, torch::kFloat64)));
+  EXPECT_TRUE(stats.offset_visits.equal(torch::tensor(visits, torch::kFloat64)));
+  EXPECT_TRUE(stats.anchor_visits.equal(torch::full({3}, 2.0, torch::kFloat64)));
+}
+
 // A candidate slot inherits the features of the anchor it belongs to (slot s of anchor s / k),
 // the element-wise maximum where two candidates share a cell.
 TEST(AnchorGrowth, NewAnchorsInheritTheirParentsFeatures) {
