@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <random>
+#include <vector>
 
 namespace atlasgs {
 namespace {
@@ -14,6 +16,18 @@ AnchorModel TwoAnchors() {
   torch::NoGradGuard g;
   model.params().Param("scaling").fill_(0.0);  // offsets scale 1, base scale exp(0) = 1
   return model;
+}
+
+// The first seed whose level-0 draws (one per slot, in slot order) keep every slot in `kept`: a
+// slot is a candidate where its draw is above 0.5, the documented draw rule.
+uint64_t SeedKeeping(int slots, const std::vector<int>& kept) {
+  for (uint64_t seed = 0;; ++seed) {
+    std::mt19937_64 probe(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<double> draws(slots);
+    for (auto& d : draws) d = u(probe);
+    if (std::all_of(kept.begin(), kept.end(), [&](int slot) { return draws[slot] > 0.5; })) return seed;
+  }
 }
 
 TEST(AnchorGrowth, GrowsAtLevelZeroInFreeCellsOnly) {
@@ -36,14 +50,7 @@ TEST(AnchorGrowth, GrowsAtLevelZeroInFreeCellsOnly) {
   stats.offset_visits.index_put_({2}, 10);
   AnchorGrowthOptions opt;
   opt.update_depth = 1;
-  // Find a seed whose first draw keeps candidate 0 (P = 0.5), replicating the documented draw rule.
-  uint64_t seed = 0;
-  for (;; ++seed) {
-    std::mt19937_64 probe(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    if (u(probe) > 0.5 && u(probe) > 0.5) break;
-  }
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng(SeedKeeping(2, {0, 1}));
   GrowthReport r = GrowAndPruneAnchors(model, stats, opt, rng);
   ASSERT_EQ(r.added, 1);
   EXPECT_EQ(model.NumAnchors(), 3);
@@ -127,16 +134,7 @@ TEST(AnchorGrowth, NewAnchorsInheritTheirParentsFeatures) {
   }
   AnchorGrowthOptions opt;
   opt.update_depth = 1;
-  // A seed whose draws keep all three candidates (each is kept with P = 0.5).
-  uint64_t seed = 0;
-  for (;; ++seed) {
-    std::mt19937_64 probe(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    std::vector<double> draws(2 * k);
-    for (auto& d : draws) d = u(probe);
-    if (draws[k + 3] > 0.5 && draws[7] > 0.5 && draws[k + 4] > 0.5) break;
-  }
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng(SeedKeeping(2 * k, {k + 3, 7, k + 4}));
   const GrowthReport r = GrowAndPruneAnchors(model, stats, opt, rng);
   ASSERT_EQ(r.added, 2);
   // New anchors in cell order: (1, -0.48) first, then (1, 0.48).
