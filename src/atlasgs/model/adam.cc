@@ -54,7 +54,8 @@ bool HasNonFinite(const S* g, int64_t n) {
   constexpr int64_t kChunk = 1 << 15;
   bool bad = false;
 #pragma omp parallel for schedule(static) if (n > kChunk) reduction(|| : bad)
-  for (int64_t begin = 0; begin < n; begin += kChunk) bad = bad || RangeHasNonFinite<S>(g, begin, std::min(n, begin + kChunk));
+  for (int64_t begin = 0; begin < n; begin += kChunk)
+    bad = bad || RangeHasNonFinite<S>(g, begin, std::min(n, begin + kChunk));
   return bad;
 }
 

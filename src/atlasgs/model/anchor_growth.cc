@@ -34,7 +34,8 @@ void AnchorGrowthStats::Accumulate(const DecodedSurfels& s, const torch::Tensor&
   ATLASGS_CHECK(r.numel() == n && g.dim() == 2 && g.size(0) == n && cols >= 2 && slots.scalar_type() == torch::kInt64,
                 "growth statistics: radii, means2d gradient and slot ids do not match the ", n, " surfels");
   ATLASGS_CHECK(offset_grad_accum.is_contiguous() && offset_visits.is_contiguous() &&
-                    offset_grad_accum.scalar_type() == torch::kFloat64 && offset_visits.scalar_type() == torch::kFloat64,
+                    offset_grad_accum.scalar_type() == torch::kFloat64 &&
+                    offset_visits.scalar_type() == torch::kFloat64,
                 "growth statistics: the accumulators must be contiguous float64");
   const int32_t* rp = r.data_ptr<int32_t>();
   const float* gp = g.data_ptr<float>();

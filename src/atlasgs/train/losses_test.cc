@@ -219,8 +219,8 @@ TEST(Losses, RenderedNormalisationsMatchTheTorchCompositionsInValueAndGradients)
 }
 
 // The torch composition ScaleShiftInvariantDepthLoss replaced, kept as the reference.
-torch::Tensor DepthLossTorchReference(const torch::Tensor& depth, const torch::Tensor& target, const torch::Tensor& mask_in,
-                                      double alpha = 0.5, int scales = 4) {
+torch::Tensor DepthLossTorchReference(const torch::Tensor& depth, const torch::Tensor& target,
+                                      const torch::Tensor& mask_in, double alpha = 0.5, int scales = 4) {
   const torch::Tensor m = mask_in.to(depth.scalar_type());
   // 2x2 normal equations: [a00 a01; a01 a11] [s; t] = [b0; b1].
   const torch::Tensor a00 = (m * depth * depth).sum(), a01 = (m * depth).sum(), a11 = m.sum();

@@ -59,7 +59,7 @@ struct SurfelGeometry {
   S c2;         // cutoff^2
   bool c2_active;  // c2 = 9 + 2 ln o (not clamped, tight bbox): depends on the opacity
   int32_t origin[2];  // the splat's integer pixel origin
-  S opacity;
+  S opacity;          // the input opacity (the cutoff's gradient divides by it)
   S d;          // c2 (tw0^2 + tw1^2) - tw2^2
   S scale[2];   // (s_u, s_v)
   S tu[3], tv[3], tw[3], center[2];  // the splat's H rows and AABB centre, before rounding to S

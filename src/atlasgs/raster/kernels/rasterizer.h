@@ -68,8 +68,8 @@ class TileRasterizer {
   std::vector<Splat<S>> all_splats_;
   std::vector<SurfelGeometry> all_geometry_;  // by input index (not compacted: it is large)
   std::vector<uint8_t> visible_;
-  std::vector<uint32_t> all_keys_;       // by input index: the sort key (visible surfels only)
-  std::vector<int64_t> range_offsets_;   // [threads + 1]: visible surfels before each thread's range
+  std::vector<uint32_t> all_keys_;      // by input index: the sort key (visible surfels only)
+  std::vector<int64_t> range_offsets_;  // [threads + 1]: visible surfels before each thread's range
   std::vector<int32_t> compact_index_;  // by input index: position in splats_, -1 if culled
   std::vector<uint32_t> keys_, keys_tmp_;
   std::vector<int32_t> order_, order_tmp_;
