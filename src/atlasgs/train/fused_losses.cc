@@ -28,17 +28,26 @@ constexpr int kRadius = 5, kTaps = 2 * kRadius + 1;
 constexpr double kC1 = 0.01 * 0.01, kC2 = 0.03 * 0.03;
 constexpr double kCosineEps = 1e-8;  // F.cosine_similarity's
 
-// The sum of chunk_sum(begin, end) over fixed chunks [begin, end) of [0, n), in parallel, added in
-// chunk order: the value does not depend on the thread count (an OpenMP reduction would).
+// The sums of part(j) (N values each) over parts j < parts, the parts computed in parallel and
+// added in order of j: the value does not depend on the thread count (an OpenMP reduction would).
+template <int N, typename Part>
+std::array<double, N> OrderedSums(int64_t parts, Part part) {
+  std::vector<std::array<double, N>> sums(parts);
+#pragma omp parallel for schedule(static)
+  for (int64_t j = 0; j < parts; ++j) sums[j] = part(j);
+  std::array<double, N> total{};
+  for (const auto& v : sums)
+    for (int k = 0; k < N; ++k) total[k] += v[k];
+  return total;
+}
+
+// The sum of chunk_sum(begin, end) over fixed chunks [begin, end) of [0, n), as above.
 constexpr int64_t kSumChunk = 4096;
 template <typename ChunkSum>
 double OrderedChunkSum(int64_t n, ChunkSum chunk_sum) {
-  std::vector<double> sums((n + kSumChunk - 1) / kSumChunk, 0.0);
-#pragma omp parallel for schedule(static)
-  for (int64_t c = 0; c < int64_t(sums.size()); ++c) sums[c] = chunk_sum(c * kSumChunk, std::min(n, (c + 1) * kSumChunk));
-  double total = 0;
-  for (double v : sums) total += v;
-  return total;
+  return OrderedSums<1>((n + kSumChunk - 1) / kSumChunk, [&](int64_t c) {
+    return std::array<double, 1>{chunk_sum(c * kSumChunk, std::min(n, (c + 1) * kSumChunk))};
+  })[0];
 }
 
 // sum_i term(i) for i < n, as above.
@@ -559,19 +568,6 @@ class NormalizeRowsFunction : public torch::autograd::Function<NormalizeRowsFunc
   }
 };
 
-// The sums of row_sums(y) over rows y < h, computed in parallel and added in row order (the value
-// does not depend on the thread count).
-template <int N, typename RowSum>
-std::array<double, N> OrderedRowSums(int64_t h, RowSum row_sums) {
-  std::vector<std::array<double, N>> rows(h);
-#pragma omp parallel for schedule(static)
-  for (int64_t y = 0; y < h; ++y) rows[y] = row_sums(y);
-  std::array<double, N> total{};
-  for (const auto& r : rows)
-    for (int k = 0; k < N; ++k) total[k] += r[k];
-  return total;
-}
-
 // torch's abs backward (0 at 0); branch-free, since residual signs are random.
 inline double Sign(double v) { return double(v > 0) - double(v < 0); }
 
@@ -610,8 +606,9 @@ class DepthLossFunction : public torch::autograd::Function<DepthLossFunction> {
   template <typename S>
   static double Evaluate(const S* dp, const S* tp, const bool* mp, int64_t h, int64_t w, double alpha, int scales,
                          S* grad) {
-    // Branch-free where the mask decides (it is random at its edges): a masked-out term adds 0.
-    const auto moments = OrderedRowSums<kDepthMoments>(h, [&](int64_t y) {
+    // Sums by rows (OrderedSums' parts). Branch-free where the mask decides (it is random at its
+    // edges): a masked-out term adds 0.
+    const auto moments = OrderedSums<kDepthMoments>(h, [&](int64_t y) {
       std::array<double, kDepthMoments> a{};  // a00, a01, a11, b0, b1, then each scale's valid grid pixels
       for (int64_t x = 0; x < w; ++x) {
         const int64_t i = y * w + x;
@@ -626,7 +623,7 @@ class DepthLossFunction : public torch::autograd::Function<DepthLossFunction> {
     if (a11 < 2 || std::abs(det) < 1e-12) return 0;
     const double s = (a11 * b0 - a01 * b1) / det, t = (-a01 * b0 + a00 * b1) / det;
     std::vector<double> r(h * w), g(h * w);
-    const double data = OrderedRowSums<1>(h, [&](int64_t y) {
+    const double data = OrderedSums<1>(h, [&](int64_t y) {
       double sum = 0;
       for (int64_t i = y * w; i < (y + 1) * w; ++i) {
         const double e = s * dp[i] + t - tp[i];
@@ -645,7 +642,7 @@ class DepthLossFunction : public torch::autograd::Function<DepthLossFunction> {
       if (count == 0) continue;
       const int64_t step = int64_t{1} << k;
       const double c = alpha / count;
-      gradient_term += OrderedRowSums<1>((h + step - 1) / step, [&](int64_t gy) {
+      gradient_term += OrderedSums<1>((h + step - 1) / step, [&](int64_t gy) {
         double sum = 0;
         const int64_t y = gy * step;
         for (int64_t x = 0; x < w; x += step) {
@@ -664,7 +661,7 @@ class DepthLossFunction : public torch::autograd::Function<DepthLossFunction> {
     }
     // dL/ds = sum G M D. (dL/dt = sum G M is 0: t shifts every valid r alike, the gradient term sees
     // only differences, and the data term is at its minimum in t.)
-    const double gs = OrderedRowSums<1>(h, [&](int64_t y) {
+    const double gs = OrderedSums<1>(h, [&](int64_t y) {
       double sum = 0;
       for (int64_t i = y * w; i < (y + 1) * w; ++i) sum += g[i] * dp[i];
       return std::array<double, 1>{sum};
