@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstring>
 #include <numeric>
+#include <utility>
 
 namespace atlasgs::raster_kernels {
 namespace {
@@ -33,6 +34,9 @@ void RadixSortByKey(std::vector<uint32_t>& keys, std::vector<int32_t>& ids,
     ids.swap(ids_tmp);
   }
 }
+
+// Thread t's contiguous share [begin, end) of n items split among nt threads.
+std::pair<int64_t, int64_t> ThreadShare(int64_t n, int64_t t, int64_t nt) { return {n * t / nt, n * (t + 1) / nt}; }
 
 // Projects surfels [begin, end) and writes the sort key of each visible one; returns how many are
 // visible. Compiled for x86-64-v3 too, with ProjectSurfel inlined (flatten): its double-precision
@@ -131,7 +135,7 @@ void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>
 #pragma omp parallel num_threads(threads)
   {
     const int64_t nt = omp_get_num_threads(), t = omp_get_thread_num();
-    const int64_t begin = n * t / nt, end = n * (t + 1) / nt;
+    const auto [begin, end] = ThreadShare(n, t, nt);
     range_offsets_[t + 1] = ProjectRange(in, begin, end, cam_double_, opt, all_splats_.data(), all_geometry_.data(),
                                          visible_.data(), all_keys_.data(), radii);
 #pragma omp barrier
@@ -169,14 +173,11 @@ void TileRasterizer<S>::Forward(const SurfelInputs<S>& in, const CameraParams<S>
   // those of threads < t, so the order is the same for any thread count.
   const int bin_threads = int(std::max<int64_t>(1, std::min<int64_t>(threads, num_visible / 4096 + 1)));
   cursor_.assign(size_t(bin_threads) * num_tiles, 0);
-  auto splat_range = [&](int t) {
-    return std::pair<int64_t, int64_t>{num_visible * t / bin_threads, num_visible * (t + 1) / bin_threads};
-  };
 #pragma omp parallel num_threads(bin_threads)
   {
     const int t = omp_get_thread_num();
     int64_t* count = cursor_.data() + int64_t(t) * num_tiles;
-    const auto [k0, k1] = splat_range(t);
+    const auto [k0, k1] = ThreadShare(num_visible, t, bin_threads);
     for (int64_t k = k0; k < k1; ++k) {
       const Splat<S>& s = splats_[k];
       for (int ty = s.y0 / kTileSize; ty <= s.y1 / kTileSize; ++ty)
@@ -278,9 +279,8 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
   // culled surfels get zero gradients.
 #pragma omp parallel num_threads(threads)
   {
-    const int64_t nt = omp_get_num_threads(), t = omp_get_thread_num();
-    FinishRange(cam_double_, n * t / nt, n * (t + 1) / nt, compact_index_.data(), all_geometry_.data(),
-                reduced_.data(), out);
+    const auto [begin, end] = ThreadShare(n, omp_get_thread_num(), omp_get_num_threads());
+    FinishRange(cam_double_, begin, end, compact_index_.data(), all_geometry_.data(), reduced_.data(), out);
   }
   backward_stats_ = {num_visible, int64_t(tile_lists_.size()), evals};
 }
