@@ -163,10 +163,10 @@ DecodedSurfels AnchorModel::Decode(const torch::Tensor& ids, const Eigen::Vector
   DecodedSurfels out;
   out.visible_anchors = ids;
   const torch::Tensor a = anchors_.index_select(0, ids);
-  const torch::Tensor feat = params_.Param("anchor_feat").index_select(0, ids);
-  const torch::Tensor sem_feat = params_.Param("anchor_sem_feat").index_select(0, ids);
-  const torch::Tensor scaling = params_.Param("scaling").index_select(0, ids);
-  const torch::Tensor offset = params_.Param("offset").index_select(0, ids);
+  const torch::Tensor feat = GatherRows(params_.Param("anchor_feat"), ids);
+  const torch::Tensor sem_feat = GatherRows(params_.Param("anchor_sem_feat"), ids);
+  const torch::Tensor scaling = GatherRows(params_.Param("scaling"), ids);
+  const torch::Tensor offset = GatherRows(params_.Param("offset"), ids);
 
   const torch::Tensor c = torch::tensor({static_cast<float>(center.x()), static_cast<float>(center.y()),
                                          static_cast<float>(center.z())});

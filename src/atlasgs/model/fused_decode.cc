@@ -104,15 +104,25 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
     S acc[5] = {0, 0, 0, 0, 0};
     for (int64_t j = 0; j < k; ++j) {
       const int64_t s = i * k + j, m = row[s];
-      if (m < 0) continue;  // a dropped slot has no output and gets no gradient
-      if (go) {
-        d_opr[s] = go[m] * (S(1) - opac[m] * opac[m]);
+      // Every slot's gradient rows are written here (the outputs are not zero-filled first): zeros
+      // for a dropped slot (it has no output) and for an output without a gradient.
+      auto zero = [](S* p, int64_t count) { std::fill(p, p + count, S(0)); };
+      if (m < 0) {
+        d_opr[s] = 0;
+        zero(d_off + 3 * s, 3);
+        zero(d_cov + 6 * s, 6);
+        zero(d_col + 3 * s, 3);
+        zero(d_sem + kClasses * s, kClasses);
+        continue;
       }
+      d_opr[s] = go ? go[m] * (S(1) - opac[m] * opac[m]) : S(0);
       if (gm)
         for (int c = 0; c < 3; ++c) {
           d_off[3 * s + c] = gm[3 * m + c] * e3[c];
           acc[c] += gm[3 * m + c] * off[3 * s + c] * e3[c];
         }
+      else
+        zero(d_off + 3 * s, 3);
       const S* cs = cov + 6 * s;
       if (gs)
         for (int c = 0; c < 2; ++c) {
@@ -120,6 +130,9 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
           acc[3 + c] += gs[2 * m + c] * sig * e2[c];
           d_cov[6 * s + c] = gs[2 * m + c] * e2[c] * sig * (S(1) - sig);
         }
+      else
+        zero(d_cov + 6 * s, 2);
+      if (!gq) zero(d_cov + 6 * s + 2, 4);
       if (gq) {
         const S norm = std::sqrt(cs[2] * cs[2] + cs[3] * cs[3] + cs[4] * cs[4] + cs[5] * cs[5]);
         const S* g4 = gq + 4 * m;
@@ -136,6 +149,9 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
           const S y = Sigmoid(col[3 * s + c]);
           d_col[3 * s + c] = gc[3 * m + c] * y * (S(1) - y);
         }
+      else
+        zero(d_col + 3 * s, 3);
+      if (!gp) zero(d_sem + kClasses * s, kClasses);
       if (gp) {
         const S* ls = sem + kClasses * s;
         const S top = std::max(std::max(ls[0], ls[1]), std::max(ls[2], ls[3]));
@@ -197,9 +213,10 @@ class FusedDecodeFunction : public torch::autograd::Function<FusedDecodeFunction
     const torch::Tensor& opacities = saved[7];
     auto grad = [&](int i) { return grads[i].defined() ? grads[i].contiguous() : torch::Tensor(); };
     const Grads g{grad(0), grad(1), grad(2), grad(3), grad(4), grad(5)};
-    // Zeros where a slot is dropped or an output has no gradient; the kernel writes the rest.
-    variable_list d = {torch::zeros_like(in.scaling),   torch::zeros_like(in.offset),  torch::zeros_like(in.opacity_raw),
-                       torch::zeros_like(in.cov_raw),   torch::zeros_like(in.color_raw), torch::zeros_like(in.sem_raw)};
+    // Not zero-filled: the kernel writes every value (a separate fill was a second pass over 13 MB
+    // at 20k visible anchors).
+    variable_list d = {torch::empty_like(in.scaling), torch::empty_like(in.offset),  torch::empty_like(in.opacity_raw),
+                       torch::empty_like(in.cov_raw), torch::empty_like(in.color_raw), torch::empty_like(in.sem_raw)};
     if (in.scaling.scalar_type() == torch::kFloat32)
       Backward<float>(in, rows, opacities, g, d);
     else
@@ -224,6 +241,16 @@ void ForEachChunk(const std::vector<std::pair<int64_t, int64_t>>& chunks, Body b
   at::parallel_for(0, int64_t(chunks.size()), 1, [&](int64_t first, int64_t last) {
     torch::NoGradGuard no_grad;
     for (int64_t c = first; c < last; ++c) body(chunks[c].first, chunks[c].second, c);
+  });
+}
+
+// g = 0 where the relu's output h is <= 0 (the unit was off), in one pass instead of a mask
+// tensor and masked_fill_; g and h contiguous and of one shape.
+void ReluBackwardInPlace(torch::Tensor& g, const torch::Tensor& h) {
+  AT_DISPATCH_FLOATING_TYPES(g.scalar_type(), "ReluBackwardInPlace", [&] {
+    scalar_t* gp = g.data_ptr<scalar_t>();
+    const scalar_t* hp = h.data_ptr<scalar_t>();
+    for (int64_t i = 0, n = g.numel(); i < n; ++i) gp[i] = hp[i] <= 0 ? scalar_t(0) : gp[i];  // NaN h keeps g
   });
 }
 
@@ -261,7 +288,7 @@ class TwoLayerMlpFunction : public torch::autograd::Function<TwoLayerMlpFunction
     ForEachChunk(chunks, [&](int64_t begin, int64_t end, int64_t c) {
       const torch::Tensor h = hidden.slice(0, begin, end), g = gy.slice(0, begin, end);
       torch::Tensor gh = torch::mm(g, w2);
-      gh.masked_fill_(h <= 0, 0);  // relu: no gradient where the unit was off
+      ReluBackwardInPlace(gh, h);
       torch::Tensor gx_rows = gx.slice(0, begin, end), gw1_c = gw1[c], gw2_c = gw2[c], gb1_c = gb1[c], gb2_c = gb2[c];
       torch::mm_out(gx_rows, gh, w1);
       torch::mm_out(gw2_c, g.t(), h);
@@ -273,7 +300,73 @@ class TwoLayerMlpFunction : public torch::autograd::Function<TwoLayerMlpFunction
   }
 };
 
+// Row r of `d` ([N, ...]) = row source[r] of `g` ([V, ...]), or zeros where source[r] < 0.
+template <typename S>
+void ScatterRows(const torch::Tensor& g, const std::vector<int64_t>& source, torch::Tensor& d) {
+  const int64_t n = d.size(0), width = n > 0 ? d.numel() / n : 0;
+  const S* src = g.data_ptr<S>();
+  S* dst = d.data_ptr<S>();
+#pragma omp parallel for schedule(static)
+  for (int64_t r = 0; r < n; ++r) {
+    S* row = dst + r * width;
+    if (source[r] < 0)
+      std::fill(row, row + width, S(0));
+    else
+      std::copy(src + source[r] * width, src + (source[r] + 1) * width, row);
+  }
+}
+
+// Rows `ids` of a [N, ...] table. The backward writes every row of the table's gradient once, in
+// parallel: the gathered row's gradient where the row was gathered, zeros elsewhere. torch's
+// index_select backward zero-fills the whole table and then index_add_s the rows (serially): at
+// 34k anchors its four gathers cost ~5 ms an iteration. Rows gathered more than once (the decoder's
+// ids are unique; callers need not be) take the index_add_ path, which sums them.
+class GatherRowsFunction : public torch::autograd::Function<GatherRowsFunction> {
+ public:
+  static torch::Tensor forward(AutogradContext* ctx, torch::Tensor table, torch::Tensor ids) {
+    ctx->save_for_backward({ids});
+    ctx->saved_data["rows"] = table.size(0);
+    torch::NoGradGuard no_grad;
+    return table.index_select(0, ids);
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const torch::Tensor ids = ctx->get_saved_variables()[0].contiguous();
+    const int64_t n = ctx->saved_data["rows"].toInt(), v = ids.numel();
+    const torch::Tensor g = grads[0].contiguous();
+    std::vector<int64_t> source(n, -1);  // gathered row of each table row
+    const int64_t* id = ids.data_ptr<int64_t>();
+    bool repeated = false;
+    for (int64_t p = 0; p < v && !repeated; ++p) {
+      repeated = source[id[p]] >= 0;
+      source[id[p]] = p;
+    }
+    std::vector<int64_t> sizes = g.sizes().vec();
+    sizes[0] = n;
+    if (repeated) return {torch::zeros(sizes, g.options()).index_add_(0, ids, g), torch::Tensor()};
+    torch::Tensor d = torch::empty(sizes, g.options());
+    if (g.scalar_type() == torch::kFloat32)
+      ScatterRows<float>(g, source, d);
+    else
+      ScatterRows<double>(g, source, d);
+    return {d, torch::Tensor()};
+  }
+};
+
 }  // namespace
+
+torch::Tensor GatherRows(const torch::Tensor& table, const torch::Tensor& ids) {
+  ATLASGS_CHECK(table.dim() >= 1 && ids.dim() == 1 && ids.scalar_type() == torch::kInt64,
+                "GatherRows: a table [N, ...] and int64 ids [V]");
+  const torch::Tensor t = table.contiguous();
+  if (!t.requires_grad()) return t.index_select(0, ids);
+  if (ids.numel() > 0) {
+    const auto [lo, hi] = torch::aminmax(ids);
+    ATLASGS_CHECK(lo.item<int64_t>() >= 0 && hi.item<int64_t>() < t.size(0), "GatherRows: ids outside [0, ",
+                  t.size(0), ")");
+  }
+  return GatherRowsFunction::apply(t, ids);
+}
 
 torch::Tensor TwoLayerMlp(const torch::Tensor& x, const torch::Tensor& w1, const torch::Tensor& b1,
                           const torch::Tensor& w2, const torch::Tensor& b2) {

@@ -30,6 +30,12 @@ struct FusedDecodeInputs {
 // contiguous), on the CPU. Gradients flow to scaling, offset and the four raw outputs.
 DecodedSurfels FusedDecode(const FusedDecodeInputs& in, double min_scale);
 
+// table.index_select(0, ids) with a backward that writes each row of the table's gradient once, in
+// parallel (zeros for the rows not gathered), instead of a zero fill and a serial index_add_.
+// table float32 or float64 [N, ...], ids int64 [V] in [0, N); repeated ids are summed as
+// index_select's backward sums them.
+torch::Tensor GatherRows(const torch::Tensor& table, const torch::Tensor& ids);
+
 // relu(x w1^T + b1) w2^T + b2 for x [V, in] as one autograd node whose forward and backward split
 // the rows among the threads, each running its own single-threaded BLAS calls (OpenBLAS is held at
 // one thread, util/threads.h, so torch's linear ran every matrix product of the decoder on one

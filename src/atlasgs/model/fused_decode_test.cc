@@ -119,6 +119,23 @@ TEST(FusedDecode, GradientsMatchFiniteDifferencesInDouble) {
   for (int i = 2; i < 6; ++i) EXPECT_EQ(leaves[i].grad()[1].reshape({k, -1})[1].abs().max().item<double>(), 0) << i;
 }
 
+// The backward writes every gradient value itself (its outputs are not zero-filled first): with a
+// loss of the centres alone, the raw MLP outputs get exact zeros, the offsets and scalings not.
+TEST(FusedDecode, OutputsWithoutALossGetExactZeroGradients) {
+  const int64_t v = 40, k = 10;
+  torch::manual_seed(5);
+  std::vector<torch::Tensor> x = {torch::randn({v, 5}), torch::randn({v, k, 3}), torch::randn({v, k}),
+                                  torch::randn({v, 6 * k}), torch::randn({v, 3 * k}), torch::randn({v, 4 * k})};
+  for (torch::Tensor& t : x) t.requires_grad_(true);
+  const DecodedSurfels o =
+      FusedDecode({torch::arange(v, torch::kInt64), torch::randn({v, 3}), x[0], x[1], x[2], x[3], x[4], x[5]}, 1e-4);
+  o.means.sum().backward();
+  EXPECT_GT(x[0].grad().slice(1, 0, 3).abs().min().item<double>(), 0);
+  EXPECT_EQ(x[0].grad().slice(1, 3, 5).abs().max().item<double>(), 0);
+  EXPECT_GT(x[1].grad().abs().max().item<double>(), 0);
+  for (int i = 2; i < 6; ++i) EXPECT_EQ(x[i].grad().abs().max().item<double>(), 0) << i;
+}
+
 TEST(FusedDecode, ANonFiniteOpacityDropsItsSlotAndNothingElse) {
   const int64_t v = 2, k = 2;
   torch::Tensor opacity_raw = torch::tensor({{0.3f, NAN}, {0.2f, -0.1f}});
@@ -164,6 +181,30 @@ TEST(TwoLayerMlp, MatchesTheTorchCompositionAcrossRowChunks) {
             1e-6);
   EXPECT_LT(GradientError([&](const torch::Tensor& w) { return (TwoLayerMlp(x0, w, b1, w2, b2) * weights).sum(); }, w1),
             1e-6);
+}
+
+// Against index_select, values and gradients bit for bit: rows gathered once (the parallel
+// backward, where rows never gathered get zeros), rows gathered twice (summed), an empty gather and
+// a 3-D table; and ids outside the table are an error, not a read out of bounds.
+TEST(GatherRows, MatchesIndexSelectValuesAndGradients) {
+  torch::manual_seed(4);
+  const std::vector<std::vector<int64_t>> cases = {{7, 0, 3, 11}, {2, 5, 2, 9, 5}, {}};
+  for (const auto dtype : {torch::kFloat32, torch::kFloat64})
+    for (const std::vector<int64_t>& ids_list : cases)
+      for (const std::vector<int64_t>& shape : {std::vector<int64_t>{12, 5}, std::vector<int64_t>{12, 3, 2}}) {
+        const torch::Tensor ids = torch::tensor(ids_list, torch::kInt64);
+        const torch::Tensor ours = torch::randn(shape, torch::TensorOptions().dtype(dtype)).requires_grad_(true);
+        const torch::Tensor theirs = ours.detach().clone().requires_grad_(true);
+        const torch::Tensor a = GatherRows(ours, ids), b = theirs.index_select(0, ids);
+        ASSERT_TRUE(a.equal(b));
+        const torch::Tensor w = torch::randn_like(b);
+        (a * w).sum().backward();
+        (b * w).sum().backward();
+        EXPECT_TRUE(ours.grad().equal(theirs.grad())) << ids_list.size() << " ids, dtype " << dtype;
+      }
+  const torch::Tensor table = torch::randn({4, 2}).requires_grad_(true);
+  EXPECT_THROW(GatherRows(table, torch::tensor({1, 4}, torch::kInt64)), std::exception);
+  EXPECT_THROW(GatherRows(table, torch::tensor({-1}, torch::kInt64)), std::exception);
 }
 
 }  // namespace
