@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <vector>
 
 #include <ATen/Parallel.h>
 
@@ -61,18 +63,52 @@ namespace {
 // Integer grid coordinates of points for a cell size.
 torch::Tensor GridOf(const torch::Tensor& points, double cell) { return torch::round(points / cell).to(torch::kInt64); }
 
-// Rows of `cells` ([M,3] int64) that do not occur in `occupied` ([P,3] int64).
-torch::Tensor NotOccupied(const torch::Tensor& cells, const torch::Tensor& occupied) {
-  if (occupied.size(0) == 0 || cells.size(0) == 0) return torch::ones({cells.size(0)}, torch::kBool);
-  // Encode to one int64 key per cell (21 bits per axis, offset to positive).
-  auto key = [](const torch::Tensor& c) {
-    const torch::Tensor o = c + (int64_t{1} << 20);
-    return o.select(1, 0) * (int64_t{1} << 42) + o.select(1, 1) * (int64_t{1} << 21) + o.select(1, 2);
-  };
-  const torch::Tensor occ = std::get<0>(torch::sort(key(occupied)));
-  const torch::Tensor k = key(cells);
-  const torch::Tensor pos = torch::searchsorted(occ, k).clamp_max(occ.size(0) - 1);
-  return occ.index_select(0, pos) != k;
+// Grid cells ([M, 3] int64) as one int64 key each: 21 bits per axis, counted from `lo`, so that keys
+// compare as the cells do lexicographically (x, then y, then z).
+class CellKeys {
+ public:
+  static constexpr int kBits = 21;
+  // The cells of every set given must lie in one box of fewer than 2^21 cells per axis.
+  explicit CellKeys(const std::vector<const torch::Tensor*>& sets) {
+    int64_t lo[3], hi[3];
+    std::fill(lo, lo + 3, std::numeric_limits<int64_t>::max());
+    std::fill(hi, hi + 3, std::numeric_limits<int64_t>::min());
+    for (const torch::Tensor* cells : sets) {
+      if (cells->size(0) == 0) continue;
+      const torch::Tensor a = std::get<0>(cells->min(0)), b = std::get<0>(cells->max(0));
+      for (int c = 0; c < 3; ++c) {
+        lo[c] = std::min(lo[c], a[c].item<int64_t>());
+        hi[c] = std::max(hi[c], b[c].item<int64_t>());
+      }
+    }
+    for (int c = 0; c < 3; ++c) {
+      ATLASGS_CHECK(hi[c] < lo[c] || hi[c] - lo[c] < (int64_t{1} << kBits), "anchor growth: the grid cells span ",
+                    hi[c] - lo[c] + 1, " cells on axis ", c, ", more than the 2^21 its cell keys hold; use a larger ",
+                    "voxel size");
+      lo_[c] = hi[c] < lo[c] ? 0 : lo[c];
+    }
+  }
+  torch::Tensor Encode(const torch::Tensor& cells) const {
+    const torch::Tensor o = cells - torch::tensor({lo_[0], lo_[1], lo_[2]}, torch::kInt64);
+    return o.select(1, 0) * (int64_t{1} << (2 * kBits)) + o.select(1, 1) * (int64_t{1} << kBits) + o.select(1, 2);
+  }
+  torch::Tensor Decode(const torch::Tensor& keys) const {
+    const int64_t mask = (int64_t{1} << kBits) - 1;
+    return torch::stack({torch::bitwise_right_shift(keys, 2 * kBits) + lo_[0],
+                         torch::bitwise_and(torch::bitwise_right_shift(keys, kBits), mask) + lo_[1],
+                         torch::bitwise_and(keys, mask) + lo_[2]},
+                        1);
+  }
+
+ private:
+  int64_t lo_[3] = {0, 0, 0};
+};
+
+// Keys not in `occupied` (sorted).
+torch::Tensor NotOccupied(const torch::Tensor& keys, const torch::Tensor& occupied) {
+  if (occupied.size(0) == 0 || keys.size(0) == 0) return torch::ones({keys.size(0)}, torch::kBool);
+  const torch::Tensor pos = torch::searchsorted(occupied, keys).clamp_max(occupied.size(0) - 1);
+  return occupied.index_select(0, pos) != keys;
 }
 
 }  // namespace
@@ -90,35 +126,45 @@ GrowthReport GrowAndPruneAnchors(AnchorModel& model, AnchorGrowthStats& stats, c
   grads = torch::where(torch::isnan(grads), torch::zeros_like(grads), grads);
   const torch::Tensor eligible = stats.offset_visits > opt.interval * opt.success_threshold * 0.5;
 
-  // Positions of every (anchor, offset) and the parent features, for the original anchors.
+  // What the candidates' positions and the new anchors' features are made of, for the original anchors.
   auto& p = model.params();
   const torch::Tensor scaling = p.Param("scaling").detach();
-  const torch::Tensor positions =
-      (model.anchors().unsqueeze(1) + p.Param("offset").detach() * torch::exp(scaling.slice(1, 0, 3)).unsqueeze(1))
-          .reshape({n0 * k, 3});
+  const torch::Tensor offset_scale = torch::exp(scaling.slice(1, 0, 3));
+  const torch::Tensor offsets = p.Param("offset").detach().reshape({n0 * k, 3});
+  // Position of slots s (anchor s / k): anchor + offset * exp(scaling[0:3]), the same float
+  // operations as over all n0 k slots, for the candidates only (all slots' took 3 ms of a 16 ms
+  // growth step at 34k anchors).
+  const torch::Tensor anchors = model.anchors();  // the n0 original ones (growth appends after them)
+  auto positions_of = [&](const torch::Tensor& s, const torch::Tensor& parents) {
+    return anchors.index_select(0, parents) + offsets.index_select(0, s) * offset_scale.index_select(0, parents);
+  };
   // The parent features are gathered per candidate below (slot s belongs to anchor s / k), not
   // repeated for every slot: that copy was [n0 k, 32] per feature, 55 ms at 34k anchors.
   const torch::Tensor feat = p.Param("anchor_feat").detach();
   const torch::Tensor sem_feat = p.Param("anchor_sem_feat").detach();
 
   // Seeded uniform draws, reproducible for checkpoint/resume (torch's global RNG is not used here).
-  std::uniform_real_distribution<double> uniform(0.0, 1.0);
   for (int m = 0; m < opt.update_depth; ++m) {
     const double threshold = opt.grad_threshold * std::pow(opt.hierarchy_factor / 2, m);
     const double cell = model.options().voxel_size * (opt.init_factor / static_cast<int>(std::pow(opt.hierarchy_factor, m)));
-    std::vector<uint8_t> draw(n0 * k);
-    const double keep_below = std::pow(0.5, m + 1);  // candidate if rand > 0.5^(m+1)
-    for (auto& d : draw) d = uniform(rng) > keep_below;
+    std::vector<uint8_t> draw = LuckyDraws(rng, n0 * k, std::pow(0.5, m + 1));  // candidate if rand > 0.5^(m+1)
     const torch::Tensor lucky = torch::from_blob(draw.data(), {n0 * k}, torch::kUInt8).to(torch::kBool);
     const torch::Tensor cand = ((grads >= threshold) & eligible & lucky).nonzero().squeeze(1);
     int64_t added = 0;
     if (cand.size(0) > 0 && cell > 0) {
-      const torch::Tensor cells = GridOf(positions.index_select(0, cand), cell);
-      // Not a structured binding: C++17 lambdas (scatter_max below) cannot capture one (clang rejects it).
-      const auto unique = torch::unique_dim(cells, 0, /*sorted=*/true, /*return_inverse=*/true);
-      const torch::Tensor& unique_cells = std::get<0>(unique);
-      const torch::Tensor& inverse = std::get<1>(unique);
-      const torch::Tensor free = NotOccupied(unique_cells, GridOf(model.anchors(), cell));
+      const torch::Tensor parents = torch::div(cand, k, "floor");
+      const torch::Tensor cells = GridOf(positions_of(cand, parents), cell);
+      const torch::Tensor occupied = GridOf(model.anchors(), cell);  // with the anchors added at coarser levels
+      const CellKeys keys({&cells, &occupied});
+      // The distinct cells in lexicographic order and each candidate's among them, as
+      // torch::unique_dim(cells, 0) gives them, from one int64 key per cell (unique_dim compared
+      // rows one by one: 1.1 us a candidate). Not a structured binding: C++17 lambdas (scatter_max
+      // below) cannot capture one (clang rejects it).
+      const auto unique = torch::_unique2(keys.Encode(cells), /*sorted=*/true, /*return_inverse=*/true);
+      const torch::Tensor unique_cells = keys.Decode(std::get<0>(unique));
+      const torch::Tensor inverse = std::get<1>(unique);
+      const torch::Tensor free =
+          NotOccupied(std::get<0>(unique), std::get<0>(torch::sort(keys.Encode(occupied))));
       torch::Tensor keep = free.nonzero().squeeze(1);
       if (opt.max_anchors > 0) {
         const int64_t room = std::max<int64_t>(0, opt.max_anchors - model.NumAnchors());
@@ -136,7 +182,6 @@ GrowthReport GrowAndPruneAnchors(AnchorModel& model, AnchorGrowthStats& stats, c
       if (added > 0) {
         // Features of a new anchor: element-wise max over the candidates in its cell (scatter_max).
         const int64_t u = unique_cells.size(0);
-        const torch::Tensor parents = torch::div(cand, k, "floor");
         auto scatter_max = [&](const torch::Tensor& f) {
           torch::Tensor out = torch::full({u, f.size(1)}, -std::numeric_limits<float>::infinity());
           const torch::Tensor idx = inverse.unsqueeze(1).expand({-1, f.size(1)});
@@ -179,6 +224,20 @@ GrowthReport GrowAndPruneAnchors(AnchorModel& model, AnchorGrowthStats& stats, c
   p.Param("scaling").slice(1, 3, 5).clamp_max_(opt.max_base_log_scale);
   report.anchors_after = model.NumAnchors();
   return report;
+}
+
+std::vector<uint8_t> LuckyDraws(std::mt19937_64& rng, int64_t n, double keep_below) {
+  int exponent = 0;
+  ATLASGS_CHECK(n >= 0 && keep_below > 0 && keep_below < 1 && std::frexp(keep_below, &exponent) == 0.5,
+                "LuckyDraws: keep_below must be a power of two in (0, 1), got ", keep_below);
+  // libstdc++ draws the uniform double as double(rng()) / 2^64 from one 64-bit output (then clamps a
+  // result of 1 below it); with keep_below a power of two, comparing before the exact scaling by
+  // 2^-64 decides alike. AnchorGrowth.LuckyDrawsMatchTheUniformDistribution checks it against the
+  // distribution.
+  std::vector<uint8_t> draw(n);
+  const double threshold = std::ldexp(keep_below, 64);
+  for (auto& d : draw) d = double(rng()) > threshold;
+  return draw;
 }
 
 }  // namespace atlasgs

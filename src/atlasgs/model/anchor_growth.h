@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <random>
+#include <vector>
 
 #include "atlasgs/model/anchor_model.h"
 
@@ -56,5 +57,10 @@ struct GrowthReport {
 
 GrowthReport GrowAndPruneAnchors(AnchorModel& model, AnchorGrowthStats& stats, const AnchorGrowthOptions& options,
                                  std::mt19937_64& rng);
+
+// The growth step's random selection of n slots: for each, whether a uniform draw in [0, 1) exceeds
+// keep_below (a power of two below 1). The same decisions from the same stream as
+// `std::uniform_real_distribution<double>(0, 1)(rng) > keep_below`, without its per-draw work.
+std::vector<uint8_t> LuckyDraws(std::mt19937_64& rng, int64_t n, double keep_below);
 
 }  // namespace atlasgs

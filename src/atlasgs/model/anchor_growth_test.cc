@@ -249,5 +249,51 @@ TEST(AnchorGrowth, PrunesWeakAnchorsSeenOftenEnough) {
   EXPECT_FLOAT_EQ(model.params().Param("scaling")[0][0].item<float>(), 1.f);  // offset scales untouched
 }
 
+// The fast draw against the distribution it replaces: the same decisions at every level's threshold
+// and the engine left in the same state; a threshold that is not a power of two is refused.
+TEST(AnchorGrowth, LuckyDrawsMatchTheUniformDistribution) {
+  for (const double keep_below : {0.5, 0.25, 0.125, std::ldexp(1.0, -8)}) {
+    std::mt19937_64 fast(42), reference(42);
+    const std::vector<uint8_t> draws = LuckyDraws(fast, 200000, keep_below);
+    std::uniform_real_distribution<double> uniform(0.0, 1.0);
+    int64_t mismatches = 0, lucky = 0;
+    for (const uint8_t d : draws) {
+      const bool expected = uniform(reference) > keep_below;
+      mismatches += (d != 0) != expected;
+      lucky += expected;
+    }
+    EXPECT_EQ(mismatches, 0) << keep_below;
+    EXPECT_NEAR(double(lucky) / draws.size(), 1 - keep_below, 0.01) << keep_below;
+    EXPECT_EQ(fast(), reference()) << keep_below;
+  }
+  std::mt19937_64 rng(1);
+  EXPECT_THROW(LuckyDraws(rng, 10, 0.3), std::exception);
+  EXPECT_THROW(LuckyDraws(rng, 10, 1.0), std::exception);
+}
+
+// Cells are keyed with 21 bits per axis: a scene wider than 2^21 cells is refused with a message,
+// not grown into wrongly merged cells.
+TEST(AnchorGrowth, RefusesAGridWiderThanItsCellKeys) {
+  AnchorModel model;
+  model.InitFromPoints({{0, 0, 0}, {4.0e5, 0, 0}});  // 2.5 M cells of 0.16 m
+  {
+    torch::NoGradGuard g;
+    model.params().Param("scaling").fill_(0.0);
+  }
+  AnchorGrowthStats stats;
+  stats.Reset(2, 10);
+  stats.offset_grad_accum.fill_(30 * 1e-3);
+  stats.offset_visits.fill_(30);
+  AnchorGrowthOptions opt;
+  opt.update_depth = 1;
+  std::mt19937_64 rng(SeedKeeping(20, {0, 10}));
+  try {
+    GrowAndPruneAnchors(model, stats, opt, rng);
+    ADD_FAILURE() << "expected an error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("2^21"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace atlasgs
