@@ -61,30 +61,23 @@ ATLASGS_CPU_CLONES __attribute__((flatten)) int64_t ProjectRange(const SurfelInp
 }
 
 // The backward of the projection for surfels [begin, end) in input order; culled surfels
-// (compact_index -1) get zero gradients. Each visible surfel's gradient is the sum of its (tile,
-// splat) pairs' rows of `acc`, added in pair order (the same sums for any thread count), right
-// before its projection backward: a separate pass that wrote the sums in depth order and a gather
-// of them here moved 15 MB more at 77k surfels. It reads each surfel's geometry (input order,
-// streamed), not its splat: a gather of the splats' second cache lines stalled this pass (5.0
-// instead of 1.7 ms for 100k surfels with 2 threads).
+// (compact_index -1) get zero gradients. It reads each surfel's geometry (input order, streamed)
+// and its reduced gradient (depth order, prefetched), not its splat: a gather of the splats'
+// second cache lines stalled this pass (5.0 instead of 1.7 ms for 100k surfels with 2 threads).
 template <typename S>
 ATLASGS_CPU_CLONES __attribute__((flatten)) void FinishRange(const CameraParams<double>& cam, int64_t begin,
                                                            int64_t end, const int32_t* compact_index,
-                                                           const SurfelGeometry* geo, const S* acc,
-                                                           const int64_t* pair_offsets, const int64_t* pair_positions,
+                                                           const SurfelGeometry* geo, const S* reduced,
                                                            const SurfelGrads<S>& out) {
-  // The pairs' rows are scattered over acc: their offsets are prefetched 16 surfels ahead, their
-  // positions 8 ahead and the first pair's row 4 ahead, each step reading what the last brought in.
-  auto visible_at = [&](int64_t i) { return i < end ? compact_index[i] : -1; };
   for (int64_t i = begin; i < end; ++i) {
-    if (const int64_t k = visible_at(i + 16); k >= 0) __builtin_prefetch(pair_offsets + k);
-    if (const int64_t k = visible_at(i + 8); k >= 0) __builtin_prefetch(pair_positions + pair_offsets[k]);
-    if (const int64_t k = visible_at(i + 4); k >= 0 && pair_offsets[k] < pair_offsets[k + 1]) {
-      const S* row = acc + pair_positions[pair_offsets[k]] * SplatGrad::kSize;
-      __builtin_prefetch(row);
-      __builtin_prefetch(row + SplatGrad::kSize - 1);
-    }
     const int64_t k = compact_index[i];
+    if (i + 16 < end) {  // the reduced gradients are in depth order: hide the gather latency
+      const int64_t ahead = compact_index[i + 16];
+      if (ahead >= 0) {
+        __builtin_prefetch(reduced + ahead * SplatGrad::kSize);
+        __builtin_prefetch(reduced + ahead * SplatGrad::kSize + 16);
+      }
+    }
     if (k < 0) {
       auto zero = [i](S* p, int channels) {
         if (p) std::fill(p + i * channels, p + (i + 1) * channels, S(0));
@@ -98,12 +91,7 @@ ATLASGS_CPU_CLONES __attribute__((flatten)) void FinishRange(const CameraParams<
       zero(out.grad2d, 2);
       continue;
     }
-    S g[SplatGrad::kSize] = {};
-    for (int64_t j = pair_offsets[k]; j < pair_offsets[k + 1]; ++j) {
-      const S* row = acc + pair_positions[j] * SplatGrad::kSize;
-      for (int c = 0; c < SplatGrad::kSize; ++c) g[c] += row[c];
-    }
-    ProjectSurfelBackward(cam, i, geo[i], g, out);
+    ProjectSurfelBackward(cam, i, geo[i], reduced + k * SplatGrad::kSize, out);
   }
 }
 
@@ -278,13 +266,26 @@ void TileRasterizer<S>::Backward(const ImageGrads<S>& grads, const SurfelGrads<S
                               t / tiles_x_, cam_, opt_, state, grads, backward_scratch_[omp_get_thread_num()],
                               acc_.data() + begin * SplatGrad::kSize);
   }
-  // Finish each surfel in input order (sequential access to its geometry and to the outputs):
-  // its pairs reduced, then the projection's backward; culled surfels get zero gradients.
+  // Reduce the pairs of each surfel in depth order: consecutive surfels' rows are adjacent within
+  // each tile's block, so this pass streams through acc_. (Reducing each surfel's pairs inside
+  // FinishRange instead, in input order, saves this pass's output but gathers acc_'s rows at
+  // random: the backward was 2-3 ms slower on `bench train`.)
+  reduced_.resize(size_t(num_visible) * SplatGrad::kSize);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int64_t k = 0; k < num_visible; ++k) {
+    S g[SplatGrad::kSize] = {};
+    for (int64_t j = splat_pair_offsets_[k]; j < splat_pair_offsets_[k + 1]; ++j) {
+      const S* row = acc_.data() + pair_positions_[j] * SplatGrad::kSize;
+      for (int c = 0; c < SplatGrad::kSize; ++c) g[c] += row[c];
+    }
+    std::copy(g, g + SplatGrad::kSize, reduced_.data() + k * SplatGrad::kSize);
+  }
+  // Finish each surfel in input order (sequential access to its geometry and to the outputs);
+  // culled surfels get zero gradients.
 #pragma omp parallel num_threads(threads)
   {
     const auto [begin, end] = ThreadShare(n, omp_get_thread_num(), omp_get_num_threads());
-    FinishRange(cam_double_, begin, end, compact_index_.data(), all_geometry_.data(), acc_.data(),
-                splat_pair_offsets_.data(), pair_positions_.data(), out);
+    FinishRange(cam_double_, begin, end, compact_index_.data(), all_geometry_.data(), reduced_.data(), out);
   }
   backward_stats_ = {num_visible, int64_t(tile_lists_.size()), evals};
 }

@@ -75,6 +75,7 @@ class TileRasterizer {
   std::vector<int32_t> order_, order_tmp_;
   std::vector<int64_t> cursor_;
   std::vector<S> acc_;      // [pairs, SplatGrad::kSize]
+  std::vector<S> reduced_;  // [visible, SplatGrad::kSize]
   std::vector<ForwardTileScratch<S>> forward_scratch_;
   std::vector<BackwardTileScratch<S>> backward_scratch_;
 };
