@@ -318,9 +318,10 @@ void ScatterRows(const torch::Tensor& g, const std::vector<int64_t>& source, tor
 
 // Rows `ids` of a [N, ...] table. The backward writes every row of the table's gradient once, in
 // parallel: the gathered row's gradient where the row was gathered, zeros elsewhere. torch's
-// index_select backward zero-fills the whole table and then index_add_s the rows (serially): at
-// 34k anchors its four gathers cost ~5 ms an iteration. Rows gathered more than once (the decoder's
-// ids are unique; callers need not be) take the index_add_ path, which sums them.
+// index_select backward zero-fills the whole table and then index_add_s the rows (serially); with
+// the fused decode's own zero fills that was ~2 ms of a 7.3 ms decode backward at 34k anchors.
+// Rows gathered more than once (the decoder's ids are unique; callers need not be) take the
+// index_add_ path, which sums them.
 class GatherRowsFunction : public torch::autograd::Function<GatherRowsFunction> {
  public:
   static torch::Tensor forward(AutogradContext* ctx, torch::Tensor table, torch::Tensor ids) {
