@@ -291,7 +291,10 @@ class SemanticLossFunction : public torch::autograd::Function<SemanticLossFuncti
         scalar_t sum_s = 0, sum_p = 0, dot = 0;
         for (int64_t j = 0; j < k; ++j) {
           const scalar_t c = std::min(std::max(si[j], lo), hi);
-          sum_s += c, sum_p += pi[j], dot += pi[j] * std::log(c);
+          sum_s += c, sum_p += pi[j];
+          // A class of target probability 0 adds 0 * log(c) = -0, which leaves the sum as it is: no
+          // log for it (quantised pseudo-labels are mostly zeros; the log is the cost here).
+          if (pi[j] != 0) dot += pi[j] * std::log(c);
         }
         const scalar_t lse = std::log(sum_s);
         for (int64_t j = 0; j < k; ++j) {
@@ -452,6 +455,46 @@ void CosineDistanceBackward(const S* ap, const S* bp, int64_t n, S scale, S* dap
     }
   }
 }
+
+// mean |a - b| over all elements as one node: one pass forward, one backward (the torch
+// composition, sub, abs and mean, and their backward, took five passes and three temporaries over
+// the [H, W, 3] image). Gradient sgn(a - b) / n, 0 where a == b (as abs's backward).
+class MeanAbsoluteErrorFunction : public torch::autograd::Function<MeanAbsoluteErrorFunction> {
+ public:
+  static torch::Tensor forward(AutogradContext* ctx, torch::Tensor a_in, torch::Tensor b_in) {
+    const torch::Tensor a = a_in.contiguous(), b = b_in.contiguous();
+    const int64_t n = a.numel();
+    double value = 0;
+    AT_DISPATCH_FLOATING_TYPES(a.scalar_type(), "MeanAbsoluteError", [&] {
+      const scalar_t* ap = a.data_ptr<scalar_t>();
+      const scalar_t* bp = b.data_ptr<scalar_t>();
+      value = OrderedSum(n, [&](int64_t i) { return double(std::abs(ap[i] - bp[i])); });
+    });
+    ctx->save_for_backward({a, b});
+    return torch::full({}, value / double(std::max<int64_t>(n, 1)), a.options());
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor &a = saved[0], &b = saved[1];
+    const int64_t n = a.numel();
+    const bool want_a = ctx->needs_input_grad(0), want_b = ctx->needs_input_grad(1);
+    torch::Tensor da = torch::empty_like(a);
+    AT_DISPATCH_FLOATING_TYPES(a.scalar_type(), "MeanAbsoluteErrorBackward", [&] {
+      const scalar_t* ap = a.data_ptr<scalar_t>();
+      const scalar_t* bp = b.data_ptr<scalar_t>();
+      scalar_t* dp = da.data_ptr<scalar_t>();
+      const scalar_t g = scalar_t(grads[0].item<double>() / double(std::max<int64_t>(n, 1)));
+      at::parallel_for(0, n, 1 << 14, [&](int64_t begin, int64_t end) {
+        for (int64_t i = begin; i < end; ++i) {
+          const scalar_t d = ap[i] - bp[i];
+          dp[i] = d > 0 ? g : d < 0 ? -g : d * g;  // 0 where a == b; NaN stays NaN
+        }
+      });
+    });
+    return {want_a ? da : torch::Tensor(), want_b ? -da : torch::Tensor()};
+  }
+};
 
 class MeanCosineDistanceFunction : public torch::autograd::Function<MeanCosineDistanceFunction> {
  public:
@@ -718,6 +761,12 @@ torch::Tensor ScaleShiftInvariantDepthLoss(const torch::Tensor& depth, const tor
 torch::Tensor DepthToNormal(const torch::Tensor& depth, const Intrinsics& k) {
   ATLASGS_CHECK(depth.dim() == 2, "DepthToNormal: depth must be [H,W]");
   return DepthToNormalFunction::apply(depth, k.fx, k.fy, k.cx, k.cy);
+}
+
+torch::Tensor MeanAbsoluteError(const torch::Tensor& a, const torch::Tensor& b) {
+  ATLASGS_CHECK(a.sizes() == b.sizes() && a.scalar_type() == b.scalar_type(),
+                "MeanAbsoluteError: a and b must be of one shape and dtype");
+  return MeanAbsoluteErrorFunction::apply(a, b);
 }
 
 torch::Tensor MeanCosineDistance(const torch::Tensor& a, const torch::Tensor& b) {

@@ -8,7 +8,7 @@ namespace atlasgs {
 namespace F = torch::nn::functional;
 
 torch::Tensor RgbLoss(const torch::Tensor& image, const torch::Tensor& target, double lambda_dssim) {
-  return (1 - lambda_dssim) * (image - target).abs().mean() + lambda_dssim * (1 - Ssim(image, target));
+  return (1 - lambda_dssim) * MeanAbsoluteError(image, target) + lambda_dssim * (1 - Ssim(image, target));
 }
 
 torch::Tensor DepthToCameraPoints(const torch::Tensor& depth, const Intrinsics& k) {

@@ -11,6 +11,8 @@ namespace atlasgs {
 // Mean SSIM with an 11x11 Gaussian window (sigma 1.5), C1 = 0.01^2, C2 = 0.03^2, zero padding.
 // One autograd node with a hand-written backward (fused_losses.cc); gradients for both inputs.
 torch::Tensor Ssim(const torch::Tensor& image, const torch::Tensor& target);
+// mean |a - b| over all elements (one fused pass; a and b of one shape and dtype).
+torch::Tensor MeanAbsoluteError(const torch::Tensor& a, const torch::Tensor& b);
 // (1 - lambda) * L1 + lambda * (1 - SSIM), lambda = 0.2 in the reference.
 torch::Tensor RgbLoss(const torch::Tensor& image, const torch::Tensor& target, double lambda_dssim = 0.2);
 

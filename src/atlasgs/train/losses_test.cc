@@ -117,7 +117,11 @@ TEST(Losses, SemanticLossMatchesTheTorchComposition) {
     torch::Tensor sem = torch::rand({23, 17, 4}, o);
     sem.index_put_({torch::indexing::Slice(0, 3), torch::indexing::Slice(), 0}, 0.0);
     sem.index_put_({torch::indexing::Slice(3, 5), torch::indexing::Slice(), 1}, 1.0);
-    const torch::Tensor target = torch::softmax(torch::randn({23, 17, 4}, o), -1), conf = torch::rand({23, 17}, o);
+    torch::Tensor target = torch::softmax(torch::randn({23, 17, 4}, o), -1);
+    // One-hot and partly zero rows, as quantised pseudo-labels have (the loss skips their zero terms).
+    target.index_put_({torch::indexing::Slice(5, 9)}, torch::tensor({0.0, 0.0, 1.0, 0.0}, o));
+    target.index_put_({torch::indexing::Slice(9, 11)}, torch::tensor({0.25, 0.0, 0.75, 0.0}, o));
+    const torch::Tensor conf = torch::rand({23, 17}, o);
     torch::Tensor a = sem.clone().requires_grad_(true), b = sem.clone().requires_grad_(true);
     const torch::Tensor fused = SemanticLoss(a, target, conf);
     const torch::Tensor logits = torch::log(b.clamp(1e-6, 1 - 1e-6));
@@ -180,6 +184,20 @@ TEST(Losses, MeanCosineDistanceMatchesTheTorchCompositionInValueAndGradients) {
       ExpectSameValueAndGradients(MeanCosineDistance, MeanCosineDistanceTorchReference, u, v,
                                   dtype == torch::kFloat32 ? 1e-5 : 1e-12, zeros ? "zeros" : "no zeros");
     }
+}
+
+// The torch composition MeanAbsoluteError replaced, with equal elements (abs's zero gradient):
+// large enough (2 x 80 x 60 x 3) for the backward's parallel split.
+TEST(Losses, MeanAbsoluteErrorMatchesTheTorchCompositionInValueAndGradients) {
+  torch::manual_seed(12);
+  for (const auto dtype : {torch::kFloat32, torch::kFloat64}) {
+    const auto o = torch::TensorOptions().dtype(dtype);
+    torch::Tensor a = torch::randn({2, 80, 60, 3}, o), b = torch::randn({2, 80, 60, 3}, o);
+    b.index_put_({0, 0}, a.index({0, 0}));
+    ExpectSameValueAndGradients(
+        MeanAbsoluteError, [](const torch::Tensor& x, const torch::Tensor& y) { return (x - y).abs().mean(); }, a, b,
+        dtype == torch::kFloat32 ? 1e-5 : 1e-12, "mean absolute error");
+  }
 }
 
 // The torch compositions the fused normalisations replaced, kept as references.
