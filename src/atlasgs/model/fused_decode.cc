@@ -132,7 +132,6 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
         }
       else
         zero(d_cov + 6 * s, 2);
-      if (!gq) zero(d_cov + 6 * s + 2, 4);
       if (gq) {
         const S norm = std::sqrt(cs[2] * cs[2] + cs[3] * cs[3] + cs[4] * cs[4] + cs[5] * cs[5]);
         const S* g4 = gq + 4 * m;
@@ -143,6 +142,8 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
         } else {
           for (int c = 0; c < 4; ++c) d_cov[6 * s + 2 + c] = g4[c] / S(kNormalizeEps);
         }
+      } else {
+        zero(d_cov + 6 * s + 2, 4);
       }
       if (gc)
         for (int c = 0; c < 3; ++c) {
@@ -151,7 +152,6 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
         }
       else
         zero(d_col + 3 * s, 3);
-      if (!gp) zero(d_sem + kClasses * s, kClasses);
       if (gp) {
         const S* ls = sem + kClasses * s;
         const S top = std::max(std::max(ls[0], ls[1]), std::max(ls[2], ls[3]));
@@ -159,6 +159,8 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
         for (int c = 0; c < kClasses; ++c) sum += (p[c] = std::exp(ls[c] - top));
         for (int c = 0; c < kClasses; ++c) dot += gp[kClasses * m + c] * (p[c] /= sum);
         for (int c = 0; c < kClasses; ++c) d_sem[kClasses * s + c] = p[c] * (gp[kClasses * m + c] - dot);
+      } else {
+        zero(d_sem + kClasses * s, kClasses);
       }
     }
     for (int c = 0; c < 5; ++c) d_sc[5 * i + c] = acc[c];
@@ -360,13 +362,8 @@ torch::Tensor GatherRows(const torch::Tensor& table, const torch::Tensor& ids) {
   ATLASGS_CHECK(table.dim() >= 1 && ids.dim() == 1 && ids.scalar_type() == torch::kInt64,
                 "GatherRows: a table [N, ...] and int64 ids [V]");
   const torch::Tensor t = table.contiguous();
-  if (!t.requires_grad()) return t.index_select(0, ids);
-  if (ids.numel() > 0) {
-    const auto [lo, hi] = torch::aminmax(ids);
-    ATLASGS_CHECK(lo.item<int64_t>() >= 0 && hi.item<int64_t>() < t.size(0), "GatherRows: ids outside [0, ",
-                  t.size(0), ")");
-  }
-  return GatherRowsFunction::apply(t, ids);
+  // Ids outside [0, N) are refused by the forward's index_select, before any backward.
+  return t.requires_grad() ? GatherRowsFunction::apply(t, ids) : t.index_select(0, ids);
 }
 
 torch::Tensor TwoLayerMlp(const torch::Tensor& x, const torch::Tensor& w1, const torch::Tensor& b1,
