@@ -14,6 +14,7 @@ namespace atlasgs::raster_kernels {
 // forward on `bench raster`).
 inline constexpr int kBlockCols = 4, kBlockRows = 2, kBlockPixels = kBlockCols * kBlockRows;
 static_assert(kTileSize % kBlockCols == 0 && kTileSize % kBlockRows == 0, "blocks tile the tile");
+inline constexpr int kTileBlocks = kTilePixels / kBlockPixels;
 
 // Index of the tile pixel (row r, column c) in the scratch planes: blocks of 8 consecutive values
 // (two rows of 4), the blocks in row-major order.

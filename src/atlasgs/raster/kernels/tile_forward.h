@@ -88,7 +88,18 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
     const S n0 = g.normal[0], n1 = g.normal[1], n2 = g.normal[2];
     const S s0 = g.semantics[0], s1 = g.semantics[1], s2 = g.semantics[2], s3 = g.semantics[3];
     // The support's 4x2-pixel blocks, two at a time; an odd last block is paired with the scratch
-    // pad, whose pixels are done.
+    // pad, whose pixels are done. Two passes over them: first each pair's alpha and depth (the
+    // long chain of the ray-plane hit, the division and the exp, independent from pair to pair and
+    // of the blending state), then the blending (short chains through the tile's planes), so that
+    // the long chains of a splat's pairs can overlap. One pass per pair: `bench train`'s raster
+    // forward 29.5 instead of 27.5 ms.
+    struct PairAlpha {
+      PV alpha, z;
+      PM valid;  // in the support, not done, and drawn (before the transmittance test)
+      int pa, pb;
+    };
+    PairAlpha pair_alpha[kTileBlocks / 2 + 1];
+    int pairs = 0;
     SupportBlocks blocks(c0, c1, r0, r1);
     while (!blocks.Done()) {
       const BlockPair at = blocks.NextPair();
@@ -103,13 +114,18 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
       const PV gauss = simd::Exp(S(-0.5) * rho);
       PV alpha = opacity * gauss;
       alpha = simd::Select(alpha > alpha_max, alpha_maxv, alpha);
-      const PV t_cur = simd::Load2(st.t + at.pa, st.t + at.pb);
+      pair_alpha[pairs++] = {alpha, z, in_range & pz_ok & (z >= near) & (alpha >= alpha_min), at.pa, at.pb};
+    }
+    for (int q = 0; q < pairs; ++q) {
+      const PV &alpha = pair_alpha[q].alpha, &z = pair_alpha[q].z;
+      const int pa = pair_alpha[q].pa, pb = pair_alpha[q].pb;
+      const PV done = simd::Load2(st.done + pa, st.done + pb);
+      const PV t_cur = simd::Load2(st.t + pa, st.t + pb);
       const PV t_test = t_cur * (S(1) - alpha);
-      PM valid = in_range & pz_ok & (z >= near) & (alpha >= alpha_min);
+      PM valid = pair_alpha[q].valid;
       const PM stop = valid & (t_test < t_min);
       valid = valid & ~stop;
       if (!simd::Any(valid | stop)) continue;
-      const int pa = at.pa, pb = at.pb;
       auto blend = [&](S* plane_base, const PV& add) {
         simd::Store2(plane_base + pa, plane_base + pb, simd::Load2(plane_base + pa, plane_base + pb) + add);
       };
