@@ -28,9 +28,9 @@ struct alignas(64) BackwardTileScratch {
   S bg_dot[kPlanePixels], final_t[kPlanePixels], final_a[kPlanePixels], m1[kPlanePixels], m2[kPlanePixels];
   S last[kPlanePixels], median[kPlanePixels];
   // Running state: T and the "behind" accumulators (value blended behind the current surfel,
-  // normalised by the transmittance in front of it).
-  S t[kPlanePixels], b_color[3][kPlanePixels], b_depth[kPlanePixels], b_alpha[kPlanePixels];
-  S b_normal[3][kPlanePixels], b_sem[kNumSemantics][kPlanePixels], b_dist[kPlanePixels];
+  // normalised by the transmittance in front of it): of the distortion, and of the blended
+  // channels as their dot product with the pixel's channel gradients (b_dot, see BackwardTile).
+  S t[kPlanePixels], b_dot[kPlanePixels], b_dist[kPlanePixels];
 };
 
 namespace detail {
@@ -89,9 +89,7 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
     st.bg_dot[p] = st.dcolor[0][p] * cam.background[0] + st.dcolor[1][p] * cam.background[1] +
                    st.dcolor[2][p] * cam.background[2];
     st.t[p] = st.final_t[p];
-    for (int k = 0; k < 3; ++k) st.b_color[k][p] = st.b_normal[k][p] = 0;
-    for (int k = 0; k < kNumSemantics; ++k) st.b_sem[k][p] = 0;
-    st.b_depth[p] = st.b_alpha[p] = st.b_dist[p] = 0;
+    st.b_dot[p] = st.b_dist[p] = 0;
   }
   max_last = std::min(max_last, count);
   std::fill(acc + int64_t(max_last) * SplatGrad::kSize, acc + int64_t(count) * SplatGrad::kSize, S(0));
@@ -103,6 +101,7 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
   const LowPassDepth depth_mode = opt.low_pass_depth;
   const S depth_radius = S(LowPassDepthRadius(opt.alpha_min));
   const bool sem_alpha = !opt.detach_semantics;
+  const bool has_distortion = grads.distortion != nullptr, has_median = grads.median_depth != nullptr;
   using VV = simd::V<S>;
   using PV = simd::Pair<S>;
   using PM = simd::MaskPair<S>;
@@ -173,50 +172,49 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
       const PV t_i = t_now * inv_oma;  // T before this surfel
       const PV w = a * t_i;
       const PV zs = simd::Select(valid, z, one);
-      const PV inv_z = S(1) / zs;
-      const PV m = m_scale * (S(1) - near * inv_z);
       store(st.t, simd::Select(valid, t_i, t_now));
-      // dL/dalpha (before the factor T_i), channel by channel: each one's planes are loaded, its
-      // "behind" accumulator moved in front of this surfel (a = 0 leaves it unchanged) and its
-      // value's gradient summed right away, so that few values are live at once.
-      PV da = zero;
-      auto transport = [&](S* behind, const S* grad, S value, VV& sum) {
-        const PV bk = load(behind), dk = load(grad);
-        da += (value - bk) * dk;
-        store(behind, a * value + one_minus_a * bk);
-        accumulate(sum, w * dk);
-      };
-      transport(st.b_color[0], st.dcolor[0], col0, a_c0);
-      transport(st.b_color[1], st.dcolor[1], col1, a_c1);
-      transport(st.b_color[2], st.dcolor[2], col2, a_c2);
-      transport(st.b_normal[0], st.dnormal[0], n0, a_n0);
-      transport(st.b_normal[1], st.dnormal[1], n1, a_n1);
-      transport(st.b_normal[2], st.dnormal[2], n2, a_n2);
-      if (sem_alpha) {
-        transport(st.b_sem[0], st.dsem[0], s0, a_s0);
-        transport(st.b_sem[1], st.dsem[1], s1, a_s1);
-        transport(st.b_sem[2], st.dsem[2], s2, a_s2);
-        transport(st.b_sem[3], st.dsem[3], s3, a_s3);
-      } else {
-        accumulate(a_s0, w * load(st.dsem[0]));
-        accumulate(a_s1, w * load(st.dsem[1]));
-        accumulate(a_s2, w * load(st.dsem[2]));
-        accumulate(a_s3, w * load(st.dsem[3]));
+      // dL/dalpha (before the factor T_i) of the blended channels k (colour, normal, semantics
+      // unless detached, depth, alpha) is sum_k (value_k - behind_k) dk = V - B with V = sum_k
+      // value_k dk and B = sum_k behind_k dk. Each behind_k moves in front of this surfel as
+      // a value_k + (1 - a) behind_k (a = 0 leaves it unchanged), so B does as a V + (1 - a) B: one
+      // plane instead of one per channel (the same sums, reassociated).
+      const PV dc0 = load(st.dcolor[0]), dc1 = load(st.dcolor[1]), dc2 = load(st.dcolor[2]);
+      const PV dn0 = load(st.dnormal[0]), dn1 = load(st.dnormal[1]), dn2 = load(st.dnormal[2]);
+      const PV ds0 = load(st.dsem[0]), ds1 = load(st.dsem[1]), ds2 = load(st.dsem[2]), ds3 = load(st.dsem[3]);
+      const PV ddep = load(st.ddepth);
+      PV value_dot = col0 * dc0 + col1 * dc1 + col2 * dc2 + (n0 * dn0 + n1 * dn1 + n2 * dn2) + zs * ddep +
+                     load(st.dalpha);
+      if (sem_alpha) value_dot += s0 * ds0 + s1 * ds1 + s2 * ds2 + s3 * ds3;
+      const PV behind_dot = load(st.b_dot);
+      PV da = value_dot - behind_dot;
+      store(st.b_dot, a * value_dot + one_minus_a * behind_dot);
+      accumulate(a_c0, w * dc0);
+      accumulate(a_c1, w * dc1);
+      accumulate(a_c2, w * dc2);
+      accumulate(a_n0, w * dn0);
+      accumulate(a_n1, w * dn1);
+      accumulate(a_n2, w * dn2);
+      accumulate(a_s0, w * ds0);
+      accumulate(a_s1, w * ds1);
+      accumulate(a_s2, w * ds2);
+      accumulate(a_s3, w * ds3);
+      // The distortion and the median depth, where they have a gradient (without one their terms
+      // are zeros).
+      PV dz_dist = zero;
+      if (has_distortion) {
+        const PV inv_z = S(1) / zs;
+        const PV m = m_scale * (S(1) - near * inv_z);
+        const PV final_a = load(st.final_a), m1 = load(st.m1), ddist = load(st.ddist), bdist = load(st.b_dist);
+        const PV gw = (m * m * final_a + load(st.m2) - S(2) * m * m1) * ddist;
+        da += gw - bdist;
+        store(st.b_dist, simd::Select(valid, gw, zero) * a + one_minus_a * bdist);
+        dz_dist = S(2) * w * (m * final_a - m1) * ddist * dm_scale * (inv_z * inv_z);
       }
-      const PV ddep = load(st.ddepth), bdep = load(st.b_depth);
-      da += (zs - bdep) * ddep;
-      store(st.b_depth, a * zs + one_minus_a * bdep);
-      const PV balpha = load(st.b_alpha);
-      da += (S(1) - balpha) * load(st.dalpha);
-      store(st.b_alpha, a + one_minus_a * balpha);
-      const PV final_a = load(st.final_a), m1 = load(st.m1), ddist = load(st.ddist), bdist = load(st.b_dist);
-      const PV gw = (m * m * final_a + load(st.m2) - S(2) * m * m1) * ddist;
-      da += gw - bdist;
-      store(st.b_dist, simd::Select(valid, gw, zero) * a + one_minus_a * bdist);
       da = da * t_i - load(st.final_t) * inv_oma * load(st.bg_dot);
       // Depth of the intersection: expected depth, median, distortion.
-      PV dz = w * ddep + simd::Select(fidxv == load(st.median), load(st.dmedian), zero);
-      dz += S(2) * w * (m * final_a - m1) * ddist * dm_scale * (inv_z * inv_z);
+      PV dz = w * ddep;
+      if (has_median) dz += simd::Select(fidxv == load(st.median), load(st.dmedian), zero);
+      if (has_distortion) dz += dz_dist;
       dz = simd::Select(valid, dz, zero);
       const PV dgauss = simd::Select(clamped, zero, opacity * da);
       const PV d_opacity = simd::Select(clamped, zero, gauss * da);
