@@ -13,6 +13,7 @@
 #include <memory>
 #include <random>
 #include <set>
+#include <string>
 #include <utility>
 
 #include "atlasgs/raster/raster_test_util.h"
@@ -239,23 +240,21 @@ TEST(TileRasterizer, ThreadCountDoesNotChangeResults) {
   EXPECT_EQ(grads[0].semantics, grads[1].semantics);
 }
 
-// The AVX2 build of the tile kernels agrees with the baseline build (to rounding: FMAs).
-TEST(TileKernels, Avx2MatchesGeneric) {
-  if (!raster_kernels::CpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU";
+// One tile, (0, 0), through one build's forward and backward kernels: the images, the per-pixel
+// state and the per-pair gradient rows.
+struct TileRun {
+  ImageSet<float> image{48, 40, 0};
+  std::vector<float> final_t, m1, m2, acc;
+  std::vector<int32_t> last, median;
+};
+TileRun RunTile(const raster_kernels::TileKernels<float>& kernels) {
   const Camera camera = TestCamera(48, 40, 22.0, 21.0);
   const SurfelSet set = RandomSurfels(200, camera, 15);
   const auto typed = set.As<float>();
-  TileRasterizer<float> r;
-  ImageSet<float> img(48, 40, set.count);
-  r.Forward(typed.View(set.count), ToCameraParams<float>(camera), KernelOptions{}, img.View(), nullptr);
-  EXPECT_STREQ(raster_kernels::BestTileKernels<float>().isa, std::getenv("ATLASGS_RASTER_ISA") ? "generic" : "avx2");
-  // Run one tile list through both builds via a second forward with the generic kernels.
-  const auto generic = raster_kernels::GenericTileKernels<float>();
-  const auto avx2 = raster_kernels::Avx2TileKernels<float>();
-  ASSERT_NE(generic.forward, avx2.forward);
   std::vector<raster_kernels::Splat<float>> splats;
   std::vector<raster_kernels::SurfelGeometry> geo(set.count);
-  const auto cam_d = raster_kernels::ToDoubleCamera(ToCameraParams<float>(camera));
+  const auto cam = ToCameraParams<float>(camera);
+  const auto cam_d = raster_kernels::ToDoubleCamera(cam);
   for (int64_t i = 0; i < set.count; ++i) {
     raster_kernels::Splat<float> s;
     if (raster_kernels::ProjectSurfel(typed.View(set.count), i, cam_d, KernelOptions{}, &s, &geo[i]))
@@ -264,26 +263,73 @@ TEST(TileKernels, Avx2MatchesGeneric) {
   std::stable_sort(splats.begin(), splats.end(), [](const auto& a, const auto& b) { return a.depth < b.depth; });
   std::vector<int32_t> list;
   for (int k = 0; k < int(splats.size()); ++k)
-    if (splats[k].x0 < 16 && splats[k].y0 < 16) list.push_back(k);  // tile (0, 0)
-  ASSERT_GT(list.size(), 10u);
-  ImageSet<float> a(48, 40, 0), b(48, 40, 0);
-  std::vector<float> ta[3], tb[3];
-  std::vector<int32_t> la[2], lb[2];
-  for (auto* v : {&ta[0], &ta[1], &ta[2], &tb[0], &tb[1], &tb[2]}) v->resize(48 * 40);
-  for (auto* v : {&la[0], &la[1], &lb[0], &lb[1]}) v->resize(48 * 40);
-  raster_kernels::PixelState<float> sa{ta[0].data(), ta[1].data(), ta[2].data(), la[0].data(), la[1].data()};
-  raster_kernels::PixelState<float> sb{tb[0].data(), tb[1].data(), tb[2].data(), lb[0].data(), lb[1].data()};
-  auto scratch = std::make_unique<raster_kernels::ForwardTileScratch<float>>();
-  const auto cam = ToCameraParams<float>(camera);
-  generic.forward(splats.data(), list.data(), int(list.size()), 0, 0, cam, KernelOptions{}, *scratch, a.View(), sa);
-  avx2.forward(splats.data(), list.data(), int(list.size()), 0, 0, cam, KernelOptions{}, *scratch, b.View(), sb);
+    if (splats[k].x0 < 16 && splats[k].y0 < 16) list.push_back(k);
+  EXPECT_GT(list.size(), 10u);
+  TileRun run;
+  for (auto* v : {&run.final_t, &run.m1, &run.m2}) v->resize(48 * 40);
+  for (auto* v : {&run.last, &run.median}) v->resize(48 * 40);
+  const raster_kernels::PixelState<float> state{run.final_t.data(), run.m1.data(), run.m2.data(), run.last.data(),
+                                                run.median.data()};
+  auto forward_scratch = std::make_unique<raster_kernels::ForwardTileScratch<float>>();
+  kernels.forward(splats.data(), list.data(), int(list.size()), 0, 0, cam, KernelOptions{}, *forward_scratch,
+                  run.image.View(), state);
+  // Made-up pixel gradients, different per channel and pixel.
+  std::vector<float> dimage[ImageSet<float>::kNumChannels];
+  for (int c = 0; c < ImageSet<float>::kNumChannels; ++c) {
+    dimage[c].resize(run.image.channels[c].size());
+    for (size_t i = 0; i < dimage[c].size(); ++i) dimage[c][i] = std::sin(0.37f * float(i) + float(c));
+  }
+  const raster_kernels::ImageGrads<float> grads{dimage[0].data(), dimage[1].data(), dimage[2].data(),
+                                                dimage[3].data(), dimage[4].data(), dimage[5].data(),
+                                                dimage[6].data()};
+  auto backward_scratch = std::make_unique<raster_kernels::BackwardTileScratch<float>>();
+  run.acc.resize(list.size() * raster_kernels::SplatGrad::kSize);
+  kernels.backward(splats.data(), list.data(), int(list.size()), 0, 0, cam, KernelOptions{}, state, grads,
+                   *backward_scratch, run.acc.data());
+  return run;
+}
+
+// The dispatch picks the widest build this CPU runs, at most the one ATLASGS_RASTER_ISA names.
+TEST(TileKernels, DispatchPicksTheWidestBuildTheCpuHas) {
+  const char* cap = std::getenv("ATLASGS_RASTER_ISA");
+  const std::string capped = cap ? cap : "";
+  const char* expected = !raster_kernels::CpuHasAvx2() || capped == "generic"   ? "generic"
+                         : !raster_kernels::CpuHasAvx512() || capped == "avx2" ? "avx2"
+                                                                                : "avx512";
+  EXPECT_STREQ(raster_kernels::BestTileKernels<float>().isa, expected);
+}
+
+// The AVX2 build of the tile kernels agrees with the baseline build (to rounding: FMAs).
+TEST(TileKernels, Avx2MatchesGeneric) {
+  if (!raster_kernels::CpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU";
+  const auto generic = raster_kernels::GenericTileKernels<float>();
+  const auto avx2 = raster_kernels::Avx2TileKernels<float>();
+  ASSERT_NE(generic.forward, avx2.forward);
+  const TileRun a = RunTile(generic), b = RunTile(avx2);
   for (int y = 0; y < 16; ++y)
     for (int x = 0; x < 16; ++x) {
       const int p = y * 48 + x;
-      EXPECT_NEAR(a.channels[2][p], b.channels[2][p], 1e-5);
-      EXPECT_NEAR(a.channels[1][p], b.channels[1][p], 1e-5 * std::max(1.0f, std::abs(a.channels[1][p])));
-      EXPECT_EQ(la[0][p], lb[0][p]);
+      EXPECT_NEAR(a.image.channels[2][p], b.image.channels[2][p], 1e-5);
+      EXPECT_NEAR(a.image.channels[1][p], b.image.channels[1][p], 1e-5 * std::max(1.0f, std::abs(a.image.channels[1][p])));
+      EXPECT_EQ(a.last[p], b.last[p]);
     }
+  for (size_t i = 0; i < a.acc.size(); ++i) EXPECT_NEAR(a.acc[i], b.acc[i], 1e-3 * std::max(1.0f, std::abs(a.acc[i])));
+}
+
+// The AVX-512 build computes what the AVX2 build does, bit for bit (the same 8-lane operations
+// and FMAs, with more registers).
+TEST(TileKernels, Avx512MatchesAvx2BitForBit) {
+  if (!raster_kernels::CpuHasAvx512()) GTEST_SKIP() << "no AVX-512 on this CPU";
+  const TileRun a = RunTile(raster_kernels::Avx2TileKernels<float>());
+  const TileRun b = RunTile(raster_kernels::Avx512TileKernels<float>());
+  for (int c = 0; c < ImageSet<float>::kNumChannels; ++c) EXPECT_EQ(a.image.channels[c], b.image.channels[c]);
+  EXPECT_EQ(a.final_t, b.final_t);
+  EXPECT_EQ(a.m1, b.m1);
+  EXPECT_EQ(a.m2, b.m2);
+  EXPECT_EQ(a.last, b.last);
+  EXPECT_EQ(a.median, b.median);
+  EXPECT_EQ(a.acc, b.acc);
+  EXPECT_GT(*std::max_element(a.last.begin(), a.last.end()), 5);  // the tile blended several surfels
 }
 
 TEST(TileRasterizer, EmptySceneGivesBackground) {

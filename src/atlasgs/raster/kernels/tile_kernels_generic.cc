@@ -20,12 +20,24 @@ bool CpuHasAvx2() {
 #endif
 }
 
+bool CpuHasAvx512() {
+#if defined(__x86_64__) || defined(__i386__)
+  return CpuHasAvx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw");
+#else
+  return false;
+#endif
+}
+
 template <typename S>
 const TileKernels<S>& BestTileKernels() {
   static const TileKernels<S> kernels = [] {
-    const char* forced = std::getenv("ATLASGS_RASTER_ISA");
-    const bool generic = forced && std::strcmp(forced, "generic") == 0;
-    return !generic && CpuHasAvx2() ? Avx2TileKernels<S>() : GenericTileKernels<S>();
+    const char* cap = std::getenv("ATLASGS_RASTER_ISA");
+    const bool generic_only = cap && std::strcmp(cap, "generic") == 0;
+    const bool avx2_at_most = generic_only || (cap && std::strcmp(cap, "avx2") == 0);
+    if (!avx2_at_most && CpuHasAvx512()) return Avx512TileKernels<S>();
+    if (!generic_only && CpuHasAvx2()) return Avx2TileKernels<S>();
+    return GenericTileKernels<S>();
   }();
   return kernels;
 }
