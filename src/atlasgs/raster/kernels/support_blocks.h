@@ -95,23 +95,42 @@ struct BlockLanes {
   simd::MaskPair<S> in_support;
 };
 
+// The lanes of every block of one splat's support in a tile, from per-column and per-row-band
+// tables made once per splat: a block's x and its columns' part of the support test depend only on
+// its column, y and the rows' part only on its band.
 template <typename S>
-inline BlockLanes<S> LanesOf(const BlockPair& at, int ox, int oy, int origin_x, int origin_y, int c0, int c1,
-                             int r0, int r1) {
+class SupportLanes {
+ public:
+  SupportLanes(int ox, int oy, int origin_x, int origin_y, int c0, int c1, int r0, int r1) {
+    using VV = simd::V<S>;
+    MV lane_col, lane_row;
+    for (int i = 0; i < kBlockPixels; ++i) lane_col[i] = i % kBlockCols, lane_row[i] = i / kBlockCols;
+    const VV col_f = __builtin_convertvector(lane_col, VV) + S(0.5);
+    const VV row_f = __builtin_convertvector(lane_row, VV) + S(0.5);
+    for (int q = c0 / kBlockCols; q <= c1 / kBlockCols; ++q) {
+      const int col = q * kBlockCols;
+      const MV c = lane_col + col;
+      x_[q] = col_f + S(ox + col - origin_x);
+      cols_in_[q] = (c >= c0) & (c <= c1);
+    }
+    for (int band = r0 / kBlockRows; band <= r1 / kBlockRows; ++band) {
+      const int row = band * kBlockRows;
+      const MV r = lane_row + row;
+      y_[band] = row_f + S(oy + row - origin_y);
+      rows_in_[band] = (r >= r0) & (r <= r1);
+    }
+  }
+  BlockLanes<S> Of(const BlockPair& at) const {
+    const int qa = at.col_a / kBlockCols, qb = at.col_b / kBlockCols;
+    const int ba = at.row_a / kBlockRows, bb = at.row_b / kBlockRows;
+    return {{x_[qa], x_[qb]}, {y_[ba], y_[bb]}, {cols_in_[qa] & rows_in_[ba], cols_in_[qb] & rows_in_[bb]}};
+  }
+
+ private:
   using MV = simd::M<S>;
-  using VV = simd::V<S>;
-  MV lane_col, lane_row;
-  for (int i = 0; i < kBlockPixels; ++i) lane_col[i] = i % kBlockCols, lane_row[i] = i / kBlockCols;
-  const VV col_f = __builtin_convertvector(lane_col, VV) + S(0.5);
-  const VV row_f = __builtin_convertvector(lane_row, VV) + S(0.5);
-  auto inside = [&](int row, int col) {
-    const MV c = lane_col + col, r = lane_row + row;
-    return (c >= c0) & (c <= c1) & (r >= r0) & (r <= r1);
-  };
-  return {{col_f + S(ox + at.col_a - origin_x), col_f + S(ox + at.col_b - origin_x)},
-          {row_f + S(oy + at.row_a - origin_y), row_f + S(oy + at.row_b - origin_y)},
-          {inside(at.row_a, at.col_a), inside(at.row_b, at.col_b)}};
-}
+  simd::V<S> x_[kTileSize / kBlockCols], y_[kTileSize / kBlockRows];
+  MV cols_in_[kTileSize / kBlockCols], rows_in_[kTileSize / kBlockRows];
+};
 
 // The pixels' rays against the splat's plane: the part of the evaluation the forward and the
 // backward share (each goes on to the depth and the alpha it needs). Inlined by force: as a call,

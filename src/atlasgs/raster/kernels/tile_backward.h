@@ -143,9 +143,10 @@ int64_t BackwardTile(const Splat<S>* splats, const int32_t* list, int count, int
        a_n2 = vzero, a_o = vzero, a_c0 = vzero, a_c1 = vzero, a_c2 = vzero, a_s0 = vzero, a_s1 = vzero,
        a_s2 = vzero, a_s3 = vzero, a_gu = vzero, a_gv = vzero;
     SupportBlocks blocks(c0, c1, r0, r1);
+    const SupportLanes<S> support(ox, oy, g.origin_x, g.origin_y, c0, c1, r0, r1);
     while (!blocks.Done()) {
       const BlockPair at = blocks.NextPair();
-      const BlockLanes<S> lanes = LanesOf<S>(at, ox, oy, g.origin_x, g.origin_y, c0, c1, r0, r1);
+      const BlockLanes<S> lanes = support.Of(at);
       const PV& x = lanes.x;
       const PV& y = lanes.y;
       const int pa = at.pa, pb = at.pb;

@@ -101,9 +101,10 @@ int64_t ForwardTile(const Splat<S>* splats, const int32_t* list, int count, int 
     PairAlpha pair_alpha[kTileBlocks / 2 + 1];
     int pairs = 0;
     SupportBlocks blocks(c0, c1, r0, r1);
+    const SupportLanes<S> support(ox, oy, g.origin_x, g.origin_y, c0, c1, r0, r1);
     while (!blocks.Done()) {
       const BlockPair at = blocks.NextPair();
-      const BlockLanes<S> lanes = LanesOf<S>(at, ox, oy, g.origin_x, g.origin_y, c0, c1, r0, r1);
+      const BlockLanes<S> lanes = support.Of(at);
       const PV done = simd::Load2(st.done + at.pa, st.done + at.pb);
       const PM in_range = lanes.in_support & (done == S(0));
       if (!simd::Any(in_range)) continue;  // outside the support or finished
