@@ -97,6 +97,7 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
   const S* opac = Ptr<S>(opacities);  // the forward's tanh(opacity_raw), per kept slot
   S *d_sc = Ptr<S>(d[0]), *d_off = Ptr<S>(d[1]), *d_opr = Ptr<S>(d[2]), *d_cov = Ptr<S>(d[3]), *d_col = Ptr<S>(d[4]),
     *d_sem = Ptr<S>(d[5]);
+  auto zero = [](S* p, int64_t count) { std::fill(p, p + count, S(0)); };
 #pragma omp parallel for schedule(static)
   for (int64_t i = 0; i < v; ++i) {
     const S e3[3] = {std::exp(sc[5 * i]), std::exp(sc[5 * i + 1]), std::exp(sc[5 * i + 2])};
@@ -106,17 +107,9 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
       const int64_t s = i * k + j, m = row[s];
       // Every slot's gradient rows are written here (the outputs are not zero-filled first): zeros
       // for a dropped slot (it has no output) and for an output without a gradient.
-      auto zero = [](S* p, int64_t count) { std::fill(p, p + count, S(0)); };
-      if (m < 0) {
-        d_opr[s] = 0;
-        zero(d_off + 3 * s, 3);
-        zero(d_cov + 6 * s, 6);
-        zero(d_col + 3 * s, 3);
-        zero(d_sem + kClasses * s, kClasses);
-        continue;
-      }
-      d_opr[s] = go ? go[m] * (S(1) - opac[m] * opac[m]) : S(0);
-      if (gm)
+      const bool kept = m >= 0;
+      d_opr[s] = kept && go ? go[m] * (S(1) - opac[m] * opac[m]) : S(0);
+      if (kept && gm)
         for (int c = 0; c < 3; ++c) {
           d_off[3 * s + c] = gm[3 * m + c] * e3[c];
           acc[c] += gm[3 * m + c] * off[3 * s + c] * e3[c];
@@ -124,7 +117,7 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
       else
         zero(d_off + 3 * s, 3);
       const S* cs = cov + 6 * s;
-      if (gs)
+      if (kept && gs)
         for (int c = 0; c < 2; ++c) {
           const S sig = Sigmoid(cs[c]);
           acc[3 + c] += gs[2 * m + c] * sig * e2[c];
@@ -132,7 +125,7 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
         }
       else
         zero(d_cov + 6 * s, 2);
-      if (gq) {
+      if (kept && gq) {
         const S norm = std::sqrt(cs[2] * cs[2] + cs[3] * cs[3] + cs[4] * cs[4] + cs[5] * cs[5]);
         const S* g4 = gq + 4 * m;
         if (norm > S(kNormalizeEps)) {
@@ -145,14 +138,14 @@ void Backward(const FusedDecodeInputs& in, const torch::Tensor& rows, const torc
       } else {
         zero(d_cov + 6 * s + 2, 4);
       }
-      if (gc)
+      if (kept && gc)
         for (int c = 0; c < 3; ++c) {
           const S y = Sigmoid(col[3 * s + c]);
           d_col[3 * s + c] = gc[3 * m + c] * y * (S(1) - y);
         }
       else
         zero(d_col + 3 * s, 3);
-      if (gp) {
+      if (kept && gp) {
         const S* ls = sem + kClasses * s;
         const S top = std::max(std::max(ls[0], ls[1]), std::max(ls[2], ls[3]));
         S p[kClasses], sum = 0, dot = 0;
